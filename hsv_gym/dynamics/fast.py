@@ -1,12 +1,13 @@
 """Compiled (numba) kernel for runs of aeroelastic steps between Δt_AT refreshes.
 
 It performs, for every batch member and every step, exactly the operations of
-:meth:`hsv_gym.dynamics.simulation.Simulation._step` on its *non-refresh* path (actuator,
+:meth:`hsv_gym.dynamics.simulation.Simulation._step` after its refresh check (actuator,
 α_net with the disturbance pulse, thermal ROM step, piston-theory loads with skin
 friction, the driven control surface of Eqs. 21-24 or the static model of Eqs. 34-35,
 the Table 2 secant iterations on the fuselage, the outputs F^{W/B}, M_y^{W/B} and its
-quasi-static value). Steps on which any member refreshes its heating and stiffness stay
-in numpy. The numpy path is the reference implementation: ``tests/test_fast.py`` checks
+quasi-static value). The Δt_AT refreshes (heating, friction, stiffness) stay in numpy:
+the caller does them at the start of a member's due step and stops a run before the next
+member is due. The numpy path is the reference implementation: ``tests/test_fast.py`` checks
 the kernel against it to round-off, and ``benchmarks/bench_sim_step.py`` shows what it
 buys (the per-step cost is otherwise dominated by Python/numpy call overhead).
 
@@ -18,21 +19,33 @@ from __future__ import annotations
 
 import numpy as np
 
-try:  # numba is optional: without it the Simulation uses its numpy path
-    from numba import njit
+from hsv_gym._jit import HAVE_NUMBA, njit
 
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    HAVE_NUMBA = False
-
-    def njit(*args, **kwargs):  # type: ignore[no-redef]
-        def wrap(f):
-            return f
-
-        return wrap if not (args and callable(args[0])) else args[0]
+__all__ = ["HAVE_NUMBA", "panel_arrays", "run_substeps"]
 
 
-__all__ = ["HAVE_NUMBA", "run_substeps"]
+@njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"}, inline="always")
+def _dot(x, y, n):
+    acc = 0.0
+    for p in range(n):
+        acc += x[p] * y[p]
+    return acc
+
+
+def panel_arrays(aero) -> tuple[np.ndarray, ...]:
+    """The kernel's layout of a :class:`~hsv_gym.aero.reduced.BatchedPiston`: ``pan``
+    (4, P) = rows n₀ₓ, n₀_z, area, arm; the slope maps combined with the tangents,
+    Qxᵀ = (tₓ Ψ_rot + bₓ Ψ_b)ᵀ and Qzᵀ = (t_z Ψ_rot + b_z Ψ_b)ᵀ (m, P), so that
+    (V·t) Ψ_rot d + (V·b) Ψ_b d = U cos α Qx d + U sin α Qz d for the wind
+    V = U (cos α, 0, sin α); then Ψ_dᵀ (m, P), Γᵀ, Rᵀ (2, P), P_τᵀ (m, P), Γ_τᵀ, R_τᵀ
+    (2, P). All C-contiguous float64."""
+    c = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    a = aero
+    pan = c(np.vstack([a.n0[:, 0], a.n0[:, 2], a.area, a.arm]))
+    Qx = a.t[:, 0:1] * a.Psi_rot + a.b[:, 0:1] * a.Psi_b
+    Qz = a.t[:, 2:3] * a.Psi_rot + a.b[:, 2:3] * a.Psi_b
+    return (pan, c(Qx.T), c(Qz.T), c(a.Psi_d.T), c(a.Gam.T), c(a.Rig.T), c(a.P_tau.T),
+            c(a.G_tau.T), c(a.R_tau.T))
 
 
 # fastmath without the no-NaN/no-Inf assumptions: vectorised reductions are allowed (the
@@ -41,8 +54,7 @@ __all__ = ["HAVE_NUMBA", "run_substeps"]
 def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kernel on purpose
                  act, step, alpha, pulse, fs,
                  a, g_th, G_th, thermal_on,
-                 tau, n0, tt, bb, area, arm, Psi_rot, Psi_b, Psi_d, Gam, Rig,
-                 P_tau, G_tau, R_tau, gamma, aero_on,
+                 tau, pan, QxT, QzT, PdT, GamT, RigT, PtauT, GtauT, RtauT, gamma, aero_on,
                  d_n, d_nm1, q_n, q_nm1, f_n, f_nm1, g_n, g_nm1,
                  fH, dT, H1inv, H3, H4, kinv,
                  C_q, A_qq, A_qd, B_qq, B_qd, static,
@@ -50,10 +62,14 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                  F_wb, F_w, M_qs, aero_res, secant_updates,
                  rec_My, rec_Mqs, rec_delta, rec_Fz, rec_d, rec_z):
     """Advance all members ``n_steps`` steps in place. Returns 0, or −(member+1) when a
-    secant iteration failed to converge (the caller raises)."""
+    secant iteration failed to converge (the caller raises).
+
+    The panel maps come transposed (modes × panels, see :func:`panel_arrays`) so that the
+    per-panel work runs as contiguous, vectorisable loops over the panels; the skin-friction
+    loads, constant between refreshes, are projected once per member and call."""
     N = act.shape[0]
     m = d_n.shape[1]
-    P = n0.shape[0]
+    P = pan.shape[1]
     r = a.shape[1]
     dt2 = dt * dt
     c2 = gamma * (gamma + 1.0) / 4.0
@@ -68,7 +84,22 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
     tmp = np.empty(m)
     a_new = np.empty(r)
     vel = np.empty(m)
+    ftau = np.empty(m)
+    gtau = np.empty(2)
+    rtau = np.empty(2)
+    v = np.empty(P)
+    wv = np.empty(P)
+    n0x = pan[0]
+    n0z = pan[1]
+    area = pan[2]
+    arm = pan[3]
     for i in range(N):
+        # friction loads of this member (τ is held between refreshes)
+        for k in range(m):
+            ftau[k] = _dot(PtauT[k], tau[i], P)
+        for k in range(2):
+            gtau[k] = _dot(GtauT[k], tau[i], P)
+            rtau[k] = _dot(RtauT[k], tau[i], P)
         for j in range(n_steps):
             # --- actuator (exact ZOH), position/rate limits
             d0 = act[i, 0]
@@ -119,31 +150,35 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                 zdot = (q_n[i, 0] - q_nm1[i, 0]) / dt
                 for k in range(m):
                     vel[k] = (d_n[i, k] - d_nm1[i, k]) / dt
+                # piston velocity of every panel (see aero.reduced.BatchedPiston)
+                Uca = U * ca
+                Usa = U * sa
+                zs = -zdot * sd
+                zc = zdot * cd
                 for p in range(P):
-                    accr = 0.0
-                    accb = 0.0
-                    accd = 0.0
-                    for k in range(m):
-                        accr += d_n[i, k] * Psi_rot[p, k]
-                        accb += d_n[i, k] * Psi_b[p, k]
-                        accd += vel[k] * Psi_d[p, k]
-                    Vn = U * (ca * n0[p, 0] + sa * n0[p, 2])
-                    Vt = U * (ca * tt[p, 0] + sa * tt[p, 2])
-                    Vb = U * (ca * bb[p, 0] + sa * bb[p, 2])
-                    v = -Vn + Vt * accr + Vb * accb + accd
-                    v += delta_dot * arm[p]
-                    v += zdot * (-sd * n0[p, 0] + cd * n0[p, 2])
-                    s = v / a_inf
+                    v[p] = (-(Uca * n0x[p] + Usa * n0z[p]) + delta_dot * arm[p]
+                            + zs * n0x[p] + zc * n0z[p])
+                # slope terms (V·t) Ψ_rot d + (V·b) Ψ_b d = U cos α Qx d + U sin α Qz d
+                for k in range(m):
+                    cx = Uca * d_n[i, k]
+                    cz = Usa * d_n[i, k]
+                    vk = vel[k]
+                    x_k = QxT[k]
+                    z_k = QzT[k]
+                    d_k = PdT[k]
+                    for p in range(P):
+                        v[p] += cx * x_k[p] + cz * z_k[p] + vk * d_k[p]
+                inv_a = 1.0 / a_inf
+                for p in range(P):
+                    s = v[p] * inv_a
                     poly = s * (gamma + s * (c2 + s * c3))
-                    if poly < -1.0:
-                        poly = -1.0
-                    w = -(p_inf * poly) * area[p]
-                    ta = tau[i, p]
-                    for k in range(m):
-                        fA[k] += w * Psi_d[p, k] + ta * P_tau[p, k]
-                    for k in range(2):
-                        gA[k] += w * Gam[p, k] + ta * G_tau[p, k]
-                        res[k] += w * Rig[p, k] + ta * R_tau[p, k]
+                    poly = max(poly, -1.0)
+                    wv[p] = -(p_inf * poly) * area[p]
+                for k in range(m):
+                    fA[k] = _dot(PdT[k], wv, P) + ftau[k]
+                for k in range(2):
+                    gA[k] = _dot(GamT[k], wv, P) + gtau[k]
+                    res[k] = _dot(RigT[k], wv, P) + rtau[k]
             for k in range(m):
                 f1[k] = fH[i, k] + fA[k]
             # --- driven control surface: response at z1 = 0 and per unit z1

@@ -124,9 +124,14 @@ class Simulation:
     coupling_tol, coupling_max_iter : Table 2 secant settings (default from config).
     aero : include aerodynamic loads (False for the Sec. VI.A validation).
     freeze_thermal : hold the thermal state (and stiffness) at the reset state.
-    backend : engine of :meth:`advance` between Δt_AT refreshes: "numba" (compiled
-        kernel :mod:`hsv_gym.dynamics.fast`), "numpy" (the reference implementation, also
-        used by :meth:`step`), "auto" = numba when installed and applicable.
+    backend : engine of the steps of :meth:`advance`: "numba" (compiled kernel
+        :mod:`hsv_gym.dynamics.fast`; the Δt_AT refreshes stay in numpy), "numpy" (the
+        reference implementation, also used by :meth:`step`), "auto" = numba when
+        installed and applicable.
+
+    Δt_AT refresh: heating, friction and stiffness of a member are re-evaluated from its
+    state at t_n = j Δt_AT (j ≥ 1; the reset does j = 0), at the start of the step
+    t_n → t_n+1, so every step after it uses them (Fig. 2).
 
     Interface load convention: F_r^W (Eq. 24) is evaluated on the elastic motion relative
     to the static thermal deformation d_T = k*⁻¹ Φᵀ F^H (as Eq. 25 does for F_r^{W/B}):
@@ -192,6 +197,10 @@ class Simulation:
             raise ValueError("backend='numba' needs numba installed, dt_ht = dt_ae and "
                              "cs_model 'rom' or 'static'")
         self._use_fast = self.backend != "numpy" and HAVE_NUMBA and fast_ok
+        if self._use_fast:
+            from hsv_gym.dynamics.fast import panel_arrays
+
+            self._panel_arrays = panel_arrays(b.aero)
         self._freestreams: dict[tuple[float, float], object] = {}
         self.state = self._empty_state()
 
@@ -226,26 +235,56 @@ class Simulation:
         else:
             K, fH, gH = self.bundle.surrogate_batch(s.a[idx])
             s.k[idx], s.fH[idx], s.gH[idx] = K, fH, gH
-        self._factor(s)
+        self._factor(s, None if self.cs_model == "rom_exact" else idx)
 
-    def _factor(self, s: SimState) -> None:
+    def _factor(self, s: SimState, idx: np.ndarray | None = None) -> None:
+        """Step matrices H1⁻¹, H3, H4 (Eqs. 22a, c, d), k*⁻¹ and the static thermal
+        deformation d_T of all members, or only of the members ``idx`` (a refresh)."""
         m = self.m
         dt2 = self.dt**2
         I = np.eye(m)
+        k = s.k if idx is None else s.k[idx]
         # optional modal viscous damping c = 2 ζ √k_ii (mass-normalised basis); the paper
         # uses none (ζ = 0): then H1, H3, H4 are exactly Eqs. (22a, c, d)
         zeta = self.bundle.cfg.rom.structural_damping
-        kd = np.sqrt(np.clip(np.einsum("nii->ni", s.k), 0.0, None))
+        kd = np.sqrt(np.clip(np.einsum("nii->ni", k), 0.0, None))
         C = (2.0 * zeta * kd)[:, :, None] * I[None] / (2.0 * self.dt)
-        H1 = I / dt2 + C + s.k / 3.0
+        H1 = I / dt2 + C + k / 3.0
         try:
-            self._H1inv = np.linalg.inv(H1)
-            self._kinv = np.linalg.inv(s.k)
+            H1inv = np.linalg.inv(H1)
+            kinv = np.linalg.inv(k)
         except np.linalg.LinAlgError as err:
             raise SimulationError(f"singular reduced stiffness: {err}") from None
-        self._H3 = 2 * I / dt2 - s.k / 3.0
-        self._H4 = -I / dt2 + C - s.k / 3.0
-        self._dT = np.einsum("nij,nj->ni", self._kinv, s.fH)
+        H3 = 2 * I / dt2 - k / 3.0
+        H4 = -I / dt2 + C - k / 3.0
+        fH = s.fH if idx is None else s.fH[idx]
+        dT = np.einsum("nij,nj->ni", kinv, fH)
+        if idx is None:
+            self._H1inv, self._kinv, self._H3, self._H4, self._dT = H1inv, kinv, H3, H4, dT
+        else:
+            if getattr(self, "_H1inv", None) is None or self._H1inv.shape[0] != self.n:
+                N = self.n  # first (partial) reset: members not reset yet stay zero
+                self._H1inv, self._kinv = np.zeros((N, m, m)), np.zeros((N, m, m))
+                self._H3, self._H4, self._dT = np.zeros((N, m, m)), np.zeros((N, m, m)), \
+                    np.zeros((N, m))
+            self._H1inv[idx], self._kinv[idx], self._H3[idx] = H1inv, kinv, H3
+            self._H4[idx], self._dT[idx] = H4, dT
+
+    def _refresh_due(self, s: SimState) -> None:
+        """Δt_AT refresh (heating, friction, stiffness) of the members whose step count is a
+        positive multiple of n_at, at the start of their next step (t = t_n; the reset
+        did the one at t = 0). Every step runs this once, before it advances."""
+        if self.freeze_thermal:
+            return
+        due = np.flatnonzero(((s.step % self.n_at) == 0) & (s.step > 0))
+        if due.size:
+            self._heating(s, due)
+            self._stiffness(s, due)
+
+    def _steps_to_refresh(self, s: SimState) -> int:
+        """Steps that can run before some member is due for a refresh (>= 1)."""
+        gap = (-s.step) % self.n_at
+        return int(np.min(np.where(gap == 0, self.n_at, gap)))
 
     def _heating(self, s: SimState, idx: np.ndarray) -> None:
         """Re-evaluate surface flux and friction (Δt_AT refresh) for members idx."""
@@ -262,9 +301,8 @@ class Simulation:
             Tw = th.Tw_mean + th.P_r @ s.a[i]
             if not np.all(np.isfinite(Tw)):
                 raise SimulationError(f"non-finite wall temperature (batch member {i})")
-            q = prep.net_flux(Tw)
+            q, s.tau[i] = prep.flux_and_shear(Tw)
             s.g_th[i] = self._HB @ q + self._Hf
-            s.tau[i] = prep.skin_friction(Tw)[1]
 
     def _aero(self, s: SimState, delta, delta_dot, alpha_net, d, ddot, zdot):
         A = self.bundle.aero
@@ -409,6 +447,7 @@ class Simulation:
 
     def _step(self, cmd: np.ndarray) -> None:
         s = self.state
+        self._refresh_due(s)
         s.cmd = cmd.copy()
         s.act = self.actuator.step(s.act, cmd)
         delta, delta_dot = s.act[:, 0], s.act[:, 1]
@@ -423,10 +462,6 @@ class Simulation:
             due = (s.step % self.n_ht) == 0
             if np.any(due):
                 s.a[due] = _rows(s.a[due], self._G_th) + s.g_th[due]
-        refresh = np.flatnonzero((s.step % self.n_at) == 0)
-        if refresh.size and not self.freeze_thermal:
-            self._heating(s, refresh)
-            self._stiffness(s, refresh)
         # aero at the new rigid kinematics and the previous elastic state (Fig. 3)
         ddot_n = (s.d_n - s.d_nm1) / self.dt
         zdot_n = (s.q_n[:, 0] - s.q_nm1[:, 0]) / self.dt
@@ -546,9 +581,10 @@ class Simulation:
         records (n_steps, N): ``M_y`` and ``M_qs`` [N·m], ``delta`` [rad], ``F_z`` [N],
         ``z`` (attachment z) [m], and ``d`` (n_steps, N, m) the Ritz coordinates.
 
-        Runs of steps on which no member refreshes its heating/stiffness go through the
-        compiled kernel when ``backend`` allows; refresh steps (and everything with
-        ``backend="numpy"``) through :meth:`step`. Both paths agree to round-off.
+        With the compiled kernel (``backend`` allows it) the members due for their Δt_AT
+        refresh are refreshed in numpy at the start of their step and the kernel runs
+        until the next member is due; with ``backend="numpy"`` every step goes through
+        :meth:`step`. Both paths agree to round-off.
         """
         n_steps = int(n_steps)
         if n_steps < 0:
@@ -562,10 +598,12 @@ class Simulation:
         j = 0
         while j < n_steps:
             s = self.state
-            # steps until the next refresh of any member (that step itself excluded)
-            until = int(np.min((-s.step - 1) % self.n_at)) if not self.freeze_thermal else n_steps
-            k = min(n_steps - j, until)
-            if self._use_fast and k > 0:
+            if self._use_fast:
+                # refresh the members due now, then run until the next one is due
+                with np.errstate(all="ignore"):
+                    self._refresh_due(s)
+                k = n_steps - j if self.freeze_thermal else self._steps_to_refresh(s)
+                k = min(n_steps - j, k)
                 self._run_fast(cmd, k, rec, j)
                 j += k
                 continue
@@ -606,8 +644,7 @@ class Simulation:
                 float(min(act.rate_limit, 1e300)),
                 s.act, s.step, s.alpha, s.pulse, s.fs,
                 s.a, s.g_th, self._G_th, not self.freeze_thermal,
-                s.tau, A.n0, A.t, A.b, A.area, A.arm, A.Psi_rot, A.Psi_b, A.Psi_d, A.Gam,
-                A.Rig, A.P_tau, A.G_tau, A.R_tau, A.gamma, self.aero,
+                s.tau, *self._panel_arrays, A.gamma, self.aero,
                 s.d_n, s.d_nm1, s.q_n, s.q_nm1, s.f_n, s.f_nm1, s.g_n, s.g_nm1,
                 s.fH, self._dT, self._H1inv, self._H3, self._H4, self._kinv,
                 o.C_q, o.A_qq, o.A_qd, o.B_qq, o.B_qd, self.cs_model == "static",

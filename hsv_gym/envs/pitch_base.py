@@ -45,6 +45,7 @@ from hsv_gym.envs.scenarios import (
     parse_flight,
     sample_flight,
 )
+from hsv_gym.thermal.extrema import AffineMax
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
            "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS"]
@@ -260,6 +261,10 @@ class PitchCore:
         N = self.n
         self.flight: list[FlightSpec] = [f] * N
         self.reference: list[ReferenceSchedule] = [ReferenceSchedule()] * N
+        # the schedules as padded arrays (switch times, +inf padded; levels), for one
+        # vectorised evaluation over the batch (same rule as ReferenceSchedule.value)
+        self._ref_t = np.full((N, 1), np.inf)
+        self._ref_v = np.zeros((N, 2))
         self.pulse: list[AlphaPulse] = [AlphaPulse()] * N
         self.prev_action = np.zeros(N)
         self.delta_target = np.zeros(N)
@@ -271,7 +276,9 @@ class PitchCore:
         self.acc = RewardAccumulator(N)
         self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
         th = self.bundle.thermal
-        self._th_rows = (th.T_mean, th.Psi, th.Lk_mean, th.Lk_r, th.Ls_mean, th.Ls_r)
+        self._tmax = {"T_max": AffineMax(th.T_mean, th.Psi),
+                      "skin_max": AffineMax(th.Lk_mean, th.Lk_r),
+                      "shield_max": AffineMax(th.Ls_mean, th.Ls_r)}
         self._probe_phi = np.array([v[0] for v in self.bundle.UG_ref_probe.values()])
         self._temps: dict[str, np.ndarray] = self._temperatures()
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
@@ -279,15 +286,13 @@ class PitchCore:
     def _temperatures(self) -> dict[str, np.ndarray]:
         """Max temperatures [K] of all thermal nodes, the skin and the heat shield (N,).
 
-        Same quantities as :meth:`Simulation.temperatures`, evaluated with einsum row
-        kernels so each member's value does not depend on the batch size (BLAS would pick
-        different kernels for 1 and N rows and differ in the last bits).
+        Same quantities as :meth:`Simulation.temperatures`, exactly, through
+        :class:`~hsv_gym.thermal.extrema.AffineMax` (a few candidate nodes per member
+        instead of the whole reconstruction; each member's value is independent of the
+        batch).
         """
         a = self.sim.state.a
-        T_mean, Psi, Lk_mean, Lk_r, Ls_mean, Ls_r = self._th_rows
-        return {"T_max": (T_mean + np.einsum("nk,pk->np", a, Psi)).max(1),
-                "skin_max": (Lk_mean + np.einsum("nk,pk->np", a, Lk_r)).max(1),
-                "shield_max": (Ls_mean + np.einsum("nk,pk->np", a, Ls_r)).max(1)}
+        return {k: f(a) for k, f in self._tmax.items()}
 
     def _tip_elastic(self) -> np.ndarray:
         """max |elastic z| over the probe nodes 37, 247, 475 [m] (N,)."""
@@ -355,6 +360,7 @@ class PitchCore:
                 self._thermal_cache.popitem(last=False)
         st = self.sim.state
         self.flight[i], self.reference[i], self.pulse[i] = flight, ref, pulse
+        self._set_reference_arrays(i, ref)
         self.prev_action[i] = 0.0
         self.delta_target[i] = 0.0
         self.z_eq[i] = st.q_n[i, 0]
@@ -371,9 +377,26 @@ class PitchCore:
     def _time(self) -> np.ndarray:
         return self.sim.state.step * self.s.dt
 
+    def _set_reference_arrays(self, i: int, ref: ReferenceSchedule) -> None:
+        K = max(len(ref.times), 1)
+        if K > self._ref_t.shape[1]:
+            pad = K - self._ref_t.shape[1]
+            self._ref_t = np.pad(self._ref_t, ((0, 0), (0, pad)), constant_values=np.inf)
+            self._ref_v = np.pad(self._ref_v, ((0, 0), (0, pad)), mode="edge")
+        self._ref_t[i] = np.inf
+        self._ref_t[i, :len(ref.times)] = ref.times
+        levels = (ref.initial, *ref.values)
+        self._ref_v[i] = levels[-1]
+        self._ref_v[i, :len(levels)] = levels
+
+    def _ref_values(self, t: np.ndarray) -> np.ndarray:
+        """δ_ref [rad] of every member at its times t (N, k): right-continuous steps with
+        the 1e-12 s tolerance of :meth:`ReferenceSchedule.value`."""
+        j = np.sum(self._ref_t[:, None, :] <= t[:, :, None] + 1e-12, axis=2)
+        return np.take_along_axis(self._ref_v, j, axis=1)
+
     def _ref_now(self, offset_s: float = 0.0) -> np.ndarray:
-        t = self._time() + offset_s
-        return np.array([r.value(t[i]) for i, r in enumerate(self.reference)], dtype=float)
+        return self._ref_values((self._time() + offset_s)[:, None])[:, 0]
 
     def observe(self, idx: Sequence[int], rngs: Sequence[np.random.Generator]) -> None:
         """Write the (noisy, clipped, float32) observations of members idx into self.obs."""
@@ -403,12 +426,13 @@ class PitchCore:
         o[:, S["thermal"]] = np.column_stack([T["skin_max"] / self.T_skin_max,
                                               T["shield_max"] / self.T_shield_max])
         o[:, S["time"]] = self._time()[:, None] / s.episode_duration_s
-        for i, rng in zip(idx, rngs):
-            row = o[i]
-            if s.obs_noise_std > 0:
-                row = row + s.obs_noise_std * rng.standard_normal(self.obs_dim)
-            row = np.where(np.isfinite(row), row, 0.0)
-            self.obs[i] = np.clip(row, self.low, self.high).astype(np.float32)
+        idx = np.asarray(idx, dtype=np.int64)
+        rows = o[idx]
+        if s.obs_noise_std > 0:  # each member's own generator, in member order
+            rows += s.obs_noise_std * np.array([rng.standard_normal(self.obs_dim)
+                                                for rng in rngs]).reshape(rows.shape)
+        rows = np.where(np.isfinite(rows), rows, 0.0)
+        self.obs[idx] = np.clip(rows, self.low, self.high).astype(np.float32)
 
     def info_arrays(self) -> dict[str, np.ndarray | list]:
         """Physical values of every member (SI: N·m, N, rad, K, s, m)."""
@@ -458,7 +482,7 @@ class PitchCore:
         cmd = self.omega * target  # Eq. (36) input: steady state δ = δ_cmd/ω_δ = δ_target
         k = s.control_period
         t_sub = (sim.state.step[:, None] + np.arange(1, k + 1)[None, :]) * s.dt
-        dref = np.array([r.value(t_sub[i]) for i, r in enumerate(self.reference)])
+        dref = self._ref_values(t_sub)
         snap = sim.get_state()
         self.acc.clear()
         diverged = np.zeros(self.n, dtype=bool)
@@ -474,19 +498,22 @@ class PitchCore:
         tip = self._tip_elastic()
         finite = (np.all(np.isfinite(st.d_n), axis=1) & np.all(np.isfinite(st.F_wb), axis=1)
                   & np.isfinite(self._temps["T_max"]))
+        # termination reasons, first match wins (same order as TERMINATION_REASONS)
+        checks = (
+            ("numerical_divergence", diverged | ~finite),
+            ("thermal_limit", (self._temps["skin_max"] > self.T_skin_max)
+             | (self._temps["shield_max"] > self.T_shield_max)),
+            ("structural_limit", (np.abs(st.F_wb[:, 1]) > s.moment_limit_nm)
+             | (tip > s.tip_displacement_limit_m)),
+            ("actuator_limit", (np.abs(st.act[:, 0]) >= self.act_delta_limit * (1 - 1e-9))
+             | (np.abs(st.act[:, 1]) >= self.act_rate_limit * (1 - 1e-9))),
+        )
         reasons: list[str | None] = [None] * self.n
-        for i in range(self.n):
-            if diverged[i] or not finite[i]:
-                reasons[i] = "numerical_divergence"
-            elif (self._temps["skin_max"][i] > self.T_skin_max
-                  or self._temps["shield_max"][i] > self.T_shield_max):
-                reasons[i] = "thermal_limit"
-            elif abs(st.F_wb[i, 1]) > s.moment_limit_nm or tip[i] > s.tip_displacement_limit_m:
-                reasons[i] = "structural_limit"
-            elif (abs(st.act[i, 0]) >= self.act_delta_limit * (1 - 1e-9)
-                  or abs(st.act[i, 1]) >= self.act_rate_limit * (1 - 1e-9)):
-                reasons[i] = "actuator_limit"
-        terminated = np.array([r is not None for r in reasons])
+        terminated = np.zeros(self.n, dtype=bool)
+        for name, hit in checks:
+            for i in np.flatnonzero(hit & ~terminated):
+                reasons[i] = name
+            terminated |= hit
         bad = diverged | ~finite
         terms = self.acc.terms(s.weights, a - self.prev_action, terminated)
         for key in ("reward_moment", "reward_tracking", "reward_effort"):

@@ -68,6 +68,7 @@ Eckert, J. Aero. Sci. 22(8), 1955.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,6 +152,20 @@ class SurfaceFlow:
     def n_panels(self) -> int:
         return int(self.elements.size)
 
+    @functools.cached_property
+    def facets(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_],
+                              NDArray[np.int64]]:
+        """Planar facets: panels with the same normal (to 1e-12), front/aft flag and
+        partner normal. Returns (rep (G,) a panel of each facet, inv (n_panels,) facet of
+        each panel, front (G,), partner (G,) the front facet an aft facet expands from)."""
+        nkey = np.unique(np.round(self.normal, 12), axis=0, return_inverse=True)[1].ravel()
+        key = np.column_stack([nkey, nkey[self.partner], self.front.astype(np.int64)])
+        _, rep, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        inv = inv.ravel()
+        front = self.front[rep].copy()
+        partner = inv[self.partner[rep]]
+        return rep.astype(np.int64), inv.astype(np.int64), front, partner.astype(np.int64)
+
     def turning_angles(self, alpha_net: float) -> Array:
         """Flow-turning angle θ = asin(−V̂·n̂) of every panel [rad] (> 0 compression)."""
         return np.arcsin(np.clip(-(self.normal @ flow_direction(alpha_net)), -1.0, 1.0))
@@ -205,7 +220,34 @@ def build_surface_flow(
 
 
 def panel_edge_states(surface: SurfaceFlow, fs: FreeStream, alpha_net: float) -> EdgeState:
-    """Boundary-layer edge state of every panel by the shock-expansion method."""
+    """Boundary-layer edge state of every panel by the shock-expansion method.
+
+    Panels of one planar facet share one solution: the compiled scalar kernels of
+    :mod:`hsv_gym.flow_kernels` solve each facet of :attr:`SurfaceFlow.facets` once (four
+    on the double wedge) and the states are scattered to the panels. Any failure (a
+    detached shock, expansion to vacuum) reruns :func:`panel_edge_states_reference`,
+    which raises the descriptive error.
+    """
+    from hsv_gym.flow_kernels import facet_states
+
+    rep, inv, front, partner = surface.facets
+    theta = surface.turning_angles(alpha_net)[rep]
+    red = facet_states(theta, partner, front, float(fs.mach), float(fs.gamma))
+    if not np.all(np.isfinite(red)):
+        return panel_edge_states_reference(surface, fs, alpha_net)
+    red = red[inv]
+    g = fs.gamma
+    M = red[:, 0]
+    T = fs.T * red[:, 2]
+    return EdgeState(M_e=M, p_e=fs.p * red[:, 1], T_e=T, rho_e=fs.rho * red[:, 3],
+                     U_e=M * np.sqrt(g * fs.R * T), mu_e=sutherland_viscosity(T), gamma=g,
+                     R=fs.R)
+
+
+def panel_edge_states_reference(surface: SurfaceFlow, fs: FreeStream, alpha_net: float
+                                ) -> EdgeState:
+    """Per-panel shock-expansion edge states through :mod:`hsv_gym.flow` (the reference
+    implementation of :func:`panel_edge_states`, with its validation and errors)."""
     theta = surface.turning_angles(alpha_net)
     g = fs.gamma
     front_edge = local_edge_state(fs, theta)  # valid for the front panels
@@ -336,6 +378,17 @@ class PreparedHeating:
         """q_conv − ε σ T_w⁴ [W/m²] (positive into the wall)."""
         Tw2 = T_wall * T_wall
         return self.convective_flux(T_wall) - self._eps_sigma * Tw2 * Tw2
+
+    def flux_and_shear(self, T_wall: Array) -> tuple[Array, Array]:
+        """(:meth:`net_flux`, τ_w of :meth:`skin_friction`) in one pass [W/m², Pa]."""
+        T_ref, r5, r2 = self._parts(T_wall)
+        gt = self.gamma_tr
+        Tw2 = T_wall * T_wall
+        q = ((self._hl * r5 * (self.T_aw_lam - T_wall)
+              + self._ht * r2 * (self.T_aw_turb - T_wall)) / T_ref
+             - self._eps_sigma * Tw2 * Tw2)
+        tau = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * self._tfac / T_ref
+        return q, tau
 
     def skin_friction(self, T_wall: Array) -> tuple[Array, Array]:
         """(cf referenced to q_edge [-], τ_w [Pa])."""
