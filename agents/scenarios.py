@@ -132,6 +132,12 @@ class TrainingDistribution:
     def __init__(self, env_id: str) -> None:
         self.family = env_family(env_id)
 
+    def flights(self) -> list[dict[str, float]]:
+        """Every flight condition :meth:`sample` can draw (the training grid)."""
+        alphas = (0.1,) if self.family == "surface" else (1.0, 1.5, 2.0)
+        return [{"mach": float(m), "altitude_km": float(h), "alpha_deg": float(a)}
+                for m in self.MACH_GRID for h in self.ALT_GRID_KM for a in alphas]
+
     def sample(self, rng: np.random.Generator) -> dict[str, Any]:
         mach = float(rng.choice(self.MACH_GRID))
         alt = float(rng.choice(self.ALT_GRID_KM))

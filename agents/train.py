@@ -369,8 +369,15 @@ def _env_kwargs(config, env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
 def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "paper",
                    env_kwargs: Mapping[str, Any] | None = None,
                    vectorization: str = "native", sample_scenarios: bool = True,
-                   residual_scale: float | None = None) -> VecEnv:
-    """Training VecEnv (not yet Monitor/Normalize-wrapped); see the module doc."""
+                   residual_scale: float | None = None, prime: bool = True,
+                   prime_budget: int | None = None, progress: bool = False) -> VecEnv:
+    """Training VecEnv (not yet Monitor/Normalize-wrapped); see the module doc.
+
+    ``prime``: compute the episode-start pre-heats of the whole training grid now
+    (:meth:`~hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`, a few seconds), so
+    that no reset during training pays a pre-heat march; with ``prime_budget`` (total
+    training steps) only when that budget has at least as many episodes as the grid has
+    flights (a short run would pre-heat flights it never visits)."""
     import hsv_gym.envs  # noqa: F401  (registers the ids)
     from agents.scenarios import TrainingDistribution
 
@@ -379,6 +386,8 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     if vectorization == "native":
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             **kw)
+        if dist is not None and _should_prime(prime, prime_budget, venv, dist):
+            venv.prime_thermal_cache(dist.flights(), progress=progress)
         fn = None if dist is None else (lambda i, rng: dist.sample(rng))
         tf = (None if residual_scale is None
               else ResidualAction.for_env(venv.observation_structure, residual_scale))
@@ -393,9 +402,22 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
             env = ResidualActionWrapper(env, residual_scale)
         return env if dist is None else ScenarioSampleWrapper(env, dist.sample)
 
-    return make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=kw, wrapper_class=wrap,
+    venv = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=kw, wrapper_class=wrap,
                         vec_env_cls=SubprocVecEnv if vectorization == "subproc"
                         else DummyVecEnv)
+    steps = venv.get_attr("settings")[0]
+    if dist is not None and _should_prime(prime, prime_budget, steps, dist):
+        venv.env_method("prime_thermal_cache", dist.flights())  # one reset cache per env
+    return venv
+
+
+def _should_prime(prime: bool, budget: int | None, env_or_settings, dist) -> bool:
+    if not prime:
+        return False
+    if budget is None:
+        return True
+    settings = getattr(env_or_settings, "settings", env_or_settings)
+    return budget / settings.episode_steps >= len(dist.flights())
 
 
 def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
@@ -520,7 +542,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         raise ValueError(f"action_mode = {mode!r}; allowed: absolute, residual")
     res_scale = float(hp.get("residual_scale", 1.0)) if mode == "residual" else None
     venv = VecMonitor(make_train_env(env_id, n_envs, seed=seed, config=config, env_kwargs=kw,
-                                     vectorization=vec_mode, residual_scale=res_scale))
+                                     vectorization=vec_mode, residual_scale=res_scale,
+                                     prime_budget=total, progress=progress_bar))
     ref_index = None
     if res_scale is not None:
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)

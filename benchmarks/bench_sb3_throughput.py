@@ -5,9 +5,11 @@ the same hyperparameters (the YAML entry of the hsv_gym env: n_envs, network, ba
 sizes, epochs / gradient steps, VecNormalize) on
 
 1. ``Pendulum-v1`` (SB3's ``make_vec_env`` + ``DummyVecEnv``: the standard setup), and
-2. the hsv_gym env exactly as ``hsv-gym train`` builds it (native batched vector env
-   through :class:`agents.train.Sb3VectorAdapter`, training scenario sampler, residual
-   action transform),
+2. the hsv_gym env exactly as ``hsv-gym train`` builds it for a long run (native batched
+   vector env through :class:`agents.train.Sb3VectorAdapter`, training scenario sampler,
+   residual action transform, the training grid's episode-start pre-heats computed at
+   construction — ``hsv-gym train`` does that when the budget has more episodes than the
+   grid has flights),
 
 and prints steps/s of both and their ratio (target ≥ 0.8). Construction (ROM load, env
 build) is excluded; a short warm-up ``learn`` per env (numba compilation, first
@@ -62,11 +64,13 @@ def bench(algo: str, env_id: str, config: str, timesteps: int, warmup: int, seed
     fps_p = _learn_fps(algo, pend, hp, timesteps, warmup, seed)
     res_scale = (float(hp.get("residual_scale", 1.0))
                  if hp.get("action_mode") == "residual" else None)
+    t0 = time.perf_counter()
     ours = make_train_env(env_id, n_envs, seed=seed, config=config, residual_scale=res_scale)
+    build_s = time.perf_counter() - t0
     fps_o = _learn_fps(algo, ours, hp, timesteps, warmup, seed)
     return {"algo": algo, "env_id": env_id, "config": config, "n_envs": n_envs,
             "timesteps": timesteps, "pendulum_fps": fps_p, "hsv_gym_fps": fps_o,
-            "ratio": fps_o / fps_p}
+            "ratio": fps_o / fps_p, "env_build_s": build_s}
 
 
 def main(argv=None) -> int:
@@ -87,7 +91,8 @@ def main(argv=None) -> int:
         out.append(r)
         print(f"{algo.upper()}: Pendulum-v1 {r['pendulum_fps']:8.0f} steps/s | {args.env} "
               f"[{args.config}] {r['hsv_gym_fps']:8.0f} steps/s | ratio {r['ratio']:.3f} "
-              f"(target >= 0.8: {'met' if r['ratio'] >= 0.8 else 'not met'})", flush=True)
+              f"(target >= 0.8: {'met' if r['ratio'] >= 0.8 else 'not met'}); env build incl. "
+              f"pre-heating the training grid {r['env_build_s']:.1f} s (excluded)", flush=True)
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return 0 if all(np.isfinite(r["ratio"]) for r in out) else 1

@@ -347,13 +347,8 @@ class Simulation:
             s.step[i] = 0
             if thermal_state is not None:
                 s.a[i] = np.asarray(thermal_state)[j]
-            elif preheat > 0:
-                hist = th.march(float(fc.T0), preheat, cfg.time.preheat_dt,
-                                (fc.mach, fc.altitude, fc.alpha + fc.delta0),
-                                reconstruct=False)
-                s.a[i] = hist.a[-1]
             else:
-                s.a[i] = th.project(float(fc.T0))
+                s.a[i] = self.preheated_state(fc, preheat)
         self._stiffness(s, idx)
         self._heating(s, idx)
         self._equilibrate(s, idx)
@@ -383,6 +378,21 @@ class Simulation:
         s.q_n[idx, 0] = z_eq
         s.q_nm1[idx, 0] = z_eq
         s.secant_updates[idx] = 0
+
+    def preheated_state(self, flight: FlightCondition, preheat: float | None = None
+                        ) -> np.ndarray:
+        """Thermal POD coordinates (r,) after ``preheat`` s [default: config] at the flight
+        condition's initial α + δ₀ from the uniform T0 (what :meth:`reset` starts from)."""
+        cfg = self.bundle.cfg
+        th = self.bundle.thermal
+        _check_flight(flight, cfg)
+        preheat = cfg.time.preheat if preheat is None else float(preheat)
+        if preheat > 0:
+            hist = th.march(float(flight.T0), preheat, cfg.time.preheat_dt,
+                            (flight.mach, flight.altitude, flight.alpha + flight.delta0),
+                            reconstruct=False, record_every=preheat)
+            return hist.a[-1]
+        return th.project(float(flight.T0))
 
     def _equilibrate(self, s: SimState, idx: np.ndarray) -> None:
         """Static aeroelastic equilibrium k d = fH + f_A(d) + f_τ at rest (fixed point)."""

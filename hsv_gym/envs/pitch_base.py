@@ -342,13 +342,41 @@ class PitchCore:
         return flight, ref, pulse
 
     # ------------------------------------------------------------------ reset
+    def _thermal_key(self, fc: FlightCondition) -> tuple:
+        return (fc.mach, fc.altitude, fc.alpha, fc.delta0, fc.T0, self.s.preheat_s)
+
+    def prime_thermal_cache(self, flights: Sequence[Mapping[str, Any] | FlightSpec],
+                            progress: bool = False) -> int:
+        """Pre-heat the episode start states of ``flights`` (dicts with mach, altitude_km,
+        alpha_deg, validated like reset options) into the reset cache now, so that resets
+        at these flights skip the pre-heat march (the same states a reset would compute).
+        Returns how many were computed; 0 when ``thermal_reset_cache`` is off."""
+        s = self.s
+        if not s.thermal_reset_cache:
+            return 0
+        from tqdm.auto import tqdm
+
+        done = 0
+        env = s.cfg.envelope
+        for j, f in enumerate(tqdm(list(flights), desc="pre-heating episode starts",
+                                   disable=not progress, leave=False)):
+            spec = parse_flight(f, s.flight, env, where=f"flights[{j}]")
+            fc = FlightCondition(spec.mach, spec.altitude, spec.alpha)
+            key = self._thermal_key(fc)
+            if key not in self._thermal_cache:
+                self._thermal_cache[key] = self.sim.preheated_state(fc, s.preheat_s)
+                done += 1
+        while len(self._thermal_cache) > 4096:
+            self._thermal_cache.popitem(last=False)
+        return done
+
     def reset_member(self, i: int, scenario: tuple[FlightSpec, ReferenceSchedule, AlphaPulse]
                      ) -> None:
         """Pre-heat (or take the cached pre-heated state), equilibrate, start member i."""
         flight, ref, pulse = scenario
         s = self.s
         fc = FlightCondition(flight.mach, flight.altitude, flight.alpha)
-        key = (fc.mach, fc.altitude, fc.alpha, fc.delta0, fc.T0, s.preheat_s)
+        key = self._thermal_key(fc)
         cached = self._thermal_cache.get(key) if s.thermal_reset_cache else None
         idx = np.array([i])
         self.sim.reset([fc], preheat=s.preheat_s, pulse=[pulse], idx=idx,
@@ -649,6 +677,11 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
             x = v[0]
             out[k] = x if x is None or isinstance(x, str) else x.item()
         return out
+
+    def prime_thermal_cache(self, flights, progress: bool = False) -> int:
+        """See :meth:`PitchCore.prime_thermal_cache` (episode-start pre-heats of
+        ``flights`` computed now, so resets at them skip the pre-heat march)."""
+        return self._core.prime_thermal_cache(flights, progress=progress)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

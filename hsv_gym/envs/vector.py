@@ -99,6 +99,10 @@ class PitchVectorEnv(VectorEnv):
         """The batched :class:`~hsv_gym.dynamics.simulation.Simulation` (n = num_envs)."""
         return self._core.sim
 
+    def prime_thermal_cache(self, flights, progress: bool = False) -> int:
+        """See :meth:`hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`."""
+        return self._core.prime_thermal_cache(flights, progress=progress)
+
     def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
         N = self.num_envs
         if seed is None:
