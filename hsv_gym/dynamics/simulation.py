@@ -335,7 +335,6 @@ class Simulation:
             raise ValueError("one flight condition and pulse per reset batch member required")
         s = self.state
         preheat = cfg.time.preheat if preheat is None else float(preheat)
-        th = self.bundle.thermal
         for j, (i, fc, pl) in enumerate(zip(idx, flights, pulses)):
             _check_flight(fc, cfg)
             fs = freestream(fc.mach, fc.altitude)
