@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsv_gym.thermal.extrema import AffineMax
+from hsv_gym.thermal.extrema import AffineMax, AffineMaxima
 
 
 def _brute(mean, R, a):
@@ -31,7 +31,7 @@ def test_matches_full_reconstruction_along_random_walks(margin):
             anchors += int(np.sum(np.any(f._a0 != n_before, axis=1)))
         np.testing.assert_allclose(got, _brute(mean, R, a), rtol=0, atol=1e-9)
     # the candidate sets are small and re-anchoring is rare for small margins only
-    assert max(c.size for c in f._cand) < n
+    assert max(c[0].size for c in f._cand) < n
     assert anchors < 400 * N
 
 
@@ -54,3 +54,16 @@ def test_rejects_bad_input():
         AffineMax(np.zeros(3), np.zeros((3, 2)), margin=0.0)
     with pytest.raises(ValueError, match="must be"):
         AffineMax(np.zeros(4), np.zeros((3, 2)))
+
+
+def test_several_fields_in_one_gather_match_each_field():
+    rng = np.random.default_rng(11)
+    fields = [(rng.normal(size=n) * 30, rng.normal(size=(n, 5))) for n in (500, 80, 80)]
+    multi = AffineMaxima(fields, margin=3.0)
+    a = rng.normal(size=(4, 5))
+    for _ in range(100):
+        a = a + 0.05 * rng.normal(size=a.shape)
+        got = multi(a)
+        assert got.shape == (4, 3)
+        for f, (mean, R) in enumerate(fields):
+            np.testing.assert_allclose(got[:, f], _brute(mean, R, a), rtol=0, atol=1e-9)

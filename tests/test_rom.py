@@ -125,3 +125,16 @@ def test_rom_interface_carries_the_whole_surface_mass(test_bundle):
     o = test_bundle.ops_ref
     m_eff = o.A_qq[0, 0] + o.B_qd[0] @ np.linalg.solve(o.k, o.C_q[:, 0])
     assert m_eff == pytest.approx(test_bundle.structure.mass_kg, rel=1e-8)
+
+
+def test_surrogate_batch_equals_single_samples(test_bundle):
+    """The batched unpacking of the packed symmetric k* matches the per-sample one."""
+    rng = np.random.default_rng(5)
+    A = 0.1 * rng.normal(size=(3, test_bundle.thermal.n_modes))
+    K, fH, gH = test_bundle.surrogate_batch(A)
+    for i in range(3):
+        one = test_bundle.surrogate_sample(A[i])
+        np.testing.assert_array_equal(K[i], one.k)
+        np.testing.assert_array_equal(fH[i], one.fH)
+        np.testing.assert_array_equal(gH[i], one.gH)
+        np.testing.assert_array_equal(K[i], K[i].T)

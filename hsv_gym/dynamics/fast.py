@@ -32,6 +32,13 @@ def _dot(x, y, n):
     return acc
 
 
+@njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})
+def _axpy3(y, a, x, b, z, c, w, n):
+    """y += a x + b z + c w over the first n entries."""
+    for p in range(n):
+        y[p] += a * x[p] + b * z[p] + c * w[p]
+
+
 def panel_arrays(aero) -> tuple[np.ndarray, ...]:
     """The kernel's layout of a :class:`~hsv_gym.aero.reduced.BatchedPiston`: ``pan``
     (4, P) = rows n₀ₓ, n₀_z, area, arm; the slope maps combined with the tangents,
@@ -74,33 +81,40 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
     dt2 = dt * dt
     c2 = gamma * (gamma + 1.0) / 4.0
     c3 = gamma * (gamma + 1.0) / 12.0
-    fA = np.empty(m)
-    gA = np.empty(2)
-    res = np.empty(2)
+    fAb = np.zeros((N, m))
+    gAb = np.zeros((N, 2))
+    resb = np.zeros((N, 2))
     f1 = np.empty(m)
     rhs = np.empty(m)
     d10 = np.empty(m)
     dz = np.empty(m)
     tmp = np.empty(m)
     a_new = np.empty(r)
-    vel = np.empty(m)
-    ftau = np.empty(m)
-    gtau = np.empty(2)
-    rtau = np.empty(2)
-    v = np.empty(P)
-    wv = np.empty(P)
+    vel = np.empty((N, m))
+    ftau = np.empty((N, m))
+    gtau = np.empty((N, 2))
+    rtau = np.empty((N, 2))
+    v = np.empty((N, P))
+    wv = np.empty((N, P))
+    d_act = np.empty(N)
+    dd_act = np.empty(N)
+    Ucab = np.empty(N)
+    Usab = np.empty(N)
     n0x = pan[0]
     n0z = pan[1]
     area = pan[2]
     arm = pan[3]
+    # friction loads of every member (τ is held between refreshes)
     for i in range(N):
-        # friction loads of this member (τ is held between refreshes)
         for k in range(m):
-            ftau[k] = _dot(PtauT[k], tau[i], P)
+            ftau[i, k] = _dot(PtauT[k], tau[i], P)
         for k in range(2):
-            gtau[k] = _dot(GtauT[k], tau[i], P)
-            rtau[k] = _dot(RtauT[k], tau[i], P)
-        for j in range(n_steps):
+            gtau[i, k] = _dot(GtauT[k], tau[i], P)
+            rtau[i, k] = _dot(RtauT[k], tau[i], P)
+    # step-major: every member advances step j, the panel work blocked over the members so
+    # that each map row is read once per step (the per-member arithmetic is unchanged)
+    for j in range(n_steps):
+        for i in range(N):
             # --- actuator (exact ZOH), position/rate limits
             d0 = act[i, 0]
             v0 = act[i, 1]
@@ -116,11 +130,11 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                 nv = -rlim
             act[i, 0] = nd
             act[i, 1] = nv
-            delta = nd
-            delta_dot = nv
+            d_act[i] = nd
+            dd_act[i] = nv
             step[i] += 1
             t = step[i] * dt
-            an = alpha[i] + delta
+            an = alpha[i] + nd
             if t >= pulse[i, 0] - 1e-12 and t < pulse[i, 0] + pulse[i, 1] - 1e-12:
                 an += pulse[i, 2]
             # --- thermal ROM
@@ -132,55 +146,60 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                     a_new[k] = acc + g_th[i, k]
                 for k in range(r):
                     a[i, k] = a_new[k]
-            # --- aero (previous elastic state, new rigid kinematics)
+            # --- aero inputs (previous elastic state, new rigid kinematics)
             for k in range(m):
-                fA[k] = 0.0
-            gA[0] = 0.0
-            gA[1] = 0.0
-            res[0] = 0.0
-            res[1] = 0.0
+                fAb[i, k] = 0.0
+            gAb[i, 0] = 0.0
+            gAb[i, 1] = 0.0
+            resb[i, 0] = 0.0
+            resb[i, 1] = 0.0
             if aero_on:
                 U = fs[i, 0]
-                p_inf = fs[i, 1]
-                a_inf = fs[i, 2]
-                ca = np.cos(an)
-                sa = np.sin(an)
-                sd = np.sin(delta)
-                cd = np.cos(delta)
+                Uca = U * np.cos(an)
+                Usa = U * np.sin(an)
+                Ucab[i] = Uca
+                Usab[i] = Usa
                 zdot = (q_n[i, 0] - q_nm1[i, 0]) / dt
+                zs = -zdot * np.sin(nd)
+                zc = zdot * np.cos(nd)
                 for k in range(m):
-                    vel[k] = (d_n[i, k] - d_nm1[i, k]) / dt
-                # piston velocity of every panel (see aero.reduced.BatchedPiston)
-                Uca = U * ca
-                Usa = U * sa
-                zs = -zdot * sd
-                zc = zdot * cd
+                    vel[i, k] = (d_n[i, k] - d_nm1[i, k]) / dt
+                vi = v[i]
                 for p in range(P):
-                    v[p] = (-(Uca * n0x[p] + Usa * n0z[p]) + delta_dot * arm[p]
-                            + zs * n0x[p] + zc * n0z[p])
-                # slope terms (V·t) Ψ_rot d + (V·b) Ψ_b d = U cos α Qx d + U sin α Qz d
-                for k in range(m):
-                    cx = Uca * d_n[i, k]
-                    cz = Usa * d_n[i, k]
-                    vk = vel[k]
-                    x_k = QxT[k]
-                    z_k = QzT[k]
-                    d_k = PdT[k]
-                    for p in range(P):
-                        v[p] += cx * x_k[p] + cz * z_k[p] + vk * d_k[p]
-                inv_a = 1.0 / a_inf
+                    vi[p] = (-(Uca * n0x[p] + Usa * n0z[p]) + nv * arm[p]
+                             + zs * n0x[p] + zc * n0z[p])
+        # --- piston-theory loads of all members (see aero.reduced.BatchedPiston); the
+        # slope terms (V·t) Ψ_rot d + (V·b) Ψ_b d = U cos α Qx d + U sin α Qz d
+        if aero_on:
+            for k in range(m):
+                x_k = QxT[k]
+                z_k = QzT[k]
+                d_k = PdT[k]
+                for i in range(N):
+                    _axpy3(v[i], Ucab[i] * d_n[i, k], x_k, Usab[i] * d_n[i, k], z_k,
+                           vel[i, k], d_k, P)
+            for i in range(N):
+                inv_a = 1.0 / fs[i, 2]
+                p_inf = fs[i, 1]
+                vi = v[i]
+                wi = wv[i]
                 for p in range(P):
-                    s = v[p] * inv_a
+                    s = vi[p] * inv_a
                     poly = s * (gamma + s * (c2 + s * c3))
                     poly = max(poly, -1.0)
-                    wv[p] = -(p_inf * poly) * area[p]
-                for k in range(m):
-                    fA[k] = _dot(PdT[k], wv, P) + ftau[k]
-                for k in range(2):
-                    gA[k] = _dot(GamT[k], wv, P) + gtau[k]
-                    res[k] = _dot(RigT[k], wv, P) + rtau[k]
+                    wi[p] = -(p_inf * poly) * area[p]
             for k in range(m):
-                f1[k] = fH[i, k] + fA[k]
+                d_k = PdT[k]
+                for i in range(N):
+                    fAb[i, k] = _dot(d_k, wv[i], P) + ftau[i, k]
+            for k in range(2):
+                for i in range(N):
+                    gAb[i, k] = _dot(GamT[k], wv[i], P) + gtau[i, k]
+                    resb[i, k] = _dot(RigT[k], wv[i], P) + rtau[i, k]
+        for i in range(N):
+            delta = d_act[i]
+            for k in range(m):
+                f1[k] = fH[i, k] + fAb[i, k]
             # --- driven control surface: response at z1 = 0 and per unit z1
             q00 = 0.0
             q01 = delta
@@ -191,8 +210,8 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                         acc += kinv[i, k, l] * f1[l]
                     d10[k] = acc
                     dz[k] = 0.0
-                F00 = gA[0] - (B_qq[0, 0] * q00 + B_qq[0, 1] * q01)
-                F01 = gA[1] - (B_qq[1, 0] * q00 + B_qq[1, 1] * q01)
+                F00 = gAb[i, 0] - (B_qq[0, 0] * q00 + B_qq[0, 1] * q01)
+                F01 = gAb[i, 1] - (B_qq[1, 0] * q00 + B_qq[1, 1] * q01)
                 for k in range(m):
                     F00 -= B_qd[0, k] * (d10[k] - dT[i, k])
                     F01 -= B_qd[1, k] * (d10[k] - dT[i, k])
@@ -217,8 +236,8 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                     dz[k] = acz / dt2
                 qb0 = (q00 + q_n[i, 0] + q_nm1[i, 0]) / 3.0
                 qb1 = (q01 + q_n[i, 1] + q_nm1[i, 1]) / 3.0
-                gb0 = (gA[0] + g_n[i, 0] + g_nm1[i, 0]) / 3.0
-                gb1 = (gA[1] + g_n[i, 1] + g_nm1[i, 1]) / 3.0
+                gb0 = (gAb[i, 0] + g_n[i, 0] + g_nm1[i, 0]) / 3.0
+                gb1 = (gAb[i, 1] + g_n[i, 1] + g_nm1[i, 1]) / 3.0
                 F00 = gb0 - (A_qq[0, 0] * qdd0 + A_qq[0, 1] * qdd1
                              + B_qq[0, 0] * qb0 + B_qq[0, 1] * qb1)
                 F01 = gb1 - (A_qq[1, 0] * qdd0 + A_qq[1, 1] * qdd1
@@ -280,13 +299,13 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
             q_n[i, 1] = delta
             g_nm1[i, 0] = g_n[i, 0]
             g_nm1[i, 1] = g_n[i, 1]
-            g_n[i, 0] = gA[0]
-            g_n[i, 1] = gA[1]
+            g_n[i, 0] = gAb[i, 0]
+            g_n[i, 1] = gAb[i, 1]
             F_w[i, 0] = F00 + Fz0 * z1
             F_w[i, 1] = F01 + Fz1 * z1
-            wb0 = gA[0]
-            wb1 = gA[1]
-            mq = gA[1]
+            wb0 = gAb[i, 0]
+            wb1 = gAb[i, 1]
+            mq = gAb[i, 1]
             for k in range(m):
                 wb0 -= B_qd[0, k] * (tmp[k] - dT[i, k])
                 wb1 -= B_qd[1, k] * (tmp[k] - dT[i, k])
@@ -297,8 +316,8 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
             F_wb[i, 0] = wb0
             F_wb[i, 1] = wb1
             M_qs[i] = mq
-            aero_res[i, 0] = res[0]
-            aero_res[i, 1] = res[1]
+            aero_res[i, 0] = resb[i, 0]
+            aero_res[i, 1] = resb[i, 1]
             rec_My[j, i] = wb1
             rec_Mqs[j, i] = mq
             rec_delta[j, i] = delta

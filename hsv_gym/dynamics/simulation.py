@@ -643,8 +643,7 @@ class Simulation:
         act = self.actuator
         mode = {"spring": 0, "rigid": 1, "prescribed": 2}[self.fuselage]
         if mode == 2:  # attachment motion of the run, evaluated at the new levels
-            t0 = float(self.time[0])
-            zp = np.array([float(self.base_motion(t0 + (j + 1) * self.dt)) for j in range(k)])
+            zp = self._base_motion_at(float(self.time[0]) + self.dt * np.arange(1, k + 1))
         else:
             zp = np.zeros(k)
         with np.errstate(all="ignore"):
@@ -667,6 +666,18 @@ class Simulation:
         self._check_finite()
         for key in rec:
             rec[key][j0:j0 + k] = out[key]
+
+    def _base_motion_at(self, times: np.ndarray) -> np.ndarray:
+        """``base_motion`` at ``times`` [s] → z [m]: one vectorised call when the function
+        accepts arrays (returns their shape), else one call per time."""
+        try:
+            with np.errstate(all="ignore"):
+                z = np.asarray(self.base_motion(times), dtype=float)
+            if z.shape == times.shape:
+                return z
+        except (TypeError, ValueError):
+            pass
+        return np.array([float(self.base_motion(float(t))) for t in times])
 
     # ------------------------------------------------------------------ outputs
     def get_state(self) -> SimState:

@@ -45,7 +45,7 @@ from hsv_gym.envs.scenarios import (
     parse_flight,
     sample_flight,
 )
-from hsv_gym.thermal.extrema import AffineMax
+from hsv_gym.thermal.extrema import AffineMaxima
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
            "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS"]
@@ -276,9 +276,8 @@ class PitchCore:
         self.acc = RewardAccumulator(N)
         self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
         th = self.bundle.thermal
-        self._tmax = {"T_max": AffineMax(th.T_mean, th.Psi),
-                      "skin_max": AffineMax(th.Lk_mean, th.Lk_r),
-                      "shield_max": AffineMax(th.Ls_mean, th.Ls_r)}
+        self._tmax = AffineMaxima([(th.T_mean, th.Psi), (th.Lk_mean, th.Lk_r),
+                                   (th.Ls_mean, th.Ls_r)])
         self._probe_phi = np.array([v[0] for v in self.bundle.UG_ref_probe.values()])
         self._temps: dict[str, np.ndarray] = self._temperatures()
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
@@ -287,12 +286,12 @@ class PitchCore:
         """Max temperatures [K] of all thermal nodes, the skin and the heat shield (N,).
 
         Same quantities as :meth:`Simulation.temperatures`, exactly, through
-        :class:`~hsv_gym.thermal.extrema.AffineMax` (a few candidate nodes per member
+        :class:`~hsv_gym.thermal.extrema.AffineMaxima` (a few candidate nodes per member
         instead of the whole reconstruction; each member's value is independent of the
         batch).
         """
-        a = self.sim.state.a
-        return {k: f(a) for k, f in self._tmax.items()}
+        T = self._tmax(self.sim.state.a)
+        return {"T_max": T[:, 0], "skin_max": T[:, 1], "shield_max": T[:, 2]}
 
     def _tip_elastic(self) -> np.ndarray:
         """max |elastic z| over the probe nodes 37, 247, 475 [m] (N,)."""
@@ -442,8 +441,9 @@ class PitchCore:
             (st.q_n[:, 0] - self.z_eq) / Z_REF, (st.q_n[:, 0] - st.q_nm1[:, 0]) / (dt * ZDOT_REF)])
         o[:, S["actuator"]] = np.column_stack([st.act[:, 0] / s.delta_max,
                                                st.act[:, 1] / (self.omega * s.delta_max)])
-        o[:, S["reference"]] = np.column_stack([self._ref_now(), self._ref_now(s.control_dt)]
-                                               ) / s.delta_max
+        t = self._time()
+        o[:, S["reference"]] = self._ref_values(
+            np.column_stack([t, t + s.control_dt])) / s.delta_max
         o[:, S["last_action"]] = self.prev_action[:, None]
         a_lo, a_hi = env.alpha_net
         o[:, S["flight"]] = np.column_stack([

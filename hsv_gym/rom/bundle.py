@@ -29,6 +29,7 @@ this package (no third-party objects), protocol 5.
 
 from __future__ import annotations
 
+import functools
 import os
 import pickle
 import sys
@@ -114,11 +115,8 @@ class RomBundle:
         """Batched E3 quantities for (N, r) coordinates: k (N,m,m), fH (N,m), gH (N,2)."""
         Y = self.surrogate.predict(np.asarray(A))
         m = self.n_modes
-        iu = np.triu_indices(m)
-        n_t = iu[0].size
-        K = np.zeros((Y.shape[0], m, m))
-        K[:, iu[0], iu[1]] = Y[:, :n_t]
-        K = K + np.triu(K, 1).transpose(0, 2, 1)
+        n_t = m * (m + 1) // 2
+        K = Y[:, _packed_symmetric_index(m)].reshape(Y.shape[0], m, m)
         return K, Y[:, n_t:n_t + m], Y[:, n_t + m:n_t + m + 2]
 
     def exact_sample(self, a: np.ndarray) -> tuple[StiffnessSample, ReducedOperators]:
@@ -162,6 +160,19 @@ def _aero_load_shapes(sm: StructuralModel) -> np.ndarray:
     return np.column_stack(cols)
 
 
+@functools.lru_cache(maxsize=8)
+def _packed_symmetric_index(m: int) -> np.ndarray:
+    """Index (m·m,) into the packed upper triangle (row-major ``triu_indices`` order) of
+    every entry of a symmetric m × m matrix (read-only)."""
+    iu = np.triu_indices(m)
+    pos = np.empty((m, m), dtype=np.int64)
+    pos[iu] = np.arange(iu[0].size)
+    pos[iu[1], iu[0]] = pos[iu]
+    out = pos.reshape(-1)
+    out.setflags(write=False)
+    return out
+
+
 def _snapshot_coordinate_bounds(thermal, cfg: HsvConfig, cases
                                 ):
     """Run the thermal ROM over the snapshot cases: (lo, hi, all states, final states)."""
@@ -180,15 +191,28 @@ def _snapshot_coordinate_bounds(thermal, cfg: HsvConfig, cases
 def build_bundle(cfg: HsvConfig, progress: bool = True, n_workers: int = 2,
                  seed: int = 0) -> RomBundle:
     """Run the whole offline pipeline (see module doc). Prints nothing unless ``progress``."""
-    from tqdm.auto import tqdm
-
     from hsv_gym.thermal.pod import build_thermal_rom
 
     t0 = time.perf_counter()
-    info: dict[str, Any] = {}
     thermal, tinfo = build_thermal_rom(cfg, progress=progress, n_workers=n_workers, seed=seed)
-    info["thermal"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                       for k, v in tinfo.items() if k != "singular_values"}
+    info = {"thermal": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                        for k, v in tinfo.items() if k != "singular_values"}}
+    return build_structural_rom(cfg, thermal, info, progress=progress, seed=seed, t_start=t0)
+
+
+def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
+                         progress: bool = True, seed: int = 0,
+                         t_start: float | None = None) -> RomBundle:
+    """The structural half of :func:`build_bundle` on a given thermal ROM: Ritz basis,
+    reduced operators, kriging surrogates, aero maps, probes. ``info`` must hold the
+    thermal build's ``info["thermal"]`` (its snapshot ``cases`` set the surrogate's
+    training bounds); e.g. ``build_structural_rom(cfg2, b.thermal, dict(b.info))`` rebuilds
+    the structural ROM of bundle ``b`` with changed ``rom`` settings."""
+    from tqdm.auto import tqdm
+
+    t0 = time.perf_counter() if t_start is None else t_start
+    info = {"thermal": info["thermal"]}
+    tinfo = info["thermal"]
     sm = build_structure(cfg)
     ref = sm.thermal_state(thermal.layer_temperatures(np.zeros(thermal.n_modes)))
 
