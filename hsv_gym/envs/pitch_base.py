@@ -516,9 +516,8 @@ class PitchCore:
         diverged = np.zeros(self.n, dtype=bool)
         try:
             rec = sim.advance(cmd, k)  # compiled between Δt_AT refreshes when available
-            for j in range(k):
-                self.acc.add((rec["M_y"][j] - rec["M_qs"][j]) / s.moment_ref_nm,
-                             (rec["delta"][j] - dref[:, j]) / s.delta_max)
+            self.acc.add_block((rec["M_y"] - rec["M_qs"]) / s.moment_ref_nm,
+                               (rec["delta"] - dref.T) / s.delta_max)
         except SimulationError:
             diverged = self._fallback(snap, cmd, dref)
         self._temps = self._temperatures()

@@ -66,6 +66,17 @@ class RewardAccumulator:
         self.tracking += tracking_err * tracking_err
         self.count += 1
 
+    def add_block(self, moment_err: np.ndarray, tracking_err: np.ndarray) -> None:
+        """:meth:`add` for k sub-steps at once: both errors (k, N). Summed row by row in
+        sub-step order, as :meth:`add` does (a reduction call would sum a single column
+        pairwise, and a single env would then differ from a vector env in the last bit)."""
+        m2 = moment_err * moment_err
+        t2 = tracking_err * tracking_err
+        for j in range(m2.shape[0]):
+            self.moment += m2[j]
+            self.tracking += t2[j]
+        self.count += m2.shape[0]
+
     def terms(self, w: RewardWeights, action_rate: np.ndarray,
               terminated: np.ndarray) -> dict[str, np.ndarray]:
         k = max(self.count, 1)
