@@ -12,6 +12,7 @@ from hsv_gym.aero.panels import panel_set
 from hsv_gym.aero.piston import LinearizedPiston, PistonFlow
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics.actuator import actuator_step_response
+from hsv_gym.dynamics.fast import HAVE_NUMBA
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation, SimulationError
 
 FC = FlightCondition(6.5, 35000.0, math.radians(0.1))
@@ -175,3 +176,27 @@ def test_structural_damping_option_decays_oscillation(test_bundle, heated):
         e = np.array(my) - np.array(qs)
         rms[zeta] = np.sqrt(np.mean(e[400:] ** 2))
     assert rms[0.05] < 0.3 * rms[0.0]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle, backend):
+    """Δt_AT refresh: heating/stiffness change at the step t_n → t_n+1 with n = j·n_at
+    (j ≥ 1), never in between; staggered members refresh on their own clocks."""
+    if backend == "numba" and not HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    sim = Simulation(test_bundle, n=2, fuselage="spring", backend=backend)
+    sim.reset(FlightCondition(6.5, 35000.0, math.radians(2.0)), preheat=10.0,
+              fuselage_mass="balance", fuselage_frequency_hz=10.0)
+    n_at = sim.n_at
+    sim.state.step[1] = 3  # member 1 is 3 steps ahead: due 3 steps earlier
+    changes = []
+    g_prev = sim.state.g_th.copy()
+    for _ in range(2 * n_at + 1):
+        sim.advance(0.3, 1)
+        g = sim.state.g_th
+        changes.append([not np.array_equal(g[i], g_prev[i]) for i in range(2)])
+        g_prev = g.copy()
+    changed = np.array(changes)
+    # the step that starts at count n_at (the (n_at+1)-th step for member 0) refreshes
+    assert np.flatnonzero(changed[:, 0]).tolist() == [n_at, 2 * n_at]
+    assert np.flatnonzero(changed[:, 1]).tolist() == [n_at - 3, 2 * n_at - 3]
