@@ -207,3 +207,16 @@ def test_cli_evaluate_baselines(tmp_path, test_bundle):
     assert "| open_loop |" in (out / "report.md").read_text()
     assert list(out.glob("history_*.png")) and list(out.glob("spectrum_*.png"))
     assert main(["evaluate", "--env", SURFACE, "--out", str(out)]) == 2  # nothing to evaluate
+
+
+@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v0", "hsv_gym/CoupledPitch-v0"])
+def test_training_grid_lists_every_flight_sample_can_draw(env_id):
+    """prime_thermal_cache(dist.flights()) covers every episode start of training."""
+    from agents.scenarios import TrainingDistribution
+
+    dist = TrainingDistribution(env_id)
+    grid = {tuple(sorted(f.items())) for f in dist.flights()}
+    assert len(grid) == len(dist.flights())
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        assert tuple(sorted(dist.sample(rng)["flight"].items())) in grid

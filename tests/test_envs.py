@@ -149,6 +149,29 @@ def test_thermal_cache_is_exact(env_id):
     assert len(e1.unwrapped._core._thermal_cache) == 1
 
 
+def test_primed_thermal_cache_gives_the_same_episodes(env_id):
+    flight = {"mach": 6.0, "altitude_km": 33.0, "alpha_deg": 1.0}
+    primed, plain = make(env_id), make(env_id, thermal_reset_cache=False)
+    assert primed.unwrapped.prime_thermal_cache([flight, flight]) == 1  # one distinct key
+    assert plain.unwrapped.prime_thermal_cache([flight]) == 0  # cache off: nothing to do
+    ra = rollout_with(primed, flight)
+    rb = rollout_with(plain, flight)
+    for (oa, ra_, _), (ob, rb_, _) in zip(ra, rb):
+        np.testing.assert_array_equal(oa, ob)
+        assert ra_ == rb_
+    with pytest.raises(ValueError, match=r"flights\[0\]\.mach"):
+        primed.unwrapped.prime_thermal_cache([{"mach": 12.0}])
+
+
+def rollout_with(env, flight, n_steps: int = 5):
+    obs, info = env.reset(seed=3, options={"flight": flight})
+    out = [(obs, 0.0, info)]
+    for a in np.linspace(-0.5, 0.5, n_steps):
+        obs, r, *_ , info = env.step(np.array([a], np.float32))
+        out.append((obs, r, info))
+    return out
+
+
 # ---------------------------------------------------------------------------- physics
 def test_open_loop_step_matches_direct_simulation():
     """a = 3.9°/δ_max from t = 0.01 s reproduces Eq. (38) run on the Simulation itself."""
