@@ -333,3 +333,26 @@ def test_sb3_subproc_vec_env():
         assert "moment_y_nm" in infos[0]
     finally:
         venv.close()
+
+
+def test_flight_without_static_equilibrium_is_redrawn_or_named(monkeypatch):
+    """A reset whose pre-heated surface has no static equilibrium (thermally buckled) is
+    redrawn under uniform flight sampling and named in a ValueError otherwise."""
+    from hsv_gym.envs import pitch_base
+
+    calls = {"n": 0}
+    orig = pitch_base.PitchCore.reset_member
+
+    def flaky(self, i, scenario):
+        calls["n"] += 1
+        if calls["n"] <= 2:
+            raise SimulationError("static aeroelastic equilibrium not found (test)")
+        return orig(self, i, scenario)
+
+    monkeypatch.setattr(pitch_base.PitchCore, "reset_member", flaky)
+    env = make("hsv_gym/SurfacePitch-v0", flight_sampling="uniform")
+    obs, info = env.reset(seed=0)  # two redraws, then a valid episode
+    assert calls["n"] == 3 and np.all(np.isfinite(obs))
+    calls["n"] = 0
+    with pytest.raises(ValueError, match=r"flight mach = 6\.5, altitude_km = 35.*buckled"):
+        env.reset(options={"flight": {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.0}})

@@ -82,6 +82,31 @@ class BatchedPiston:
         poly = s * (g + s * (g * (g + 1) / 4 + s * g * (g + 1) / 12))
         return p_inf * np.maximum(poly, -1.0)
 
+    def elastic_jacobians(self, U, p_inf, a_inf, alpha_net, delta, d
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """(∂f/∂d, ∂f/∂ḋ) (N, m, m) of the generalised elastic force at rest (δ̇ = ż =
+        ḋ = 0) at the elastic states d (N, m): exact derivatives of the cubic piston
+        polynomial, −Ψ_dᵀ diag(A p∞ P′(v/a∞)/a∞) ∂v/∂(d, ḋ); vacuum-clipped panels give 0.
+        Rigid inputs (N,) [m/s, Pa, m/s, rad, rad]."""
+        N, m = np.shape(d)
+        z = np.zeros(N)
+        v = self.normal_velocity(U, alpha_net, delta, z, z, d, np.zeros((N, m)))
+        g = self.gamma
+        s = v / np.asarray(a_inf, float)[:, None]
+        poly = s * (g + s * (g * (g + 1) / 4 + s * g * (g + 1) / 12))
+        dP = g + s * (g * (g + 1) / 2 + s * g * (g + 1) / 4)
+        w = np.where(poly > -1.0, self.area * (np.asarray(p_inf, float)
+                                               / np.asarray(a_inf, float))[:, None] * dP, 0.0)
+        ca = np.cos(alpha_net)[:, None]
+        sa = np.sin(alpha_net)[:, None]
+        Vt = np.asarray(U, float)[:, None] * (ca * self.t[:, 0] + sa * self.t[:, 2])
+        Vb = np.asarray(U, float)[:, None] * (ca * self.b[:, 0] + sa * self.b[:, 2])
+        # row loops of einsum: each member independent of the batch size
+        Jd = -(np.einsum("pk,np,pl->nkl", self.Psi_d, w * Vt, self.Psi_rot)
+               + np.einsum("pk,np,pl->nkl", self.Psi_d, w * Vb, self.Psi_b))
+        Jv = -np.einsum("pk,np,pl->nkl", self.Psi_d, w, self.Psi_d)
+        return Jd, Jv
+
     def loads(self, dp: np.ndarray, tau: np.ndarray | None = None):
         """(f (N, m), g (N, 2), resultants (N, 2) = (F_z, M_y)) from Δp and shear τ."""
         w = -dp * self.area

@@ -59,8 +59,8 @@ __all__ = [
 ]
 
 #: Subcommand module names, in the order they are listed by ``hsv-gym --help``.
-COMMANDS = ["info", "modes", "thermal", "aero", "rom", "validate", "reproduce", "train",
-            "evaluate", "demo"]
+COMMANDS = ["info", "modes", "thermal", "aero", "rom", "validate", "stability", "reproduce",
+            "train", "evaluate", "demo"]
 
 PROG = "hsv-gym"
 

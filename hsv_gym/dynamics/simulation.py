@@ -394,24 +394,61 @@ class Simulation:
         return th.project(float(flight.T0))
 
     def _equilibrate(self, s: SimState, idx: np.ndarray) -> None:
-        """Static aeroelastic equilibrium k d = fH + f_A(d) + f_τ at rest (fixed point)."""
+        """Static aeroelastic equilibrium k d = fH + f_A(d) + f_τ at rest, by Newton's
+        method on the exact aerodynamic Jacobian (converges wherever the equilibrium
+        exists, also where it is unstable — the high-q∞ divergence corner); raises
+        :class:`SimulationError` if none is found."""
         n = idx.size
         delta = s.act[idx, 0]
         an = self.alpha_net(s)[idx]
-        d = np.einsum("nij,nj->ni", self._kinv[idx], s.fH[idx])
+        k = s.k[idx]
+        fH = s.fH[idx]
+        d = np.einsum("nij,nj->ni", self._kinv[idx], fH)
         sub = s.select(idx)
+        A = self.bundle.aero
+        zero = np.zeros(n)
         todo = np.ones(n, dtype=bool)  # per-member convergence: independent of the batch
-        for _ in range(100):
-            f, gA, res = self._aero(sub, delta, np.zeros(n), an, d, np.zeros_like(d), np.zeros(n))
-            d_new = np.einsum("nij,nj->ni", self._kinv[idx], s.fH[idx] + f)
-            change = np.max(np.abs(d_new - d), axis=1)
-            d = np.where(todo[:, None], d_new, d)
-            todo &= change > 1e-12 * (1e-12 + np.max(np.abs(d_new), axis=1))
-            if not np.any(todo):
-                break
-        else:
-            raise SimulationError("static aeroelastic equilibrium did not converge "
-                                  "(aerodynamic stiffness ≥ structural: divergence?)")
+        def residual(x):
+            f = self._aero(sub, delta, zero, an, x, np.zeros_like(x), zero)[0]
+            return np.einsum("nij,nj->ni", k, x) - fH - f
+
+        with np.errstate(all="ignore"):
+            r = residual(d)
+            for _ in range(80):
+                if self.aero:
+                    Jd, _ = A.elastic_jacobians(sub.fs[:, 0], sub.fs[:, 1], sub.fs[:, 2], an,
+                                                delta, d)
+                    J = k - Jd
+                else:
+                    J = k
+                try:
+                    step = np.linalg.solve(J, r[:, :, None])[:, :, 0]
+                except np.linalg.LinAlgError:
+                    step = np.full_like(d, np.nan)
+                # backtracking on |r| (the cubic pressure law makes full steps overshoot far
+                # from the solution, e.g. from the purely thermal start k⁻¹ F^H)
+                t = np.ones(n)
+                norm0 = np.linalg.norm(r, axis=1)
+                for _ls in range(30):
+                    d_try = d - t[:, None] * step
+                    r_try = residual(d_try)
+                    ok = np.linalg.norm(r_try, axis=1) < norm0
+                    if np.all(ok | ~todo):
+                        break
+                    t = np.where(ok | ~todo, t, 0.5 * t)
+                change = np.max(np.abs(t[:, None] * step), axis=1)
+                d = np.where(todo[:, None], d_try, d)
+                r = np.where(todo[:, None], r_try, r)
+                if np.any(todo & ~np.all(np.isfinite(d), axis=1)):
+                    break
+                todo &= change > 1e-12 * (1e-12 + np.max(np.abs(d), axis=1))
+                if not np.any(todo):
+                    break
+        if np.any(todo) or not np.all(np.isfinite(d)):
+            raise SimulationError(
+                "static aeroelastic equilibrium not found for batch member(s) "
+                f"{idx[todo | ~np.all(np.isfinite(d), axis=1)].tolist()} (Newton on the "
+                "aerodynamic Jacobian did not converge)")
         f, gA, res = self._aero(sub, delta, np.zeros(n), an, d, np.zeros_like(d), np.zeros(n))
         q = np.column_stack([np.zeros(n), delta])
         o = self.ops

@@ -97,7 +97,11 @@ class CoupledPitchEnv(PitchEnv):
     deterministic). ``reset(options=...)`` accepts ``flight`` (dict with ``mach``,
     ``altitude_km``, ``alpha_deg``), ``reference`` and ``disturbance`` (see
     :mod:`hsv_gym.envs.scenarios`); bad values raise ``ValueError`` naming the key and the
-    allowed range. All randomness comes from ``np_random``.
+    allowed range. All randomness comes from ``np_random``. Where the pre-heated surface
+    has no static equilibrium (thermally buckled: M ≳ 7 at 25-29 km after 400 s, see
+    ``hsv-gym stability``) a sampled flight is redrawn and an explicit one raises
+    ``ValueError``; ``info["rom_extrapolating"]`` flags thermal states outside the
+    surrogate's training box, where the ROM is not validated.
 
     ## Episode End
     ### Termination

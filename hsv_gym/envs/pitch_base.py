@@ -369,6 +369,33 @@ class PitchCore:
             self._thermal_cache.popitem(last=False)
         return done
 
+    def start_member(self, i: int, rng: np.random.Generator,
+                     options: Mapping[str, Any] | None) -> None:
+        """Draw the scenario of member i and reset it.
+
+        Where the pre-heated surface has no static aeroelastic equilibrium (it is
+        thermally buckled: the hot, high-q∞ corner of Table 3, see ``hsv-gym stability``)
+        a *sampled* flight is redrawn, at most 20 times; a flight given explicitly
+        (kwargs or ``options['flight']``) raises ValueError naming it.
+        """
+        sampled = (self.s.flight_sampling == "uniform"
+                   and not (options is not None and "flight" in options))
+        err: SimulationError | None = None
+        for _ in range(20 if sampled else 1):
+            scenario = self.draw_scenario(rng, options)
+            try:
+                self.reset_member(i, scenario)
+                return
+            except SimulationError as e:
+                err = e
+        f = scenario[0]
+        raise ValueError(
+            f"flight mach = {f.mach:g}, altitude_km = {f.altitude / 1e3:g}, alpha_deg = "
+            f"{math.degrees(f.alpha):g} (preheat_s = {self.s.preheat_s:g}): {err}. The "
+            "pre-heated surface is thermally buckled there; use a higher altitude, a lower "
+            "Mach number or a shorter pre-heat" + (" (20 sampled flights in a row)"
+                                                   if sampled else "")) from err
+
     def reset_member(self, i: int, scenario: tuple[FlightSpec, ReferenceSchedule, AlphaPulse]
                      ) -> None:
         """Pre-heat (or take the cached pre-heated state), equilibrate, start member i."""
@@ -490,6 +517,10 @@ class PitchCore:
             "alpha_net_rad": an,
             "alpha_net_in_envelope": (an >= lo - 1e-12) & (an <= hi + 1e-12),
             "secant_updates": st.secant_updates.copy(),
+            # thermal state outside the kriging training box: k*(T), F^H(T) extrapolated
+            # (the hot, high-q∞ corner; see ``hsv-gym stability``)
+            "rom_extrapolating": self.bundle.surrogate.gp.extrapolating(
+                st.a[:, :self.bundle.kriging_dims]),
         }
         for k in REWARD_KEYS:
             info[k] = self.terms[k].copy()
@@ -684,8 +715,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        scenario = self._core.draw_scenario(self.np_random, options)
-        self._core.reset_member(0, scenario)
+        self._core.start_member(0, self.np_random, options)
         self._core.observe([0], [self.np_random])
         if self.render_mode == "human":
             self.render()

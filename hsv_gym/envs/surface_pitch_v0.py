@@ -80,7 +80,11 @@ class SurfacePitchEnv(PitchEnv):
     "uniform"`` (M, h uniform in Table 3, α so that α + δ_ref stays in [0°, 4°]).
     ``reset(options=...)`` accepts ``flight``, ``reference`` and ``disturbance``
     (validated; errors name the key and range). Pre-heated thermal states are cached per
-    flight condition with ``thermal_reset_cache=True``.
+    flight condition with ``thermal_reset_cache=True``. Where the pre-heated surface has
+    no static equilibrium (thermally buckled: M ≳ 7 at 25-29 km after 400 s, see
+    ``hsv-gym stability``) a sampled flight is redrawn and an explicit one raises
+    ``ValueError``; ``info["rom_extrapolating"]`` flags thermal states outside the
+    surrogate's training box, where the ROM is not validated.
 
     ## Episode End
     ### Termination

@@ -134,7 +134,7 @@ class PitchVectorEnv(VectorEnv):
     def _reset_members(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
         core = self._core
         for i in idx:
-            core.reset_member(int(i), core.draw_scenario(self._rngs[i], options))
+            core.start_member(int(i), self._rngs[i], options)
             core.observe([int(i)], [self._rngs[i]])
 
     def step(self, actions):
