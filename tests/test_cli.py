@@ -276,3 +276,17 @@ def test_atomic_write_leaves_no_temp_files_and_replaces(tmp_path):
     assert p.read_bytes() == b"two"
     assert sorted(x.name for x in p.parent.iterdir()) == ["f.bin"]
     assert list_artifacts(tmp_path / "missing") == []
+
+
+def test_stability_json_and_sweep(capsys, test_bundle):
+    assert test_bundle is not None  # the session's coarse ROM is built (cached) first
+    assert main(["stability", "--config", "test", "--preheat-s", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "stable" and out["dynamic_pressure_kpa"] > 0
+    assert len(out["lowest_frequencies_hz"]) == 4
+    assert main(["stability", "--config", "test", "--preheat-s", "20", "--mach", "6",
+                 "--sweep-altitude", "--json"]) == 0
+    sweep = json.loads(capsys.readouterr().out)
+    assert [r["altitude_km"] for r in sweep["rows"]] == [float(h) for h in range(25, 46)]
+    assert main(["stability", "--config", "test", "--preheat-s", "-1"]) == 2
+    assert "preheat" in capsys.readouterr().err
