@@ -166,11 +166,12 @@ def _on_grid(fractions, n) -> bool:
 def test_mesh_convergence_paper_geometry():
     """Stress-free frequencies of the paper geometry on refined meshes (pytest -s prints).
 
-    Levels: a coarse mesh, the paper preset (20, 12, 2), and two uniform refinements by 2.
+    Levels: a coarse mesh, the paper preset (20, 12, 2), and two uniform refinements by 2
+    (chord divisions stay multiples of 20: the spars sit at 5 % and 95 % chord).
     """
     base = load_config("paper")
     g = base.geometry
-    levels = [(12, 6, 1), (20, 12, 2), (40, 24, 4), (80, 48, 8)]
+    levels = [(20, 6, 1), (20, 12, 2), (40, 24, 4), (80, 48, 8)]
     rows = []
     for nc, ns, nw in levels:
         assert _on_grid(g.spar_chord_fractions, nc), (nc, g.spar_chord_fractions)
