@@ -69,7 +69,9 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                  F_wb, F_w, M_qs, aero_res, secant_updates,
                  rec_My, rec_Mqs, rec_delta, rec_Fz, rec_d, rec_z):
     """Advance all members ``n_steps`` steps in place. Returns 0, or −(member+1) when a
-    secant iteration failed to converge (the caller raises).
+    secant iteration failed to converge; the state is then partly advanced (steps run
+    member by member within each step), so the caller raises and the state must be
+    restored from a snapshot.
 
     The panel maps come transposed (modes × panels, see :func:`panel_arrays`) so that the
     per-panel work runs as contiguous, vectorisable loops over the panels; the skin-friction
