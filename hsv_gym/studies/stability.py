@@ -40,7 +40,8 @@ class StabilityResult:
 
     eigenvalues [1/s] (complex, one per conjugate pair with Im ≥ 0, real roots included);
     frequencies_hz, damping_ratios (ζ = −Re λ/|λ|); growth_rate [1/s] = max Re λ;
-    dynamic_pressure [Pa]; stable = growth_rate ≤ tol·max|λ|.
+    dynamic_pressure [Pa]; stable = growth_rate ≤ tol·max|λ| (see
+    :func:`aeroelastic_stability`).
     """
 
     mach: float
@@ -91,8 +92,12 @@ def aero_derivatives(aero, U: float, p_inf: float, a_inf: float, alpha_net: floa
 
 def aeroelastic_stability(bundle, mach: float, altitude_m: float, alpha: float,
                           preheat: float | None = None, delta0: float = 0.0,
-                          tol: float = 1e-9) -> StabilityResult:
-    """Linear aeroelastic modes at a flight condition (see the module doc)."""
+                          tol: float = 1e-7) -> StabilityResult:
+    """Linear aeroelastic modes at a flight condition (see the module doc).
+
+    ``stable`` when max Re λ ≤ ``tol`` · max |λ|: the structure is undamped and piston
+    theory damps its modes only weakly, so neutral modes sit at Re λ ≈ 0 up to round-off
+    (1e-7 · 2π·700 Hz ≈ 4e-4 /s, a doubling time of half an hour)."""
     from hsv_gym.dynamics.simulation import FlightCondition, Simulation
 
     sim = Simulation(bundle, n=1, fuselage="rigid", freeze_thermal=True, backend="numpy")
