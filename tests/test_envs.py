@@ -356,3 +356,28 @@ def test_flight_without_static_equilibrium_is_redrawn_or_named(monkeypatch):
     calls["n"] = 0
     with pytest.raises(ValueError, match=r"flight mach = 6\.5, altitude_km = 35.*buckled"):
         env.reset(options={"flight": {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.0}})
+
+
+def test_uniform_validated_sampling_redraws_outside_the_validated_region(monkeypatch):
+    from hsv_gym.envs import pitch_base
+
+    seen = {"n": 0}
+
+    def fake_validated(self, i):
+        seen["n"] += 1
+        return seen["n"] >= 3  # the first two draws are "outside"
+
+    monkeypatch.setattr(pitch_base.PitchCore, "_validated", fake_validated)
+    env = make("hsv_gym/SurfacePitch-v0", flight_sampling="uniform_validated")
+    obs, info = env.reset(seed=0)
+    assert seen["n"] == 3 and np.all(np.isfinite(obs))
+    with pytest.raises(ValueError, match="flight_sampling"):
+        make("hsv_gym/SurfacePitch-v0", flight_sampling="everywhere")
+
+
+def test_validated_region_check_on_the_test_rom(env_id):
+    env = make(env_id)
+    _, info = env.reset(seed=2)
+    core = env.unwrapped._core
+    assert core._validated(0) == (not bool(info["rom_extrapolating"])
+                                  and bool(np.linalg.eigvalsh(core.sim.state.k[0])[0] > 0))

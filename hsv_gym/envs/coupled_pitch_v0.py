@@ -136,7 +136,7 @@ class CoupledPitchEnv(PitchEnv):
     | `fuselage_frequency_hz` | float or None | `10.0` | K_f = M_f (2πf)²; None → config K_f |
     | `control_period` | int | `10` | Δt_AE steps per action |
     | `episode_duration_s` | float | `2.0` | episode length [s] |
-    | `flight_sampling` | `"fixed"`, `"uniform"` | `"fixed"` | flight condition per episode |
+    | `flight_sampling` | `"fixed"`, `"uniform"`, `"uniform_validated"` | `"fixed"` | flight condition per episode (`uniform_validated`: uniform in Table 3, redrawn until the pre-heated state is inside the kriging box with k* positive definite, ~58 % of Table 3) |
     | `mach`, `altitude_km`, `alpha_deg` | float | 6.5, 35, 2.0 | fixed flight condition |
     | `preheat_s` | float or None | config (400 s) | pre-heat duration |
     | `reference` | str, dict, ReferenceSchedule | `"zero"` | δ_ref schedule |

@@ -158,7 +158,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
     if episode_duration_s < dt_c - 1e-12:
         raise ValueError(f"episode_duration_s = {episode_duration_s} must be >= one control "
                          f"period ({dt_c:g} s)")
-    flight_sampling = _choice("flight_sampling", flight_sampling, ("fixed", "uniform"))
+    flight_sampling = _choice("flight_sampling", flight_sampling,
+                              ("fixed", "uniform", "uniform_validated"))
     env = cfg.envelope
     default = FlightSpec(float(variant["mach"]), 1e3 * float(variant["altitude_km"]),
                          math.radians(float(variant["alpha_deg"])))
@@ -322,7 +323,7 @@ class PitchCore:
             flight = parse_flight(options["flight"], s.flight, env, where="options['flight']")
             sampled = False
         else:
-            flight, sampled = s.flight, s.flight_sampling == "uniform"
+            flight, sampled = s.flight, s.flight_sampling != "fixed"
         random_ref = (ref_spec == "random_steps" or (isinstance(ref_spec, Mapping)
                                                      and ref_spec.get("type") == "random_steps"))
         kw = {"delta_max": s.delta_max, "envelope": env, "duration": s.episode_duration_s,
@@ -376,25 +377,43 @@ class PitchCore:
         Where the pre-heated surface has no static aeroelastic equilibrium (it is
         thermally buckled: the hot, high-q∞ corner of Table 3, see ``hsv-gym stability``)
         a *sampled* flight is redrawn, at most 20 times; a flight given explicitly
-        (kwargs or ``options['flight']``) raises ValueError naming it.
+        (kwargs or ``options['flight']``) raises ValueError naming it. With
+        ``flight_sampling="uniform_validated"`` flights whose pre-heated state is outside
+        the ROM's validated region (:meth:`_validated`) are redrawn too (at most 50).
         """
-        sampled = (self.s.flight_sampling == "uniform"
+        sampled = (self.s.flight_sampling != "fixed"
                    and not (options is not None and "flight" in options))
+        validated = sampled and self.s.flight_sampling == "uniform_validated"
         err: SimulationError | None = None
-        for _ in range(20 if sampled else 1):
+        for _ in range(50 if validated else 20 if sampled else 1):
             scenario = self.draw_scenario(rng, options)
             try:
                 self.reset_member(i, scenario)
-                return
             except SimulationError as e:
                 err = e
+                continue
+            if not validated or self._validated(i):
+                return
+            err = SimulationError("the pre-heated state lies outside the ROM's validated "
+                                  "region (kriging extrapolation or indefinite k*)")
         f = scenario[0]
+        where = (f"flight mach = {f.mach:g}, altitude_km = {f.altitude / 1e3:g}, alpha_deg = "
+                 f"{math.degrees(f.alpha):g} (preheat_s = {self.s.preheat_s:g})")
+        if validated:
+            raise ValueError(f"flight_sampling='uniform_validated': 50 sampled flights in a "
+                             f"row start outside the ROM's validated region (last: {where}: "
+                             f"{err}); use flight_sampling='uniform' or another preheat_s")
         raise ValueError(
-            f"flight mach = {f.mach:g}, altitude_km = {f.altitude / 1e3:g}, alpha_deg = "
-            f"{math.degrees(f.alpha):g} (preheat_s = {self.s.preheat_s:g}): {err}. The "
-            "pre-heated surface is thermally buckled there; use a higher altitude, a lower "
-            "Mach number or a shorter pre-heat" + (" (20 sampled flights in a row)"
-                                                   if sampled else "")) from err
+            f"{where}: {err}. The pre-heated surface is thermally buckled there; use a higher "
+            "altitude, a lower Mach number or a shorter pre-heat"
+            + (" (20 sampled flights in a row)" if sampled else "")) from err
+
+    def _validated(self, i: int) -> bool:
+        """Member i starts inside the ROM's validated region: its thermal state is inside
+        the kriging training box and its reduced stiffness k* is positive definite."""
+        b, st = self.bundle, self.sim.state
+        inside = not bool(b.surrogate.gp.extrapolating(st.a[i:i + 1, :b.kriging_dims])[0])
+        return inside and bool(np.linalg.eigvalsh(st.k[i])[0] > 0.0)
 
     def reset_member(self, i: int, scenario: tuple[FlightSpec, ReferenceSchedule, AlphaPulse]
                      ) -> None:
@@ -650,7 +669,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         fuselage_frequency_hz: float | None = 10.0,
         control_period: int = 10,
         episode_duration_s: float = 2.0,
-        flight_sampling: Literal["fixed", "uniform"] = "fixed",
+        flight_sampling: Literal["fixed", "uniform", "uniform_validated"] = "fixed",
         mach: float | None = None,
         altitude_km: float | None = None,
         alpha_deg: float | None = None,

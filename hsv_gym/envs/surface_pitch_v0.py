@@ -77,7 +77,9 @@ class SurfacePitchEnv(PitchEnv):
     Pre-heat for ``preheat_s`` (default 400 s) from 293 K at the flight condition with
     δ = 0, then aerothermoelastic equilibrium on the rigid mount (the paper's procedure).
     Flight condition fixed (default M 6.5, h 35 km, α = 0.1°) or ``flight_sampling=
-    "uniform"`` (M, h uniform in Table 3, α so that α + δ_ref stays in [0°, 4°]).
+    "uniform"`` (M, h uniform in Table 3, α so that α + δ_ref stays in [0°, 4°]) or
+    ``"uniform_validated"`` (the same, redrawn until the pre-heated state is inside the
+    kriging box with k* positive definite, ~58 % of Table 3).
     ``reset(options=...)`` accepts ``flight``, ``reference`` and ``disturbance``
     (validated; errors name the key and range). Pre-heated thermal states are cached per
     flight condition with ``thermal_reset_cache=True``. Where the pre-heated surface has
