@@ -39,6 +39,24 @@ def _axpy3(y, a, x, b, z, c, w, n):
         y[p] += a * x[p] + b * z[p] + c * w[p]
 
 
+@njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})
+def _axpy6(y, a, x, b, z, c, w, a2, x2, b2, z2, c2, w2, n):
+    """y += a x + b z + c w + a2 x2 + b2 z2 + c2 w2 over the first n entries."""
+    for p in range(n):
+        y[p] += (a * x[p] + b * z[p] + c * w[p]) + (a2 * x2[p] + b2 * z2[p] + c2 * w2[p])
+
+
+@njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})
+def _dot2(x1, x2, y, n):
+    """(x1·y, x2·y) over the first n entries, one pass over y."""
+    s1 = 0.0
+    s2 = 0.0
+    for p in range(n):
+        s1 += x1[p] * y[p]
+        s2 += x2[p] * y[p]
+    return s1, s2
+
+
 def panel_arrays(aero) -> tuple[np.ndarray, ...]:
     """The kernel's layout of a :class:`~hsv_gym.aero.reduced.BatchedPiston`: ``pan``
     (4, P) = rows n₀ₓ, n₀_z, area, arm; the slope maps combined with the tangents,
@@ -173,13 +191,16 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
         # --- piston-theory loads of all members (see aero.reduced.BatchedPiston); the
         # slope terms (V·t) Ψ_rot d + (V·b) Ψ_b d = U cos α Qx d + U sin α Qz d
         if aero_on:
-            for k in range(m):
-                x_k = QxT[k]
-                z_k = QzT[k]
-                d_k = PdT[k]
+            for k in range(0, m - 1, 2):  # two modes per pass over the panels
                 for i in range(N):
-                    _axpy3(v[i], Ucab[i] * d_n[i, k], x_k, Usab[i] * d_n[i, k], z_k,
-                           vel[i, k], d_k, P)
+                    _axpy6(v[i], Ucab[i] * d_n[i, k], QxT[k], Usab[i] * d_n[i, k], QzT[k],
+                           vel[i, k], PdT[k], Ucab[i] * d_n[i, k + 1], QxT[k + 1],
+                           Usab[i] * d_n[i, k + 1], QzT[k + 1], vel[i, k + 1], PdT[k + 1], P)
+            if m % 2:
+                k = m - 1
+                for i in range(N):
+                    _axpy3(v[i], Ucab[i] * d_n[i, k], QxT[k], Usab[i] * d_n[i, k], QzT[k],
+                           vel[i, k], PdT[k], P)
             for i in range(N):
                 inv_a = 1.0 / fs[i, 2]
                 p_inf = fs[i, 1]
@@ -190,10 +211,14 @@ def run_substeps(n_steps, cmd, dt, Ad, Bd, dlim, rlim,  # noqa: C901 - one kerne
                     poly = s * (gamma + s * (c2 + s * c3))
                     poly = max(poly, -1.0)
                     wi[p] = -(p_inf * poly) * area[p]
-            for k in range(m):
-                d_k = PdT[k]
+            for k in range(0, m - 1, 2):  # two projections per pass
                 for i in range(N):
-                    fAb[i, k] = _dot(d_k, wv[i], P) + ftau[i, k]
+                    s0, s1 = _dot2(PdT[k], PdT[k + 1], wv[i], P)
+                    fAb[i, k] = s0 + ftau[i, k]
+                    fAb[i, k + 1] = s1 + ftau[i, k + 1]
+            if m % 2:
+                for i in range(N):
+                    fAb[i, m - 1] = _dot(PdT[m - 1], wv[i], P) + ftau[i, m - 1]
             for k in range(2):
                 for i in range(N):
                     gAb[i, k] = _dot(GamT[k], wv[i], P) + gtau[i, k]
