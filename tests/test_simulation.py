@@ -178,12 +178,11 @@ def test_structural_damping_option_decays_oscillation(test_bundle, heated):
     assert rms[0.05] < 0.3 * rms[0.0]
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not HAVE_NUMBA, reason="numba not installed"))])
 def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle, backend):
     """Δt_AT refresh: heating/stiffness change at the step t_n → t_n+1 with n = j·n_at
     (j ≥ 1), never in between; staggered members refresh on their own clocks."""
-    if backend == "numba" and not HAVE_NUMBA:
-        pytest.skip("numba not installed")
     sim = Simulation(test_bundle, n=2, fuselage="spring", backend=backend)
     sim.reset(FlightCondition(6.5, 35000.0, math.radians(2.0)), preheat=10.0,
               fuselage_mass="balance", fuselage_frequency_hz=10.0)

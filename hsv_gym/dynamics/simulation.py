@@ -395,9 +395,9 @@ class Simulation:
 
     def _equilibrate(self, s: SimState, idx: np.ndarray) -> None:
         """Static aeroelastic equilibrium k d = fH + f_A(d) + f_τ at rest, by Newton's
-        method on the exact aerodynamic Jacobian (converges wherever the equilibrium
-        exists, also where it is unstable — the high-q∞ divergence corner); raises
-        :class:`SimulationError` if none is found."""
+        method with backtracking on the exact aerodynamic Jacobian (converges wherever the
+        equilibrium exists, also where it is unstable, e.g. a thermally buckled k*);
+        raises :class:`SimulationError` if none is found."""
         n = idx.size
         delta = s.act[idx, 0]
         an = self.alpha_net(s)[idx]

@@ -364,11 +364,16 @@ class PitchCore:
             fc = FlightCondition(spec.mach, spec.altitude, spec.alpha)
             key = self._thermal_key(fc)
             if key not in self._thermal_cache:
-                self._thermal_cache[key] = self.sim.preheated_state(fc, s.preheat_s)
+                self._cache_thermal(key, self.sim.preheated_state(fc, s.preheat_s))
                 done += 1
+        return done
+
+    def _cache_thermal(self, key: tuple, a: np.ndarray) -> None:
+        """Store a pre-heated state; the oldest entries go beyond 4096 (uniform sampling
+        never hits the cache, so it must stay bounded)."""
+        self._thermal_cache[key] = a
         while len(self._thermal_cache) > 4096:
             self._thermal_cache.popitem(last=False)
-        return done
 
     def start_member(self, i: int, rng: np.random.Generator,
                      options: Mapping[str, Any] | None) -> None:
@@ -428,9 +433,7 @@ class PitchCore:
                        thermal_state=None if cached is None else cached[None, :],
                        **self._fuselage_kw())
         if s.thermal_reset_cache and cached is None:
-            self._thermal_cache[key] = self.sim.state.a[i].copy()
-            if len(self._thermal_cache) > 4096:  # uniform sampling never hits: bound it
-                self._thermal_cache.popitem(last=False)
+            self._cache_thermal(key, self.sim.state.a[i].copy())
         st = self.sim.state
         self.flight[i], self.reference[i], self.pulse[i] = flight, ref, pulse
         self._set_reference_arrays(i, ref)
