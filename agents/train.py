@@ -386,7 +386,8 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     if vectorization == "native":
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             **kw)
-        if dist is not None and _should_prime(prime, prime_budget, venv, dist):
+        if dist is not None and _should_prime(prime, prime_budget,
+                                              venv.settings.episode_steps, dist):
             venv.prime_thermal_cache(dist.flights(), progress=progress)
         fn = None if dist is None else (lambda i, rng: dist.sample(rng))
         tf = (None if residual_scale is None
@@ -405,19 +406,15 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     venv = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=kw, wrapper_class=wrap,
                         vec_env_cls=SubprocVecEnv if vectorization == "subproc"
                         else DummyVecEnv)
-    steps = venv.get_attr("settings")[0]
+    steps = venv.get_attr("settings")[0].episode_steps
     if dist is not None and _should_prime(prime, prime_budget, steps, dist):
         venv.env_method("prime_thermal_cache", dist.flights())  # one reset cache per env
     return venv
 
 
-def _should_prime(prime: bool, budget: int | None, env_or_settings, dist) -> bool:
-    if not prime:
-        return False
-    if budget is None:
-        return True
-    settings = getattr(env_or_settings, "settings", env_or_settings)
-    return budget / settings.episode_steps >= len(dist.flights())
+def _should_prime(prime: bool, budget: int | None, episode_steps: int, dist) -> bool:
+    """Prime unless disabled, or unless the budget has fewer episodes than grid flights."""
+    return prime and (budget is None or budget / episode_steps >= len(dist.flights()))
 
 
 def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
