@@ -77,9 +77,16 @@ thermal:
   pod_energy: 0.9999999
   max_pod_modes: 32           # the paper kept 32 POD modes
 
-rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs
-  n_modes: 10
+rom:                          # Sec. V: the paper keeps 10 free-vibration modes + 5 LDRVs
+  # Ours: 15 + 5, the vibration part pooled over the thermal envelope (POD of the first 6
+  # modes at T_ref and at the snapshot runs' final states). Our heated modes 2-3 are a
+  # close pair (39.7/40.9 Hz) and the undamped Table 5 responses are phase-sensitive: the
+  # paper's recipe (10 modes at T_ref, vibration_basis: reference) puts them 0.35 % high
+  # and gives E3 vs E1 12.8 %; pooled 15 + 5 gives 0.07-0.09 % and ~7 % (see README).
+  n_modes: 15
   n_ldrv: 5
+  vibration_basis: pooled
+  pool_modes_per_state: 6
   n_kriging_samples: 40
   n_kriging_dims: 4
   structural_damping: 0.0

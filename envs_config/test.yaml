@@ -21,5 +21,6 @@ thermal:
   snapshot_duration: 100.0
   snapshot_dt: 2.0
   max_pod_modes: 12
-rom: {n_modes: 6, n_ldrv: 3, n_kriging_samples: 12, n_kriging_dims: 2}
+rom: {n_modes: 6, n_ldrv: 3, n_kriging_samples: 12, n_kriging_dims: 2,
+     vibration_basis: pooled, pool_modes_per_state: 4}
 coupling: {tol: 1.0e-9, max_iter: 20}

@@ -247,6 +247,13 @@ class RomConfig(_Frozen):
     n_kriging_dims: int = Field(4, ge=1, le=64, description="thermal POD coords fed to kriging")
     structural_damping: float = Field(
         0.0, ge=0.0, le=0.2, description="modal viscous damping ratio ζ (paper: 0)")
+    vibration_basis: Literal["reference", "pooled"] = Field(
+        "reference", description="vibration part of the Ritz basis: the modes at T_ref "
+        "(the paper's) or the POD of the first modes at T_ref and at the final states of "
+        "the thermal snapshot runs (a global basis over the envelope)")
+    pool_modes_per_state: int = Field(
+        6, ge=1, le=50, description="modes per thermal state pooled by vibration_basis="
+        "'pooled'")
 
 
 class CouplingConfig(_Frozen):

@@ -85,6 +85,8 @@ def test_flight_condition_sec_vi(paper):
 @pytest.mark.parametrize("section, key, value, field, bound", [
     ("layup", "skin_thickness", -0.001, "layup.skin_thickness", "gt 0"),
     ("flight", "mach", 12.0, "flight.mach", "le 8"),
+    ("rom", "vibration_basis", "heated", "rom.vibration_basis", "'reference' or 'pooled'"),
+    ("rom", "pool_modes_per_state", 0, "rom.pool_modes_per_state", "ge 1"),
 ])
 def test_bad_value_names_field_and_range(tmp_path, section, key, value, field, bound):
     raw = _paper_raw()

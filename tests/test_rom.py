@@ -13,7 +13,7 @@ import scipy.sparse.linalg as spla
 from hsv_gym.dynamics.control_surface import FullOrderCS
 from hsv_gym.dynamics.integrator import three_level_coefficients
 from hsv_gym.rom.bundle import artifact_path, load_or_build
-from hsv_gym.rom.structural import build_ritz_basis, reduce_operators
+from hsv_gym.rom.structural import build_ritz_basis, pooled_vibration_basis, reduce_operators
 from hsv_gym.structure.model import build_structure
 
 
@@ -74,6 +74,52 @@ def test_ldrvs_capture_static_thermal_deformation(tiny):
     assert err(both, 0) > 1e-2  # vibration modes alone miss the thermal deformation
     assert err(FHu[:, None], 1) < 1e-8  # its own LDRV makes the static deflection exact
     assert err(both, 2) < 1e-8  # and it survives the POD of several representative loads
+
+
+def _rayleigh_ritz_hz(sm, Kstar, Phi, n):
+    Muu, Kuu = sm.partition(sm.M)["uu"], sm.partition(Kstar)["uu"]
+    k, m = Phi.T @ (Kuu @ Phi), Phi.T @ (Muu @ Phi)
+    return np.sqrt(sla.eigh(0.5 * (k + k.T), m, eigvals_only=True)[:n]) / (2 * np.pi)
+
+
+def test_pooled_basis_of_one_state_spans_its_modes(tiny):
+    """Pooling the same state three times gives back the span of its own modes."""
+    sm, st = tiny
+    pooled = pooled_vibration_basis(sm, [st.Kstar] * 3, 5, 5)
+    assert pooled.n_states == 3 and pooled.n_buckled_skipped == 0
+    assert pooled.energy == pytest.approx(1.0, abs=1e-12)
+    Muu = sm.partition(sm.M)["uu"]
+    np.testing.assert_allclose(pooled.Phi.T @ (Muu @ pooled.Phi), np.eye(5), atol=1e-10)
+    ref = sm.modes(st.Kstar, 5)
+    np.testing.assert_allclose(_rayleigh_ritz_hz(sm, st.Kstar, pooled.Phi, 5),
+                               ref.frequencies_hz, rtol=1e-9)
+    with pytest.raises(ValueError, match="n_modes = 6 exceeds the 5 independent"):
+        pooled_vibration_basis(sm, [st.Kstar] * 2, 6, 5)
+
+
+def test_pooled_basis_follows_the_modes_across_thermal_states(tiny):
+    """A basis pooled over a cold and a hot state captures the modes of a held-out
+    intermediate state better than the same number of modes of one state: Rayleigh–Ritz
+    frequency errors of the first three modes shrink (the Table 5 E-study error is the
+    phase drift of exactly these errors)."""
+    sm, _ = tiny
+    x = sm.mesh.nodes[:, 0]
+
+    def state(s):
+        return sm.thermal_state({"shield": 293.0 + s * (450.0 + 80.0 * x),
+                                 "skin": 293.0 + s * (250.0 + 40.0 * x)})
+
+    cold, hot, mid = state(0.0), state(1.0), state(0.55)
+    exact = sm.modes(mid.Kstar, 3).frequencies_hz
+    n = 6
+    single = build_ritz_basis(sm, cold, np.zeros((sm.n_u, 0)), n, 0)
+    pooled = build_ritz_basis(sm, cold, np.zeros((sm.n_u, 0)), n, 0,
+                              pool_stiffnesses=[hot.Kstar], pool_modes_per_state=n)
+    assert pooled.n_pooled_states == 2 and pooled.Phi.shape[1] == n
+    e_single = np.abs(_rayleigh_ritz_hz(sm, mid.Kstar, single.Phi, 3) / exact - 1)
+    e_pooled = np.abs(_rayleigh_ritz_hz(sm, mid.Kstar, pooled.Phi, 3) / exact - 1)
+    print("RR errors single", e_single, "pooled", e_pooled)
+    assert np.all(e_single > 0) and np.all(e_pooled < e_single)
 
 
 def test_basis_mass_orthonormal(test_bundle):

@@ -3,8 +3,9 @@
 ``build`` runs the offline pipeline of :mod:`hsv_gym.rom.bundle` (progress bars) and
 stores the artifact in the cache; ``--force`` rebuilds. ``check`` loads (or builds) it,
 computes the first ten natural frequencies at the 400 s heated state (M 6.5, α_net 2°,
-h 35 km), and runs the Table 5 study (Eq. 33 base excitation, 1 s): ``e2_vs_e1_nrmse``,
-``e3_vs_e1_nrmse`` (max over the probes of RMS error / RMS of E1, total z displacement),
+h 35 km) of the full-order model and of the ROM (exact and kriged k*), and runs the
+Table 5 study (Eq. 33 base excitation, 1 s): ``e2_vs_e1_nrmse``, ``e3_vs_e1_nrmse``
+(max over the probes of RMS error / RMS of E1, total z displacement),
 ``speedup_e3_vs_e1`` (wall time per simulated second); ``--plot DIR`` writes the Fig. 13
 analogue.
 """
@@ -29,6 +30,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("--plot", metavar="DIR", default=None, help="write the Fig. 13 analogue")
     p.add_argument("--duration", type=float, default=1.0, help="E-study length [s]")
     add_json_option(p)
+
+
+def _frequencies_hz(k: Any) -> Any:
+    """Natural frequencies [Hz] (ndarray) of a reduced stiffness with unit
+    (mass-orthonormal) mass; a negative eigenvalue (buckled state) is reported as a
+    negative frequency."""
+    import numpy as np
+
+    lam = np.linalg.eigvalsh(0.5 * (k + k.T))
+    return np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,6 +67,9 @@ def run(args: argparse.Namespace) -> int:
         sm = bundle.structure
         st = sm.thermal_state(bundle.thermal.layer_temperatures(a))
         modes = sm.modes(st.Kstar, 10)
+        rom_hz = {name: _frequencies_hz(k)[:10] for name, k in
+                  (("exact", bundle.exact_sample(a)[0].k),
+                   ("kriging", bundle.surrogate_sample(a).k))}
         res = rom_accuracy_study(bundle, duration=args.duration, alpha_net=math.radians(2.0))
     out = {
         "n_modes": bundle.n_modes,
@@ -65,6 +79,11 @@ def run(args: argparse.Namespace) -> int:
         "torsion_fraction_heated": modes.torsion_fraction.tolist(),
         "table7_hz": list(TABLE7_HZ),
         "frequencies_reference_state_hz": bundle.basis.frequencies_ref_hz.tolist(),
+        # the ROM's own heated frequencies (eigenvalues of k*, m = I): E2 and E3 stiffness
+        "frequencies_heated_rom_exact_hz": rom_hz["exact"].tolist(),
+        "frequencies_heated_rom_kriging_hz": rom_hz["kriging"].tolist(),
+        "vibration_basis": bundle.cfg.rom.vibration_basis,
+        "n_pooled_states": bundle.basis.n_pooled_states,
         **{k: res[k] for k in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "e2_vs_e1_nrmse_elastic",
                                "e3_vs_e1_nrmse_elastic", "e2_vs_e1_nrmse_per_probe",
                                "e3_vs_e1_nrmse_per_probe", "speedup_e3_vs_e1")},

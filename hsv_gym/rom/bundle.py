@@ -11,7 +11,9 @@ Order (each step depends on the ones before):
    for the linear trend. At each: K*(T), F^H(T) (full order). Temperatures beyond a
    material table (the Table 3 envelope reaches T0 = 1500 K, above TIMETAL's 873 K) are
    clamped to the table end; the count is reported in ``info["kriging"]``.
-4. Ritz basis Φ: ``n_modes`` free-vibration modes at T_ref + ``n_ldrv`` LDRVs: first the
+4. Ritz basis Φ: ``n_modes`` free-vibration modes at T_ref (or, with
+   ``rom.vibration_basis = "pooled"``, the POD of the first modes at T_ref and at the
+   snapshot runs' final states) + ``n_ldrv`` LDRVs: first the
    static responses to the base-excitation inertia loads (unit z and δ acceleration of
    the attachment), then the POD of the responses to the other representative loads
    (those thermal loads and aerodynamic pressure shapes).
@@ -61,7 +63,7 @@ from hsv_gym.structure.model import StructuralModel, build_structure
 __all__ = ["RomBundle", "build_bundle", "load_or_build", "artifact_path", "FORMAT_VERSION",
            "StiffnessSample"]
 
-FORMAT_VERSION = 3  # bump whenever the artifact layout or the build changes
+FORMAT_VERSION = 4  # bump whenever the artifact layout or the build changes
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,8 +249,10 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     UG_ref = sm.constraint_modes(ref.Kstar)
     inertia = -(Mb["uu"] @ UG_ref) - Mb["ur"] @ sm.G
     loads = np.column_stack([FH_u, _aero_load_shapes(sm)])
+    pool = ([s.Kstar for s in final_states] if cfg.rom.vibration_basis == "pooled" else [])
     basis = build_ritz_basis(sm, ref, loads, cfg.rom.n_modes, cfg.rom.n_ldrv,
-                             priority_loads_u=inertia)
+                             priority_loads_u=inertia, pool_stiffnesses=pool,
+                             pool_modes_per_state=cfg.rom.pool_modes_per_state)
     Phi = basis.Phi
     ops_ref, _ = reduce_operators(sm, ref.Kstar, Phi, UG_ref)
 
@@ -293,7 +297,11 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     info["basis"] = {"n_modes": basis.n_modes, "n_ldrv": basis.n_ldrv,
                      "frequencies_ref_hz": basis.frequencies_ref_hz.tolist(),
                      "torsion_fraction_ref": basis.torsion_fraction_ref.tolist(),
-                     "orthonormality_error": basis.orthonormality_error}
+                     "orthonormality_error": basis.orthonormality_error,
+                     "vibration_basis": cfg.rom.vibration_basis,
+                     "n_pooled_states": basis.n_pooled_states,
+                     "n_buckled_skipped": basis.n_buckled_skipped,
+                     "pool_energy": basis.pool_energy}
     info["structure"] = {"n_dof": sm.n_dof, "n_restrained": sm.n_r, "mass_kg": sm.mass_kg}
     info["build_time_s"] = time.perf_counter() - t0
     return RomBundle(cfg=cfg, config_hash=config_hash(cfg), version=__version__,

@@ -1,7 +1,10 @@
 """Structural dynamic ROM: Ritz basis and reduced operators (Sec. IV.B Eqs. 12-17, Sec. V).
 
 Basis Φ (n_u × m): ``n_modes`` free-vibration modes of the unrestrained partition at the
-reference thermal state (K*(T_ref) including geometric stiffness) plus ``n_ldrv``
+reference thermal state (K*(T_ref) including geometric stiffness) — or, with a pool of
+thermal states, the ``n_modes`` dominant (mass-weighted POD) components of the first modes
+at T_ref and at every pooled state (a "global" basis over the thermal envelope, cf.
+Amsallem & Farhat's multi-point bases; see :func:`pooled_vibration_basis`) — plus ``n_ldrv``
 load-dependent Ritz vectors: the dominant POD components of the static responses
 K*_uu⁻¹ f to a set of representative loads (thermal loads over the kriging states,
 aerodynamic load shapes, base-excitation inertia loads −(M_uu U + M_ur) G), deflated
@@ -26,6 +29,7 @@ coordinates q = (z, δ)):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,12 +38,15 @@ import scipy.sparse.linalg as spla
 from hsv_gym.structure.model import StructuralModel, ThermalStructuralState
 
 __all__ = ["RitzBasis", "build_ritz_basis", "ReducedOperators", "reduce_operators",
-           "probe_rows", "mass_orthonormalise"]
+           "probe_rows", "mass_orthonormalise", "pooled_vibration_basis", "PooledModes"]
 
 
 @dataclass(frozen=True)
 class RitzBasis:
-    """Mass-orthonormal basis. ``Phi`` (n_u, m); first ``n_modes`` are vibration modes."""
+    """Mass-orthonormal basis. ``Phi`` (n_u, m); the first ``n_modes`` columns are the
+    vibration part (modes at T_ref, or the pooled POD vectors when ``n_pooled_states`` >
+    0), the rest LDRVs. ``frequencies_ref_hz`` are the full-order modes at T_ref either way.
+    ``pool_energy`` is the POD energy fraction the vibration part keeps (1 unpooled)."""
 
     Phi: np.ndarray
     n_modes: int
@@ -47,6 +54,9 @@ class RitzBasis:
     frequencies_ref_hz: np.ndarray
     torsion_fraction_ref: np.ndarray
     orthonormality_error: float
+    n_pooled_states: int = 0
+    n_buckled_skipped: int = 0
+    pool_energy: float = 1.0
 
 
 def mass_orthonormalise(V: np.ndarray, Muu, basis: np.ndarray | None = None,
@@ -70,10 +80,64 @@ def mass_orthonormalise(V: np.ndarray, Muu, basis: np.ndarray | None = None,
     return np.column_stack(out[n0:]) if len(out) > n0 else np.zeros((V.shape[0], 0))
 
 
+@dataclass(frozen=True)
+class PooledModes:
+    """Result of :func:`pooled_vibration_basis`: ``Phi`` (n_u, n) mass-orthonormal."""
+
+    Phi: np.ndarray
+    n_states: int
+    n_buckled_skipped: int
+    energy: float
+
+
+def pooled_vibration_basis(model: StructuralModel, stiffnesses: Sequence, n_vectors: int,
+                           modes_per_state: int) -> PooledModes:
+    """Global vibration basis over several thermal states.
+
+    The first ``modes_per_state`` mass-normalised free-vibration modes of the unrestrained
+    partition are computed at every stiffness K* in ``stiffnesses`` (thermally buckled
+    states, K*_uu indefinite, are skipped and counted) and pooled; the basis is the
+    ``n_vectors`` dominant components of the pool in the mass inner product (method of
+    snapshots on the Gram matrix VᵀM V). Every state's modes enter with unit M-norm, so
+    the POD weighs the states equally. Raises ValueError when the pool has fewer
+    independent vectors than requested, FloatingPointError when every state is buckled.
+    """
+    Muu = model.partition(model.M)["uu"]
+    cols, n_ok, n_bad = [], 0, 0
+    for K in stiffnesses:
+        try:
+            cols.append(model.modes(K, modes_per_state).shapes_u)
+            n_ok += 1
+        except FloatingPointError:
+            n_bad += 1
+    if not cols:
+        raise FloatingPointError("every pooled thermal state is buckled (K*_uu indefinite)")
+    V = np.column_stack(cols)
+    lam, U = np.linalg.eigh(V.T @ (Muu @ V))
+    order = np.argsort(lam)[::-1]
+    lam, U = lam[order], U[:, order]
+    n_avail = int(np.sum(lam > 1e-10 * lam[0]))
+    if n_vectors > n_avail:
+        raise ValueError(
+            f"rom.n_modes = {n_vectors} exceeds the {n_avail} independent pooled modes "
+            f"({n_ok} states × {modes_per_state}); allowed: n_modes <= {n_avail} "
+            "(raise rom.pool_modes_per_state)")
+    Phi = V @ (U[:, :n_vectors] / np.sqrt(lam[:n_vectors]))
+    Phi = mass_orthonormalise(Phi, Muu)  # polish the M-orthonormality to round-off
+    return PooledModes(Phi=Phi, n_states=n_ok, n_buckled_skipped=n_bad,
+                       energy=float(lam[:n_vectors].sum() / lam[lam > 0].sum()))
+
+
 def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_u: np.ndarray,
                      n_modes: int, n_ldrv: int,
-                     priority_loads_u: np.ndarray | None = None) -> RitzBasis:
+                     priority_loads_u: np.ndarray | None = None,
+                     pool_stiffnesses: Sequence = (),
+                     pool_modes_per_state: int = 6) -> RitzBasis:
     """Vibration modes at T_ref + LDRVs of representative loads (n_u, k).
+
+    With ``pool_stiffnesses`` (K* at further thermal states), the vibration part is
+    instead the pooled basis of :func:`pooled_vibration_basis` over T_ref and those states
+    (``pool_modes_per_state`` modes each).
 
     ``priority_loads_u`` (n_u, j) are loads whose static responses enter the basis first
     (Wilson's classic start vector: the load distribution of the base excitation, here
@@ -85,6 +149,11 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
     Muu = model.partition(model.M)["uu"]
     Kuu = model.partition(ref.Kstar)["uu"].tocsc()
     Phi = modes.shapes_u
+    pooled = None
+    if len(pool_stiffnesses) > 0:
+        pooled = pooled_vibration_basis(model, [ref.Kstar, *pool_stiffnesses], n_modes,
+                                        pool_modes_per_state)
+        Phi = pooled.Phi
     n_added = 0
     if n_ldrv > 0:
         L = np.asarray(loads_u, dtype=float)
@@ -119,7 +188,10 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
         raise FloatingPointError(f"Ritz basis is not mass-orthonormal (max |ΦᵀMΦ − I| = {err:.2e})")
     return RitzBasis(Phi=Phi, n_modes=n_modes, n_ldrv=n_added,
                      frequencies_ref_hz=modes.frequencies_hz,
-                     torsion_fraction_ref=modes.torsion_fraction, orthonormality_error=err)
+                     torsion_fraction_ref=modes.torsion_fraction, orthonormality_error=err,
+                     n_pooled_states=0 if pooled is None else pooled.n_states,
+                     n_buckled_skipped=0 if pooled is None else pooled.n_buckled_skipped,
+                     pool_energy=1.0 if pooled is None else pooled.energy)
 
 
 @dataclass(frozen=True)
