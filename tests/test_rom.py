@@ -118,8 +118,8 @@ def test_pooled_basis_follows_the_modes_across_thermal_states(tiny):
     assert pooled.n_pooled_states == 2 and pooled.Phi.shape[1] == n
     e_single = np.abs(_rayleigh_ritz_hz(sm, mid.Kstar, single.Phi, 3) / exact - 1)
     e_pooled = np.abs(_rayleigh_ritz_hz(sm, mid.Kstar, pooled.Phi, 3) / exact - 1)
-    print("RR errors single", e_single, "pooled", e_pooled)
-    assert np.all(e_single > 0) and np.all(e_pooled < e_single)
+    # measured: single 2e-4 / 1e-4 / 6e-3, pooled 8e-6 / 4e-6 / 1.5e-5
+    assert np.all(e_single > 1e-5) and np.all(e_pooled < 0.2 * e_single)
 
 
 def test_basis_mass_orthonormal(test_bundle):

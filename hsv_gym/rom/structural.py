@@ -124,6 +124,9 @@ def pooled_vibration_basis(model: StructuralModel, stiffnesses: Sequence, n_vect
             "(raise rom.pool_modes_per_state)")
     Phi = V @ (U[:, :n_vectors] / np.sqrt(lam[:n_vectors]))
     Phi = mass_orthonormalise(Phi, Muu)  # polish the M-orthonormality to round-off
+    if Phi.shape[1] != n_vectors:
+        raise FloatingPointError(f"pooled basis lost {n_vectors - Phi.shape[1]} vector(s) to "
+                                 "round-off in the M-orthonormalisation")
     return PooledModes(Phi=Phi, n_states=n_ok, n_buckled_skipped=n_bad,
                        energy=float(lam[:n_vectors].sum() / lam[lam > 0].sum()))
 
