@@ -240,7 +240,13 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MaterialRangeWarning)
-        train_states = states(A_train, "kriging samples (K*, F^H)")
+        try:
+            train_states = states(A_train, "kriging samples (K*, F^H)")
+        except ValueError as err:  # a corner of the Latin-hypercube box is not physical
+            raise ValueError(
+                f"rom.n_kriging_dims = {nd}: the Latin-hypercube box over the first {nd} "
+                f"thermal POD coordinates contains non-physical thermal states ({err}); "
+                f"allowed: fewer kriging dims (the presets use 4 and 2)") from None
         fd_states = states(A_fd, "kriging trend (K*, F^H)")
         final_states = states(finals, "representative thermal loads")
     u, r = sm.u_dofs, sm.r_dofs
