@@ -184,3 +184,42 @@ def test_surrogate_batch_equals_single_samples(test_bundle):
         np.testing.assert_array_equal(fH[i], one.fH)
         np.testing.assert_array_equal(gH[i], one.gH)
         np.testing.assert_array_equal(K[i], K[i].T)
+
+
+def test_rom_check_cli_on_the_test_config(test_bundle, capsys):
+    """Acceptance path of ``hsv-gym rom check --json`` (short E-study on the coarse test
+    config). The exact projected stiffness obeys Rayleigh–Ritz: every ROM frequency is an
+    upper bound of the full-order one of the same index (Poincaré separation)."""
+    import json
+    import math
+
+    from hsv_gym.cli import main
+
+    assert main(["rom", "check", "--config", "test", "--json", "--duration", "0.2"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    m = test_bundle.cfg.rom.n_modes + test_bundle.cfg.rom.n_ldrv
+    assert out["n_modes"] == m and out["vibration_basis"] == "pooled"
+    assert out["n_pooled_states"] >= 2
+    fom = np.array(out["frequencies_heated_hz"])
+    rom = np.array(out["frequencies_heated_rom_exact_hz"])
+    n = min(fom.size, rom.size)
+    assert np.all(rom[:n] >= fom[:n] * (1 - 1e-9))
+    assert rom[0] == pytest.approx(fom[0], rel=0.01)
+    for key in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "speedup_e3_vs_e1"):
+        assert math.isfinite(out[key]) and out[key] > 0
+    assert out["e2_vs_e1_nrmse"] < 0.5 and out["e3_vs_e1_nrmse"] < 0.5
+    assert set(out["e3_vs_e1_nrmse_per_probe"]) == {"node37", "node247", "node475"}
+
+
+def test_validate_coupling_cli_partitioned_equals_monolithic(test_bundle, capsys):
+    """``hsv-gym validate coupling --json`` on the test config: P1 (monolithic) ≡ P2
+    (partitioned, full order) to round-off, one secant update per step (Table 6)."""
+    import json
+
+    from hsv_gym.cli import main
+
+    assert main(["validate", "coupling", "--config", "test", "--json", "--duration", "0.2"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["p1_vs_p2_max_rel_diff"] < 1e-9
+    assert out["max_secant_updates"] == 1
+    assert out["fuselage_freq_hz"] == pytest.approx(out["fuselage_uncoupled_freq_hz"], rel=0.02)
