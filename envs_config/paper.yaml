@@ -77,13 +77,13 @@ thermal:
   pod_energy: 0.9999999
   max_pod_modes: 32           # the paper kept 32 POD modes
 
-rom:                          # Sec. V: the paper keeps 10 free-vibration modes + 5 LDRVs
-  # Ours: 15 + 5, the vibration part pooled over the thermal envelope (POD of the first 6
-  # modes at T_ref and at the snapshot runs' final states). Our heated modes 2-3 are a
-  # close pair (39.7/40.9 Hz) and the undamped Table 5 responses are phase-sensitive: the
-  # paper's recipe (10 modes at T_ref, vibration_basis: reference) puts them 0.35 % high
-  # and gives E3 vs E1 12.8 %; pooled 15 + 5 gives 0.07-0.09 % and ~7 % (see README).
-  n_modes: 15
+rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as the paper
+  # The vibration part is pooled over the thermal envelope (POD of the first 6 modes at
+  # T_ref and at the snapshot runs' final states) instead of the modes at T_ref alone:
+  # our T_ref (snapshot mean, partly buckled runs) is far from typical flight states, and
+  # the pooled basis follows their modes (E2 vs E1 2.7 % vs 3.8 %, hot-corner modes
+  # within 2 % instead of up to 19 %) at the same cost (see README).
+  n_modes: 10
   n_ldrv: 5
   vibration_basis: pooled
   pool_modes_per_state: 6

@@ -10,7 +10,14 @@
 * :func:`rom_accuracy_study` — cases E1 (full order), E2 (ROM, exact K*(T), F^H(T)) and
   E3 (ROM, kriging, reference-state right-hand sides) of Table 5 under the base
   excitation of Eq. (33) (Table 4: ω = 6.9, 43.2, 121.1 rad/s, μ = 0.015 m), thermal
-  load held at the 400 s state, unsteady aero on, 1 s at Δt = 1 ms.
+  load held at the 400 s state, unsteady aero on, 1 s at Δt = 1 ms. The surface starts
+  in static aeroelastic equilibrium, at rest relative to the attachment, and the
+  attachment follows Eq. (33) at every time level including t = −Δt, so the Eq. (20)
+  enforced acceleration starts at ẅ_a(0) = 0 as Eq. (19a)'s "zero initial
+  acceleration" assumes. (Taking w_a(−Δt) = w_a(0) instead would start the attachment
+  with a velocity jump of ẇ_a(0) = Σ μ_i ω_i = 2.6 m/s, a ~260 g one-step pulse that
+  rings every mode of the undamped surface: with it the ROM error is dominated by
+  modes above 120 Hz and by phase drift, E3 vs E1 ≈ 7 % instead of ≈ 3 %.)
 
 Both return plain dicts of numbers and time histories; plotting and file output live in
 :mod:`hsv_gym.plots` and the CLI.
@@ -219,7 +226,8 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
             break
         xE = x_new
     cs = FullOrderCS(Mb, Kb, sm.G, UG, dt, n_interface=1)
-    cs.initialise(xE, np.array([_base_motion(0.0), 0.0]), np.zeros(2))
+    cs.initialise(xE, np.array([_base_motion(0.0), 0.0]), np.zeros(2),
+                  q_prev=np.array([_base_motion(-dt), 0.0]))  # as the Simulation does
     pos = {int(d): i for i, d in enumerate(u)}
     pidx = np.array([pos[node * 6 + 2] for node in probes.values()])
     t0 = time.perf_counter()

@@ -199,3 +199,31 @@ def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle, backend)
     # the step that starts at count n_at (the (n_at+1)-th step for member 0) refreshes
     assert np.flatnonzero(changed[:, 0]).tolist() == [n_at, 2 * n_at]
     assert np.flatnonzero(changed[:, 1]).tolist() == [n_at - 3, 2 * n_at - 3]
+
+
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not HAVE_NUMBA, reason="numba not installed"))])
+def test_prescribed_constant_velocity_excites_no_elastic_response(test_bundle, heated, backend):
+    """Galilean check of the prescribed-motion start: an attachment that moves at a
+    constant velocity from t = −Δt on (z⁽⁻¹⁾ = z(−Δt)) has zero enforced acceleration
+    (Eq. 20), so without aero the surface rides along rigidly and its elastic
+    coordinates stay at the static equilibrium; a start from rest would ring them."""
+    v0 = 2.5  # m/s, the size of ẇ_a(0) of Eq. (33) / Table 4
+
+    def motion(t):
+        return v0 * np.asarray(t, dtype=float)
+
+    sim = Simulation(test_bundle, n=1, cs_model="rom", fuselage="prescribed",
+                     base_motion=motion, aero=False, freeze_thermal=True, backend=backend)
+    sim.reset(FC, thermal_state=heated)
+    assert sim.state.q_nm1[0, 0] == pytest.approx(-v0 * sim.dt)
+    d0 = sim.state.d_n.copy()
+    rec = sim.advance(0.0, 200)
+    assert np.abs(rec["z"][:, 0] - v0 * sim.dt * np.arange(1, 201)).max() < 1e-12
+    drift = np.abs(rec["d"][:, 0, :] - d0[0]).max() / np.abs(d0).max()
+    assert drift < 1e-9
+    # the same run started from rest (z⁽⁻¹⁾ = z(0)) does ring the surface
+    sim.reset(FC, thermal_state=heated)
+    sim.state.q_nm1[0, 0] = 0.0
+    rec = sim.advance(0.0, 200)
+    assert np.abs(rec["d"][:, 0, :] - d0[0]).max() / np.abs(d0).max() > 1e-4

@@ -85,9 +85,13 @@ class FullOrderCS:
                              np.zeros(2), np.zeros(2))
         self._f_next, self._g_next, self._delta_next = z.copy(), np.zeros(2), 0.0
 
-    def initialise(self, xE0: np.ndarray, q0: np.ndarray, g0: np.ndarray) -> None:
+    def initialise(self, xE0: np.ndarray, q0: np.ndarray, g0: np.ndarray,
+                   q_prev: np.ndarray | None = None) -> None:
+        """Start at rest relative to the attachment (d⁽⁻¹⁾ = d⁽⁰⁾ = ``xE0``, Eq. 19a with
+        ḋ⁽⁰⁾ = 0); the driver history level q⁽⁻¹⁾ is ``q_prev`` (default q⁽⁰⁾, at rest)."""
         Kuu = self.Kb["uu"]
-        self.state = CSState(xE0.copy(), xE0.copy(), q0.copy(), q0.copy(), Kuu @ xE0,
+        qm1 = q0.copy() if q_prev is None else np.asarray(q_prev, dtype=float).copy()
+        self.state = CSState(xE0.copy(), xE0.copy(), q0.copy(), qm1, Kuu @ xE0,
                              Kuu @ xE0, g0.copy(), g0.copy())
 
     def set_next_loads(self, f_next: np.ndarray, g_next: np.ndarray, delta_next: float) -> None:

@@ -120,7 +120,8 @@ class Simulation:
     cs_model : "rom" (E3, kriging; production), "rom_exact" (E2, exact K*(T), F^H(T),
         N = 1 only, slow), "static" (CS Static, Eqs. 34-35).
     fuselage : "spring" (mass-spring, Eq. 26), "rigid" (fixed mount, Sec. VI.C) or
-        "prescribed" (attachment z(t) = ``base_motion(t)`` [m], the Eq. 33 ROM study).
+        "prescribed" (attachment z(t) = ``base_motion(t)`` [m] at every time level from
+        t = −Δt on, the Eq. 33 ROM study).
     coupling_tol, coupling_max_iter : Table 2 secant settings (default from config).
     aero : include aerodynamic loads (False for the Sec. VI.A validation).
     freeze_thermal : hold the thermal state (and stiffness) at the reset state.
@@ -376,6 +377,13 @@ class Simulation:
             z_eq = np.zeros(idx.size)
         s.q_n[idx, 0] = z_eq
         s.q_nm1[idx, 0] = z_eq
+        if self.fuselage == "prescribed":
+            # the history level of the enforced motion is the prescribed motion itself,
+            # z⁽⁻¹⁾ = z(−Δt): the attachment is already moving as prescribed at t = 0 and
+            # the Eq. (20) enforced acceleration starts at z̈(0) (zero for the Eq. 33
+            # sines), as Eq. (19a) assumes; z⁽⁻¹⁾ = z(0) would add a one-step velocity jump
+            # of ż(0) (2.6 m/s, a ~260 g pulse for Table 4) that rings every mode
+            s.q_nm1[idx, 0] = float(self.base_motion(-self.dt))
         s.secant_updates[idx] = 0
 
     def preheated_state(self, flight: FlightCondition, preheat: float | None = None
