@@ -81,8 +81,9 @@ rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as th
   # The vibration part is pooled over the thermal envelope (POD of the first 6 modes at
   # T_ref and at the snapshot runs' final states) instead of the modes at T_ref alone:
   # our T_ref (snapshot mean, partly buckled runs) is far from typical flight states, and
-  # the pooled basis follows their modes (E2 vs E1 2.7 % vs 3.8 %, hot-corner modes
-  # within 2 % instead of up to 19 %) at the same cost (see README).
+  # the pooled basis follows their modes better at the same cost (E2 vs E1 2.7 % vs
+  # 3.8 %; lowest-mode error at M 7 / 28 km 7.5 % vs 19 %; n_modes: 15 gives 1.6 % there
+  # for 1.3x the step time). See README.
   n_modes: 10
   n_ldrv: 5
   vibration_basis: pooled

@@ -16,8 +16,9 @@
   enforced acceleration starts at ẅ_a(0) = 0 as Eq. (19a)'s "zero initial
   acceleration" assumes. (Taking w_a(−Δt) = w_a(0) instead would start the attachment
   with a velocity jump of ẇ_a(0) = Σ μ_i ω_i = 2.6 m/s, a ~260 g one-step pulse that
-  rings every mode of the undamped surface: with it the ROM error is dominated by
-  modes above 120 Hz and by phase drift, E3 vs E1 ≈ 7 % instead of ≈ 3 %.)
+  rings every mode of the undamped surface: with it the ROM error is dominated by the
+  modes above 120 Hz left out of the basis and by phase drift, E3 vs E1 ≈ 14 % instead
+  of 2.3 % on the paper config.)
 
 Both return plain dicts of numbers and time histories; plotting and file output live in
 :mod:`hsv_gym.plots` and the CLI.
