@@ -214,18 +214,24 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
                            hinge_point=mesh.hinge_point)
     n_dof = sm.n_dof
     u, r = sm.u_dofs, sm.r_dofs
-    # start: static aeroelastic equilibrium (fixed point), like the Simulation
+    # start: static aeroelastic equilibrium (fixed point; the Simulation uses Newton)
     xE = xT.copy()
     full = np.zeros(n_dof)
+    lu_uu = spla.splu(Kb["uu"].tocsc())
     for _ in range(100):
         full[:] = 0.0
         full[u] = xE
         FA = lin.generalized_force(full, None)
-        x_new = spla.spsolve(Kb["uu"].tocsc(), FHu + FA[u])
-        if np.max(np.abs(x_new - xE)) <= 1e-12 * np.max(np.abs(x_new)):
-            xE = x_new
-            break
+        x_new = lu_uu.solve(FHu + FA[u])
+        # 1e-10: the iteration stagnates at the solve's round-off (~1e-11 on the test mesh)
+        converged = np.max(np.abs(x_new - xE)) <= 1e-10 * np.max(np.abs(x_new))
         xE = x_new
+        if converged:
+            break
+    else:
+        raise FloatingPointError(
+            "E1: the full-order static aeroelastic equilibrium did not converge in 100 "
+            f"fixed-point iterations at M {mach}, h {altitude:.0f} m (no stable equilibrium)")
     cs = FullOrderCS(Mb, Kb, sm.G, UG, dt, n_interface=1)
     cs.initialise(xE, np.array([_base_motion(0.0), 0.0]), np.zeros(2),
                   q_prev=np.array([_base_motion(-dt), 0.0]))  # as the Simulation does
