@@ -223,8 +223,9 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         full[u] = xE
         FA = lin.generalized_force(full, None)
         x_new = lu_uu.solve(FHu + FA[u])
-        # 1e-10: the iteration stagnates at the solve's round-off (~1e-11 on the test mesh)
-        converged = np.max(np.abs(x_new - xE)) <= 1e-10 * np.max(np.abs(x_new))
+        # 1e-7: the iteration stagnates at the sparse solve's round-off (~1e-11 relative on
+        # the test mesh, 4e-9 to 2e-8 on the paper mesh); converged states agree to it
+        converged = np.max(np.abs(x_new - xE)) <= 1e-7 * np.max(np.abs(x_new))
         xE = x_new
         if converged:
             break
