@@ -207,7 +207,8 @@ def test_rom_check_cli_on_the_test_config(test_bundle, capsys):
     assert rom[0] == pytest.approx(fom[0], rel=0.01)
     for key in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "speedup_e3_vs_e1"):
         assert math.isfinite(out[key]) and out[key] > 0
-    assert out["e2_vs_e1_nrmse"] < 0.5 and out["e3_vs_e1_nrmse"] < 0.5
+    # measured 13.6 % / 14.6 % over 0.2 s (coarse 6 + 3 basis)
+    assert out["e2_vs_e1_nrmse"] < 0.3 and out["e3_vs_e1_nrmse"] < 0.3
     assert set(out["e3_vs_e1_nrmse_per_probe"]) == {"node37", "node247", "node475"}
 
 
