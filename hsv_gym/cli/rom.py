@@ -32,16 +32,6 @@ def register(subparsers: Any) -> None:
     add_json_option(p)
 
 
-def _frequencies_hz(k: Any) -> Any:
-    """Natural frequencies [Hz] (ndarray) of a reduced stiffness with unit
-    (mass-orthonormal) mass; a negative eigenvalue (buckled state) is reported as a
-    negative frequency."""
-    import numpy as np
-
-    lam = np.linalg.eigvalsh(0.5 * (k + k.T))
-    return np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi)
-
-
 def run(args: argparse.Namespace) -> int:
     from hsv_gym.config import load_config
     from hsv_gym.materials import MaterialRangeWarning
@@ -59,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"ROM artifact: {path} ({out['size_mb']:.1f} MB)")
         return 0
+    from hsv_gym.studies.common import rom_frequencies
     from hsv_gym.validation import heated_state, rom_accuracy_study
 
     with warnings.catch_warnings():
@@ -67,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         sm = bundle.structure
         st = sm.thermal_state(bundle.thermal.layer_temperatures(a))
         modes = sm.modes(st.Kstar, 10)
-        rom_hz = {name: _frequencies_hz(k)[:10] for name, k in
+        rom_hz = {name: rom_frequencies(k)[:10] for name, k in
                   (("exact", bundle.exact_sample(a)[0].k),
                    ("kriging", bundle.surrogate_sample(a).k))}
         res = rom_accuracy_study(bundle, duration=args.duration, alpha_net=math.radians(2.0))
@@ -80,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
         "table7_hz": list(TABLE7_HZ),
         "frequencies_reference_state_hz": bundle.basis.frequencies_ref_hz.tolist(),
         # the ROM's own heated frequencies (eigenvalues of k*, m = I): E2 and E3 stiffness
-        "frequencies_heated_rom_exact_hz": rom_hz["exact"].tolist(),
-        "frequencies_heated_rom_kriging_hz": rom_hz["kriging"].tolist(),
+        "frequencies_heated_rom_exact_hz": rom_hz["exact"],
+        "frequencies_heated_rom_kriging_hz": rom_hz["kriging"],
         "vibration_basis": bundle.cfg.rom.vibration_basis,
         "n_pooled_states": bundle.basis.n_pooled_states,
         **{k: res[k] for k in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "e2_vs_e1_nrmse_elastic",

@@ -370,20 +370,19 @@ class Simulation:
             raise ValueError("fuselage mass and stiffness must be positive")
         s.fus_mass[idx], s.fus_stiffness[idx] = mass, stiff
         if self.fuselage == "spring":
-            z_eq = (-mass * g + s.F_w[idx, 0]) / stiff
-        elif self.fuselage == "prescribed":
-            z_eq = np.full(idx.size, float(self.base_motion(0.0)))
+            z_eq = z_prev = (-mass * g + s.F_w[idx, 0]) / stiff
+        elif self.fuselage == "rigid":
+            z_eq = z_prev = np.zeros(idx.size)
         else:
-            z_eq = np.zeros(idx.size)
-        s.q_n[idx, 0] = z_eq
-        s.q_nm1[idx, 0] = z_eq
-        if self.fuselage == "prescribed":
             # the history level of the enforced motion is the prescribed motion itself,
             # z⁽⁻¹⁾ = z(−Δt): the attachment is already moving as prescribed at t = 0 and
             # the Eq. (20) enforced acceleration starts at z̈(0) (zero for the Eq. 33
             # sines), as Eq. (19a) assumes; z⁽⁻¹⁾ = z(0) would add a one-step velocity jump
             # of ż(0) (2.6 m/s, a ~260 g pulse for Table 4) that rings every mode
-            s.q_nm1[idx, 0] = float(self.base_motion(-self.dt))
+            z_eq = np.full(idx.size, float(self.base_motion(0.0)))
+            z_prev = np.full(idx.size, float(self.base_motion(-self.dt)))
+        s.q_n[idx, 0] = z_eq
+        s.q_nm1[idx, 0] = z_prev
         s.secant_updates[idx] = 0
 
     def preheated_state(self, flight: FlightCondition, preheat: float | None = None
