@@ -105,7 +105,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -303,8 +303,6 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
     itself is not stepped: a separate batched :class:`Simulation` over the same ROM is
     set to copies of the state (``get_state``) with one ± perturbation per member.
     """
-    from hsv_gym.dynamics.simulation import SimState
-
     u_env = env.unwrapped
     sim = u_env.simulation
     settings = u_env.settings
@@ -324,8 +322,7 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
     eps = rel_eps * scales
     eps_u = rel_eps
     M = 2 * (nx + 1)
-    tiled = SimState(**{f.name: np.repeat(np.asarray(getattr(st0, f.name))[:1], M, axis=0)
-                        for f in fields(SimState)})
+    tiled = st0.select(np.zeros(M, dtype=np.int64))
     tiled.pulse[:] = 0.0  # no disturbance during identification
     cmd_gain = omega * dmax  # Eq. (36) input per unit action
     u = np.zeros(M)

@@ -33,7 +33,6 @@ This module prints nothing; ``benchmarks/bench_vs_peers.py`` and ``hsv-gym bench
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 import importlib
 import os
@@ -222,20 +221,14 @@ def _ratio(a: float | None, b: float | None) -> float | None:
 
 # ---------------------------------------------------------------------------- memory
 def _sim_state_bytes(venv: Any) -> int | None:
-    """Sum of ``nbytes`` of the numpy arrays in ``venv.unwrapped._core.sim.state``
-    (a :class:`~hsv_gym.dynamics.simulation.SimState` dataclass); None if absent."""
-    try:
-        state = venv.unwrapped._core.sim.state
-    except AttributeError:
+    """Bytes of the preallocated per-member arenas of the vector env (simulator state,
+    env state, outputs; ``PitchCore.bytes_per_member``) times ``num_envs``; None if
+    absent."""
+    core = getattr(getattr(venv, "unwrapped", venv), "_core", None)
+    fn = getattr(core, "bytes_per_member", None)
+    if fn is None:
         return None
-    if not dataclasses.is_dataclass(state):
-        return None
-    total = 0
-    for f in dataclasses.fields(state):
-        v = getattr(state, f.name, None)
-        if isinstance(v, np.ndarray):
-            total += int(v.nbytes)
-    return total or None
+    return int(fn()) * int(venv.num_envs)
 
 
 def _tracemalloc_env_bytes(make: Callable[[], Any]) -> int:

@@ -226,18 +226,14 @@ def test_structural_limit_terminates(env_id):
     assert info["reward_termination"] == -100.0
 
 
-def test_numerical_divergence_is_caught(env_id, monkeypatch):
+def test_numerical_divergence_is_caught(env_id):
     env = make(env_id)
     obs0, _ = env.reset(seed=0)
     obs1, *_ = env.step(np.array([0.5]))
-    sim = env.unwrapped.simulation
-    real = sim.advance
-
-    def failing(cmd, n_steps):
-        real(cmd, 3)  # part of the control period goes through, then the solver fails
-        raise SimulationError("injected")
-
-    monkeypatch.setattr(sim, "advance", failing)
+    st = env.unwrapped.simulation.state
+    # a member whose step fails: the kernel detects the non-finite elastic state after
+    # the first substep and restores the member to its state before the call
+    st.d_nm1[0, 0] = np.inf
     obs, r, term, trunc, info = env.step(np.array([0.5]))
     assert term and not trunc
     assert info["termination_reason"] == "numerical_divergence"

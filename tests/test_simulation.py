@@ -12,7 +12,6 @@ from hsv_gym.aero.panels import panel_set
 from hsv_gym.aero.piston import LinearizedPiston, PistonFlow
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics.actuator import actuator_step_response
-from hsv_gym.dynamics.fast import HAVE_NUMBA
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation, SimulationError
 
 FC = FlightCondition(6.5, 35000.0, math.radians(0.1))
@@ -178,12 +177,10 @@ def test_structural_damping_option_decays_oscillation(test_bundle, heated):
     assert rms[0.05] < 0.3 * rms[0.0]
 
 
-@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    not HAVE_NUMBA, reason="numba not installed"))])
-def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle, backend):
+def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle):
     """Δt_AT refresh: heating/stiffness change at the step t_n → t_n+1 with n = j·n_at
     (j ≥ 1), never in between; staggered members refresh on their own clocks."""
-    sim = Simulation(test_bundle, n=2, fuselage="spring", backend=backend)
+    sim = Simulation(test_bundle, n=2, fuselage="spring")
     sim.reset(FlightCondition(6.5, 35000.0, math.radians(2.0)), preheat=10.0,
               fuselage_mass="balance", fuselage_frequency_hz=10.0)
     n_at = sim.n_at
@@ -201,9 +198,7 @@ def test_refresh_happens_once_at_the_start_of_the_due_step(test_bundle, backend)
     assert np.flatnonzero(changed[:, 1]).tolist() == [n_at - 3, 2 * n_at - 3]
 
 
-@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    not HAVE_NUMBA, reason="numba not installed"))])
-def test_prescribed_constant_velocity_excites_no_elastic_response(test_bundle, heated, backend):
+def test_prescribed_constant_velocity_excites_no_elastic_response(test_bundle, heated):
     """Galilean check of the prescribed-motion start: an attachment that moves at a
     constant velocity from t = −Δt on (z⁽⁻¹⁾ = z(−Δt)) has zero enforced acceleration
     (Eq. 20), so without aero the surface rides along rigidly and its elastic
@@ -214,7 +209,7 @@ def test_prescribed_constant_velocity_excites_no_elastic_response(test_bundle, h
         return v0 * np.asarray(t, dtype=float)
 
     sim = Simulation(test_bundle, n=1, cs_model="rom", fuselage="prescribed",
-                     base_motion=motion, aero=False, freeze_thermal=True, backend=backend)
+                     base_motion=motion, aero=False, freeze_thermal=True)
     sim.reset(FC, thermal_state=heated)
     assert sim.state.q_nm1[0, 0] == pytest.approx(-v0 * sim.dt)
     d0 = sim.state.d_n.copy()

@@ -10,8 +10,8 @@ Schedule (paper Fig. 3, DESIGN §3.5), per aeroelastic step Δt_AE:
    thermal state on the Δt_AT schedule";
 3. unsteady aero loads (third-order piston theory) at the new rigid kinematics and the
    converged elastic state of the previous level;
-4. partitioned coupling (Table 2, vectorised over the batch): the fuselage drives, the
-   control surface (dynamic Eqs. 21-23 or static Eqs. 34-35) is driven;
+4. partitioned coupling (Table 2): the fuselage drives, the control surface (dynamic
+   Eqs. 21-23 or static Eqs. 34-35) is driven;
 5. outputs: F_r^W (Eq. 24), F_r^{W/B} (Eq. 25 plus the aerodynamic load acting directly on
    the attachment), the pitching moment M_y^{W/B} about the hinge line (positive nose-up)
    and its quasi-static value (the CS-static solution for the same loads).
@@ -20,26 +20,39 @@ Initialisation (:meth:`Simulation.reset`): pre-heat with the thermal ROM (defaul
 from T0 at the initial α_net), elastic equilibrium under thermal + aerodynamic loads,
 fuselage at its static equilibrium, then time marching.
 
-The batch dimension is the first axis of every state array; N = 1 is the single
-simulation. Everything per step is reduced (O(m²) structural, O(P·m) aero).
+This class is a thin façade for the studies: every step runs in the compiled kernels of
+:mod:`hsv_gym.dynamics.kernels` through :func:`hsv_gym.dynamics.step.advance_batch` (the
+same code the envs call through :func:`~hsv_gym.dynamics.step.control_step`); the state
+is a :class:`~hsv_gym.dynamics.state.SimState` over preallocated arenas, the operators an
+immutable :class:`~hsv_gym.dynamics.operators.Operators`. The batch dimension is the
+first axis of every state array; N = 1 is the single simulation.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
 from hsv_gym.atmosphere import freestream
+from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.actuator import Actuator
+from hsv_gym.dynamics.operators import Operators, PanelSample, build_operators
+from hsv_gym.dynamics.state import SimState
+from hsv_gym.dynamics.step import REC_COLUMNS, advance_batch, refresh_batch
 from hsv_gym.rom.bundle import RomBundle
 
 __all__ = ["Simulation", "SimState", "FlightCondition", "AlphaPulse", "SimulationError"]
 
 CSModel = Literal["rom", "rom_exact", "static"]
+
+_STATUS_TEXT = {L.STATUS_SECANT: "secant coupling did not converge",
+                L.STATUS_NONFINITE: "non-finite simulation state",
+                L.STATUS_REFRESH: "shock-expansion edge state failed in the Δt_AT refresh",
+                L.STATUS_SINGULAR: "singular reduced stiffness"}
 
 
 class SimulationError(RuntimeError):
@@ -67,49 +80,6 @@ class AlphaPulse:
 
 
 @dataclass
-class SimState:
-    """Complete simulator state (arrays with the batch as first axis)."""
-
-    step: np.ndarray  # (N,) int
-    act: np.ndarray  # (N, 2) δ, δ̇
-    cmd: np.ndarray  # (N,)
-    a: np.ndarray  # (N, r) thermal POD coordinates
-    g_th: np.ndarray  # (N, r) held thermal increment
-    tau: np.ndarray  # (N, P) held skin-friction shear [Pa]
-    d_n: np.ndarray
-    d_nm1: np.ndarray
-    q_n: np.ndarray  # (N, 2) z, δ
-    q_nm1: np.ndarray
-    f_n: np.ndarray
-    f_nm1: np.ndarray
-    g_n: np.ndarray
-    g_nm1: np.ndarray
-    k: np.ndarray  # (N, m, m)
-    fH: np.ndarray
-    gH: np.ndarray
-    F_wb: np.ndarray  # (N, 2) last F^{W/B} on (z, δ)
-    F_w: np.ndarray  # (N, 2) last F^W
-    M_qs: np.ndarray  # (N,) last quasi-static moment
-    aero_res: np.ndarray  # (N, 2) aero resultants (F_z, M_y)
-    secant_updates: np.ndarray  # (N,) int
-    mach: np.ndarray
-    altitude: np.ndarray
-    alpha: np.ndarray
-    pulse: np.ndarray  # (N, 3) t_start, duration, amplitude
-    fus_mass: np.ndarray
-    fus_stiffness: np.ndarray
-    fs: np.ndarray  # (N, 3) U, p_inf, a_inf
-
-    def copy(self) -> SimState:
-        return SimState(**{f.name: np.array(getattr(self, f.name), copy=True)
-                           for f in fields(self)})
-
-    def select(self, idx: np.ndarray | slice) -> SimState:
-        return SimState(**{f.name: np.array(getattr(self, f.name)[idx], copy=True)
-                           for f in fields(self)})
-
-
-@dataclass
 class Simulation:
     """Batched simulator over a :class:`RomBundle`.
 
@@ -117,18 +87,16 @@ class Simulation:
     ----------
     bundle : the ROM artifact (``hsv_gym.rom.load_or_build(cfg)``).
     n : batch size N.
-    cs_model : "rom" (E3, kriging; production), "rom_exact" (E2, exact K*(T), F^H(T),
-        N = 1 only, slow), "static" (CS Static, Eqs. 34-35).
+    cs_model : "rom" (E3, kriging; production), "rom_exact" (E2, exact K*(T), F^H(T) and
+        right-hand-side operators at the actual state, refreshed at full order between
+        kernel calls; N = 1 only, slow), "static" (CS Static, Eqs. 34-35).
     fuselage : "spring" (mass-spring, Eq. 26), "rigid" (fixed mount, Sec. VI.C) or
         "prescribed" (attachment z(t) = ``base_motion(t)`` [m] at every time level from
         t = −Δt on, the Eq. 33 ROM study).
     coupling_tol, coupling_max_iter : Table 2 secant settings (default from config).
     aero : include aerodynamic loads (False for the Sec. VI.A validation).
     freeze_thermal : hold the thermal state (and stiffness) at the reset state.
-    backend : engine of the steps of :meth:`advance`: "numba" (compiled kernel
-        :mod:`hsv_gym.dynamics.fast`; the Δt_AT refreshes stay in numpy), "numpy" (the
-        reference implementation, also used by :meth:`step`), "auto" = numba when
-        installed and applicable.
+    panels : a hyper-reduced sample of the aerodynamic panels (None: all panels).
 
     Δt_AT refresh: heating, friction and stiffness of a member are re-evaluated from its
     state at t_n = j Δt_AT (j ≥ 1; the reset does j = 0), at the start of the step
@@ -145,13 +113,13 @@ class Simulation:
     bundle: RomBundle
     n: int = 1
     cs_model: CSModel = "rom"
-    fuselage: Literal["spring", "rigid"] = "spring"
+    fuselage: Literal["spring", "rigid", "prescribed"] = "spring"
     coupling_tol: float | None = None
     coupling_max_iter: int | None = None
     aero: bool = True
     freeze_thermal: bool = False
     base_motion: Callable[[float], float] | None = None
-    backend: Literal["auto", "numpy", "numba"] = "auto"
+    panels: PanelSample | None = None
     state: SimState = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -165,8 +133,8 @@ class Simulation:
         if (self.fuselage == "prescribed") != (self.base_motion is not None):
             raise ValueError("base_motion is required with (and only with) "
                              "fuselage='prescribed'")
-        if self.n < 1:
-            raise ValueError(f"n = {self.n} must be >= 1")
+        if isinstance(self.n, bool) or not isinstance(self.n, int | np.integer) or self.n < 1:
+            raise ValueError(f"n = {self.n!r} must be an integer >= 1")
         if self.cs_model == "rom_exact" and self.n != 1:
             raise ValueError("cs_model='rom_exact' assembles full-order matrices: use n = 1")
         t = cfg.time
@@ -181,41 +149,23 @@ class Simulation:
         self.m = b.n_modes
         self.r_th = b.thermal.n_modes
         self.P = b.aero.n_panels
-        self.ops = b.ops_ref
-        th = b.thermal
-        self._G_th, self._H_th = th._step_ops(self.dt * self.n_ht, 1.0)
-        self._HB = self._H_th @ th.B_r
-        self._Hf = self._H_th @ th.f0
+        self.ops = b.ops_ref  # reduced right-hand-side operators (E2: at the actual state)
+        refresh = ("frozen" if self.freeze_thermal else
+                   "external" if self.cs_model == "rom_exact" else "kriging")
+        self.operators: Operators = build_operators(
+            b, fuselage=self.fuselage, cs_model="static" if self.cs_model == "static" else "rom",
+            refresh=refresh, aero=self.aero, thermal=not self.freeze_thermal,
+            coupling_tol=self.tol, coupling_max_iter=self.max_iter, panels=self.panels)
+        self._offs = self.operators.offsets()
         self._probe_names = list(b.UG_ref_probe)
         self._probe_phi = np.array([b.UG_ref_probe[k][0] for k in self._probe_names])
         self._probe_ug = np.array([b.UG_ref_probe[k][1] for k in self._probe_names])
-        from hsv_gym.dynamics.fast import HAVE_NUMBA
-
-        if self.backend not in ("auto", "numpy", "numba"):
-            raise ValueError(f"backend = {self.backend!r}; allowed: 'auto', 'numpy', 'numba'")
-        fast_ok = self.n_ht == 1 and self.cs_model in ("rom", "static")
-        if self.backend == "numba" and not (HAVE_NUMBA and fast_ok):
-            raise ValueError("backend='numba' needs numba installed, dt_ht = dt_ae and "
-                             "cs_model 'rom' or 'static'")
-        self._use_fast = self.backend != "numpy" and HAVE_NUMBA and fast_ok
-        if self._use_fast:
-            from hsv_gym.dynamics.fast import panel_arrays
-
-            self._panel_arrays = panel_arrays(b.aero)
-        self._freestreams: dict[tuple[float, float], object] = {}
-        self.state = self._empty_state()
+        self._active = np.ones(self.n, dtype=bool)
+        self._no_rec = np.empty((0, self.n, 5 + self.m))
+        self.state = SimState.zeros(self.n, self.operators.state_layout,
+                                    self.operators.state_int_layout)
 
     # ------------------------------------------------------------------ helpers
-    def _empty_state(self) -> SimState:
-        N, m, r, P = self.n, self.m, self.r_th, self.P
-        z = lambda *s: np.zeros((N, *s))  # noqa: E731
-        return SimState(step=np.zeros(N, dtype=np.int64), act=z(2), cmd=z(), a=z(r),
-                        g_th=z(r), tau=z(P), d_n=z(m), d_nm1=z(m), q_n=z(2), q_nm1=z(2),
-                        f_n=z(m), f_nm1=z(m), g_n=z(2), g_nm1=z(2), k=z(m, m), fH=z(m),
-                        gH=z(2), F_wb=z(2), F_w=z(2), M_qs=z(), aero_res=z(2),
-                        secant_updates=np.zeros(N, dtype=np.int64), mach=z(), altitude=z(),
-                        alpha=z(), pulse=z(3), fus_mass=z(), fus_stiffness=z(), fs=z(3))
-
     @property
     def time(self) -> np.ndarray:
         """Simulated time since reset per batch member [s]."""
@@ -225,87 +175,43 @@ class Simulation:
         s = self.state if s is None else s
         t = (s.step + step_offset) * self.dt
         on = (t >= s.pulse[:, 0] - 1e-12) & (t < s.pulse[:, 0] + s.pulse[:, 1] - 1e-12)
-        return s.alpha + np.where(on, s.pulse[:, 2], 0.0) + s.act[:, 0]
+        return s.alpha + s.act[:, 0] + np.where(on, s.pulse[:, 2], 0.0)
 
-    def _stiffness(self, s: SimState, idx: np.ndarray) -> None:
-        """Update k*, Φᵀ F^H, Gᵀ F^H_r from the thermal state of batch members idx."""
-        if self.cs_model == "rom_exact":
+    def _refresh(self, idx: np.ndarray, *, heating: bool, stiffness: bool,
+                 factor: bool) -> None:
+        """The Δt_AT refresh pieces for members ``idx`` at their current step (the same
+        compiled kernels as the in-step refresh). E2 (``rom_exact``) assembles k*(T),
+        F^H(T) and the right-hand-side operators at full order instead of kriging."""
+        s = self.state
+        idx = np.ascontiguousarray(np.asarray(idx, dtype=np.int64).reshape(-1))
+        exact = stiffness and self.cs_model == "rom_exact"
+        if exact:
             samp, ops = self.bundle.exact_sample(s.a[0])
             s.k[0], s.fH[0], s.gH[0] = samp.k, samp.fH, samp.gH
-            self.ops = ops  # E2: right-hand-side operators at the actual state too
-        else:
-            K, fH, gH = self.bundle.surrogate_batch(s.a[idx])
-            s.k[idx], s.fH[idx], s.gH[idx] = K, fH, gH
-        self._factor(s, None if self.cs_model == "rom_exact" else idx)
+            self.ops = ops
+            self.operators = self.operators.with_structure(ops)
+        with np.errstate(all="ignore"):
+            fails = refresh_batch(self.operators.W, self.operators.WI, self._offs, s.X, s.XI,
+                                  idx, heating, stiffness and not exact, factor)
+        if fails:
+            self._raise_status(idx)
 
-    def _factor(self, s: SimState, idx: np.ndarray | None = None) -> None:
-        """Step matrices H1⁻¹, H3, H4 (Eqs. 22a, c, d), k*⁻¹ and the static thermal
-        deformation d_T of all members, or only of the members ``idx`` (a refresh)."""
-        m = self.m
-        dt2 = self.dt**2
-        I = np.eye(m)
-        k = s.k if idx is None else s.k[idx]
-        # optional modal viscous damping c = 2 ζ √k_ii (mass-normalised basis); the paper
-        # uses none (ζ = 0): then H1, H3, H4 are exactly Eqs. (22a, c, d)
-        zeta = self.bundle.cfg.rom.structural_damping
-        kd = np.sqrt(np.clip(np.einsum("nii->ni", k), 0.0, None))
-        C = (2.0 * zeta * kd)[:, :, None] * I[None] / (2.0 * self.dt)
-        H1 = I / dt2 + C + k / 3.0
-        try:
-            H1inv = np.linalg.inv(H1)
-            kinv = np.linalg.inv(k)
-        except np.linalg.LinAlgError as err:
-            raise SimulationError(f"singular reduced stiffness: {err}") from None
-        H3 = 2 * I / dt2 - k / 3.0
-        H4 = -I / dt2 + C - k / 3.0
-        fH = s.fH if idx is None else s.fH[idx]
-        dT = np.einsum("nij,nj->ni", kinv, fH)
-        if idx is None:
-            self._H1inv, self._kinv, self._H3, self._H4, self._dT = H1inv, kinv, H3, H4, dT
-        else:
-            if getattr(self, "_H1inv", None) is None or self._H1inv.shape[0] != self.n:
-                N = self.n  # first (partial) reset: members not reset yet stay zero
-                self._H1inv, self._kinv = np.zeros((N, m, m)), np.zeros((N, m, m))
-                self._H3, self._H4, self._dT = np.zeros((N, m, m)), np.zeros((N, m, m)), \
-                    np.zeros((N, m))
-            self._H1inv[idx], self._kinv[idx], self._H3[idx] = H1inv, kinv, H3
-            self._H4[idx], self._dT[idx] = H4, dT
-
-    def _refresh_due(self, s: SimState) -> None:
-        """Δt_AT refresh (heating, friction, stiffness) of the members whose step count is a
-        positive multiple of n_at, at the start of their next step (t = t_n; the reset
-        did the one at t = 0). Every step runs this once, before it advances."""
-        if self.freeze_thermal:
+    def _raise_status(self, idx: np.ndarray) -> None:
+        s = self.state
+        bad = [int(i) for i in idx if s.status[i] != L.STATUS_OK]
+        if not bad:
             return
-        due = np.flatnonzero(((s.step % self.n_at) == 0) & (s.step > 0))
-        if due.size:
-            self._heating(s, due)
-            self._stiffness(s, due)
-
-    def _steps_to_refresh(self, s: SimState) -> int:
-        """Steps that can run before some member is due for a refresh (>= 1)."""
-        gap = (-s.step) % self.n_at
-        return int(np.min(np.where(gap == 0, self.n_at, gap)))
-
-    def _heating(self, s: SimState, idx: np.ndarray) -> None:
-        """Re-evaluate surface flux and friction (Δt_AT refresh) for members idx."""
-        th = self.bundle.thermal
-        an = self.alpha_net(s)
-        for i in idx:
-            key = (float(s.mach[i]), float(s.altitude[i]))
-            fs = self._freestreams.get(key)
-            if fs is None:  # the standard-atmosphere call is the slow part: memoise it
-                if len(self._freestreams) > 256:
-                    self._freestreams.clear()
-                fs = self._freestreams[key] = freestream(*key)
-            prep = th.surface.prepare(fs, float(an[i]))
-            Tw = th.Tw_mean + th.P_r @ s.a[i]
-            if not np.all(np.isfinite(Tw)):
-                raise SimulationError(f"non-finite wall temperature (batch member {i})")
-            q, s.tau[i] = prep.flux_and_shear(Tw)
-            s.g_th[i] = self._HB @ q + self._Hf
+        code = int(s.status[bad[0]])
+        if code == L.STATUS_REFRESH:  # rerun the reference to raise its descriptive error
+            th = self.bundle.thermal
+            i = bad[0]
+            th.surface.prepare(freestream(float(s.mach[i]), float(s.altitude[i])),
+                               float(self.alpha_net()[i]))
+        raise SimulationError(f"{_STATUS_TEXT.get(code, f'status {code}')} at t = "
+                              f"{float(self.time[bad[0]]):.4f} s (batch members {bad})")
 
     def _aero(self, s: SimState, delta, delta_dot, alpha_net, d, ddot, zdot):
+        """Reference (numpy) piston-theory loads, used by the static equilibrium."""
         A = self.bundle.aero
         if not self.aero:
             n = d.shape[0]
@@ -341,6 +247,9 @@ class Simulation:
             fs = freestream(fc.mach, fc.altitude)
             s.mach[i], s.altitude[i], s.alpha[i] = fc.mach, fc.altitude, fc.alpha
             s.fs[i] = (fs.U, fs.p, fs.a)
+            s.fs_thermo[i] = (fs.T, fs.rho, fs.mach, fs.gamma, fs.R)
+            s.status[i] = L.STATUS_OK
+            s.max_count[i] = 0  # the temperature maxima re-anchor
             s.pulse[i] = (pl.t_start, pl.duration, pl.amplitude)
             s.act[i] = (fc.delta0, 0.0)
             s.cmd[i] = fc.delta0 * self.actuator.omega
@@ -349,8 +258,7 @@ class Simulation:
                 s.a[i] = np.asarray(thermal_state)[j]
             else:
                 s.a[i] = self.preheated_state(fc, preheat)
-        self._stiffness(s, idx)
-        self._heating(s, idx)
+        self._refresh(idx, heating=True, stiffness=True, factor=True)
         self._equilibrate(s, idx)
         # fuselage
         g = cfg.fuselage.gravity
@@ -410,7 +318,7 @@ class Simulation:
         an = self.alpha_net(s)[idx]
         k = s.k[idx]
         fH = s.fH[idx]
-        d = np.einsum("nij,nj->ni", self._kinv[idx], fH)
+        d = np.einsum("nij,nj->ni", s.kinv[idx], fH)
         sub = s.select(idx)
         A = self.bundle.aero
         zero = np.zeros(n)
@@ -469,7 +377,7 @@ class Simulation:
         s.f_nm1[idx] = kd
         s.g_n[idx] = gA
         s.g_nm1[idx] = gA
-        dT = self._dT[idx]
+        dT = s.dT[idx]
         s.F_w[idx] = -(_rows(q, o.B_qq) + _rows(d - dT, o.B_qd)) + gA
         s.F_wb[idx] = -_rows(d - dT, o.B_qd) + gA
         s.M_qs[idx] = s.F_wb[idx, 1]
@@ -479,237 +387,71 @@ class Simulation:
     def step(self, delta_cmd: np.ndarray | float) -> None:
         """Advance every batch member by one Δt_AE with commands δ_cmd (Eq. 36 input).
 
-        Raises :class:`SimulationError` (naming the batch members) if any state becomes
-        non-finite; the state is then not usable and the caller must reset.
+        Raises :class:`SimulationError` (naming the batch members) if a member's step
+        fails (non-finite state, coupling failure); that member is left at its state
+        before the call, the others have advanced.
         """
-        cmd = np.broadcast_to(np.asarray(delta_cmd, dtype=float), (self.n,))
-        if not np.all(np.isfinite(cmd)):
-            raise ValueError("delta_cmd must be finite")
-        with np.errstate(all="ignore"):
-            self._step(cmd)
-        self._check_finite()
+        self.advance(delta_cmd, 1, record=False)
 
-    def _check_finite(self) -> None:
-        s = self.state
-        bad = ~(np.all(np.isfinite(s.d_n), axis=1) & np.all(np.isfinite(s.F_wb), axis=1)
-                & np.all(np.isfinite(s.a), axis=1) & np.isfinite(s.q_n[:, 0]))
-        if np.any(bad):
-            raise SimulationError(f"non-finite simulation state at t = "
-                                  f"{float(self.time.max()):.4f} s (batch members "
-                                  f"{np.flatnonzero(bad).tolist()})")
-
-    def _step(self, cmd: np.ndarray) -> None:
-        s = self.state
-        self._refresh_due(s)
-        s.cmd = cmd.copy()
-        s.act = self.actuator.step(s.act, cmd)
-        delta, delta_dot = s.act[:, 0], s.act[:, 1]
-        s.step = s.step + 1
-        an = self.alpha_net(s)
-        # thermal ROM (Δt_HT) and the Δt_AT refresh of heating, friction and stiffness
-        if self.freeze_thermal:
-            pass
-        elif self.n_ht == 1:
-            s.a = _rows(s.a, self._G_th) + s.g_th
-        else:
-            due = (s.step % self.n_ht) == 0
-            if np.any(due):
-                s.a[due] = _rows(s.a[due], self._G_th) + s.g_th[due]
-        # aero at the new rigid kinematics and the previous elastic state (Fig. 3)
-        ddot_n = (s.d_n - s.d_nm1) / self.dt
-        zdot_n = (s.q_n[:, 0] - s.q_nm1[:, 0]) / self.dt
-        fA, gA, res = self._aero(s, delta, delta_dot, an, s.d_n, ddot_n, zdot_n)
-        f1 = s.fH + fA
-        g1 = gA  # external load on the restrained DOFs without the thermal part
-        # coupling
-        if self.fuselage in ("rigid", "prescribed"):
-            z1 = (np.zeros(self.n) if self.base_motion is None
-                  else np.full(self.n, float(self.base_motion(float(self.time[0])))))
-            d1, q1, F_w = self._driven(s, delta, f1, g1)(z1)
-            s.secant_updates[:] = 0
-        else:
-            d1, q1, F_w = self._secant(s, delta, f1, g1)
-        o = self.ops
-        s.d_nm1, s.d_n = s.d_n, d1
-        s.q_nm1, s.q_n = s.q_n, q1
-        s.f_nm1, s.f_n = s.f_n, f1
-        s.g_nm1, s.g_n = s.g_n, g1
-        s.F_w = F_w
-        s.F_wb = -_rows(d1 - self._dT, o.B_qd) + gA
-        d_qs = np.einsum("nij,nj->ni", self._kinv, f1)
-        s.M_qs = -_rows(d_qs - self._dT, o.B_qd[1:2])[:, 0] + gA[:, 1]
-        s.aero_res = res
-
-    def _driven(self, s: SimState, delta1: np.ndarray, f1: np.ndarray, g1: np.ndarray):
-        """The driven control surface of this step as a black box ``trial(z1) -> (d1, q1,
-        F_w)`` for trial fuselage positions z1 (N,).
-
-        Everything that does not depend on the trial interface motion (the loads, the past
-        levels, the deflection δ⁽ⁿ⁺¹⁾) is evaluated once here; a trial then costs a few
-        vector operations. The secant of Table 2 only *evaluates* ``trial`` — it never
-        uses that the control surface happens to be linear in z.
-        """
-        o = self.ops
-        dt2 = self.dt**2
-        n = self.n
-        q0 = np.column_stack([np.zeros(n), delta1])
-        if self.cs_model == "static":
-            d1 = np.einsum("nij,nj->ni", self._kinv, f1)
-            F0 = -(_rows(q0, o.B_qq) + _rows(d1 - self._dT, o.B_qd)) + g1
-            Fz = -o.B_qq[:, 0]
-
-            def trial(z1):
-                q1 = q0.copy()
-                q1[:, 0] = z1
-                return d1, q1, F0 + np.multiply.outer(z1, Fz)
-
-            return trial
-        # dynamic model, Eqs. (21)-(24), evaluated at z1 = 0 plus the response per unit z1
-        qdd0 = (q0 - 2 * s.q_n + s.q_nm1) / dt2
-        H2 = (f1 + s.f_n + s.f_nm1) / 3.0 + _rows(qdd0, o.C_q)
-        rhs = (H2 + np.einsum("nij,nj->ni", self._H3, s.d_n)
-               + np.einsum("nij,nj->ni", self._H4, s.d_nm1))
-        d10 = np.einsum("nij,nj->ni", self._H1inv, rhs)
-        dz = np.einsum("nij,j->ni", self._H1inv, o.C_q[:, 0]) / dt2  # ∂d1/∂z1
-        ddd0 = (d10 - 2 * s.d_n + s.d_nm1) / dt2
-        qbar0 = (q0 + s.q_n + s.q_nm1) / 3.0
-        dbar0 = (d10 + s.d_n + s.d_nm1) / 3.0
-        gbar = (g1 + s.g_n + s.g_nm1) / 3.0
-        F0 = -(_rows(qdd0, o.A_qq) + _rows(ddd0, o.A_qd) + _rows(qbar0, o.B_qq)
-               + _rows(dbar0 - self._dT, o.B_qd)) + gbar
-        Fz = -(o.A_qq[None, :, 0] / dt2 + o.B_qq[None, :, 0] / 3.0
-               + _rows(dz, o.A_qd) / dt2 + _rows(dz, o.B_qd) / 3.0)
-
-        def trial(z1):
-            q1 = q0.copy()
-            q1[:, 0] = z1
-            return d10 + dz * z1[:, None], q1, F0 + Fz * z1[:, None]
-
-        return trial
-
-    def _secant(self, s: SimState, delta1: np.ndarray, f1: np.ndarray, g1: np.ndarray):
-        """Table 2, vectorised: scalar secant on z⁽ⁿ⁺¹⁾ for every batch member."""
-        cfg = self.bundle.cfg
-        Mf, Kf = s.fus_mass, s.fus_stiffness
-        dt2 = self.dt**2
-        I1, I3, I4 = Mf / dt2 + Kf / 3, 2 * Mf / dt2 - Kf / 3, -Mf / dt2 - Kf / 3
-        F_ext = -Mf * cfg.fuselage.gravity  # weight, constant (its 3-level average)
-        z_n, z_nm1 = s.q_n[:, 0], s.q_nm1[:, 0]
-        scale = np.maximum(Mf * max(cfg.fuselage.gravity, 1.0), 1.0)
-
-        trial = self._driven(s, delta1, f1, g1)
-
-        def R(z):
-            d1, q1, F_w = trial(z)
-            return I1 * z - (F_ext + F_w[:, 0]) - I3 * z_n - I4 * z_nm1, (d1, q1, F_w)
-
-        x0 = 2 * z_n - z_nm1
-        x1 = x0 + 1e-6 * (1.0 + np.abs(x0))
-        R0, _ = R(x0)
-        R1, out = R(x1)
-        updates = np.zeros(self.n, dtype=np.int64)
-        active = np.abs(R1) / scale > self.tol
-        it = 0
-        while np.any(active):
-            if it >= self.max_iter:
-                raise SimulationError(
-                    f"secant coupling did not converge in {self.max_iter} updates "
-                    f"(max |R|/scale = {float(np.max(np.abs(R1) / scale)):.3e}, "
-                    f"tol {self.tol:.1e})")
-            denom = np.where(R1 != R0, R1 - R0, 1.0)
-            x2 = np.where(active, x1 - R1 * (x1 - x0) / denom, x1)
-            R2, out2 = R(x2)
-            x0, R0 = np.where(active, x1, x0), np.where(active, R1, R0)
-            x1, R1 = x2, np.where(active, R2, R1)
-            out = tuple(np.where(active.reshape((-1,) + (1,) * (a.ndim - 1)), a2, a)
-                        for a, a2 in zip(out, out2))
-            updates += active
-            active = active & (np.abs(R2) / scale > self.tol)
-            it += 1
-        s.secant_updates = updates
-        return out
-
-    def advance(self, delta_cmd: np.ndarray | float, n_steps: int) -> dict[str, np.ndarray]:
+    def advance(self, delta_cmd: np.ndarray | float, n_steps: int, *,
+                record: bool = True) -> dict[str, np.ndarray]:
         """Advance ``n_steps`` aeroelastic steps with a held command; returns per-step
         records (n_steps, N): ``M_y`` and ``M_qs`` [N·m], ``delta`` [rad], ``F_z`` [N],
-        ``z`` (attachment z) [m], and ``d`` (n_steps, N, m) the Ritz coordinates.
+        ``z`` (attachment z) [m], and ``d`` (n_steps, N, m) the Ritz coordinates (empty
+        dict with ``record=False``).
 
-        With the compiled kernel (``backend`` allows it) the members due for their Δt_AT
-        refresh are refreshed in numpy at the start of their step and the kernel runs
-        until the next member is due; with ``backend="numpy"`` every step goes through
-        :meth:`step`. Both paths agree to round-off.
+        One compiled call runs all members through their steps and their Δt_AT
+        refreshes (E3); E2 (``rom_exact``) stops at each refresh for the full-order
+        assembly. A failing member raises :class:`SimulationError` after the call (it is
+        restored to its state before the call; the others have advanced).
         """
+        if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
+            raise ValueError(f"n_steps = {n_steps!r} must be an integer >= 0")
         n_steps = int(n_steps)
-        if n_steps < 0:
-            raise ValueError(f"n_steps = {n_steps} must be >= 0")
         cmd = np.ascontiguousarray(np.broadcast_to(np.asarray(delta_cmd, dtype=float),
                                                    (self.n,)))
         if not np.all(np.isfinite(cmd)):
             raise ValueError("delta_cmd must be finite")
-        rec = {k: np.empty((n_steps, self.n)) for k in ("M_y", "M_qs", "delta", "F_z", "z")}
-        rec["d"] = np.empty((n_steps, self.n, self.m))
+        full = (np.empty((n_steps, self.n, 5 + self.m)) if record and n_steps
+                else self._no_rec)
         j = 0
         while j < n_steps:
-            s = self.state
-            if self._use_fast:
-                # refresh the members due now, then run until the next one is due
-                with np.errstate(all="ignore"):
-                    self._refresh_due(s)
-                k = n_steps - j if self.freeze_thermal else self._steps_to_refresh(s)
-                k = min(n_steps - j, k)
-                self._run_fast(cmd, k, rec, j)
-                j += k
-                continue
-            self.step(cmd)
-            s = self.state
-            rec["M_y"][j], rec["M_qs"][j] = s.F_wb[:, 1], s.M_qs
-            rec["delta"][j], rec["F_z"][j] = s.act[:, 0], s.F_wb[:, 0]
-            rec["z"][j], rec["d"][j] = s.q_n[:, 0], s.d_n
-            j += 1
+            k = n_steps - j
+            if self.cs_model == "rom_exact" and not self.freeze_thermal:
+                s = self.state
+                if s.step[0] > 0 and s.step[0] % self.n_at == 0:
+                    self._refresh(np.array([0]), heating=True, stiffness=True, factor=True)
+                gap = (-int(s.step[0])) % self.n_at
+                k = min(k, gap if gap else self.n_at)
+            self._run(cmd, k, full[j:j + k] if full.shape[0] else self._no_rec)
+            j += k
+        if not (record and n_steps):
+            return {}
+        rec = {key: np.ascontiguousarray(full[:, :, c]) for c, key in enumerate(REC_COLUMNS)}
+        rec["d"] = np.ascontiguousarray(full[:, :, 5:])
         return rec
 
-    def warm_up(self) -> None:
-        """Compile (or load from numba's cache) the fast kernel now, leaving the state
-        untouched — so a later timed run measures the simulation, not the JIT."""
-        if self._use_fast:
-            saved = self.get_state()
-            rec = {k: np.empty((1, self.n)) for k in ("M_y", "M_qs", "delta", "F_z", "z")}
-            rec["d"] = np.empty((1, self.n, self.m))
-            self._run_fast(np.zeros(self.n), 1, rec, 0)
-            self.set_state(saved)
-
-    def _run_fast(self, cmd: np.ndarray, k: int, rec: dict, j0: int) -> None:
-        from hsv_gym.dynamics.fast import run_substeps
-
-        s, o, A = self.state, self.ops, self.bundle.aero
-        cfg = self.bundle.cfg
-        out = {key: np.empty((k,) + rec[key].shape[1:]) for key in rec}
-        act = self.actuator
-        mode = {"spring": 0, "rigid": 1, "prescribed": 2}[self.fuselage]
-        if mode == 2:  # attachment motion of the run, evaluated at the new levels
+    def _run(self, cmd: np.ndarray, k: int, rec: np.ndarray) -> None:
+        s, o = self.state, self.operators
+        if self.fuselage == "prescribed":  # attachment motion at the new levels
             zp = self._base_motion_at(float(self.time[0]) + self.dt * np.arange(1, k + 1))
         else:
             zp = np.zeros(k)
         with np.errstate(all="ignore"):
-            code = run_substeps(
-                k, cmd, self.dt, act.Ad, act.Bd, float(min(act.delta_limit, 1e300)),
-                float(min(act.rate_limit, 1e300)),
-                s.act, s.step, s.alpha, s.pulse, s.fs,
-                s.a, s.g_th, self._G_th, not self.freeze_thermal,
-                s.tau, *self._panel_arrays, A.gamma, self.aero,
-                s.d_n, s.d_nm1, s.q_n, s.q_nm1, s.f_n, s.f_nm1, s.g_n, s.g_nm1,
-                s.fH, self._dT, self._H1inv, self._H3, self._H4, self._kinv,
-                o.C_q, o.A_qq, o.A_qd, o.B_qq, o.B_qd, self.cs_model == "static",
-                mode, zp, s.fus_mass, s.fus_stiffness,
-                cfg.fuselage.gravity, self.tol, self.max_iter,
-                s.F_wb, s.F_w, s.M_qs, s.aero_res, s.secant_updates,
-                out["M_y"], out["M_qs"], out["delta"], out["F_z"], out["d"], out["z"])
-        if code < 0:
-            raise SimulationError(f"secant coupling did not converge in {self.max_iter} "
-                                  f"updates (batch member {-code - 1})")
-        self._check_finite()
-        for key in rec:
-            rec[key][j0:j0 + k] = out[key]
+            fails = advance_batch(o.W, o.WI, self._offs, s.X, s.XI, cmd, self._active, k,
+                                  zp, rec)
+        if fails:
+            self._raise_status(np.arange(self.n))
+
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the kernels now, leaving the state
+        untouched, so a later timed run measures the simulation, not the JIT."""
+        saved = self.get_state()
+        try:
+            self.advance(np.zeros(self.n), 1)
+        except SimulationError:
+            pass
+        self.set_state(saved)
 
     def _base_motion_at(self, times: np.ndarray) -> np.ndarray:
         """``base_motion`` at ``times`` [s] → z [m]: one vectorised call when the function
@@ -729,8 +471,13 @@ class Simulation:
         return self.state.copy()
 
     def set_state(self, state: SimState) -> None:
+        """Restore a state (copied); the step matrices are re-derived from its k*, so a
+        state edited by hand (e.g. a perturbed k) is consistent."""
+        if state.X.shape != self.state.X.shape:
+            raise ValueError(f"state of {state.n} members; this simulation has n = {self.n}"
+                             " (use with_batch)")
         self.state = state.copy()
-        self._factor(self.state)
+        self._refresh(np.arange(self.n), heating=False, stiffness=False, factor=True)
 
     def probe_history(self, rec: dict[str, np.ndarray], kind: Literal["total", "elastic"]
                       = "total") -> dict[str, np.ndarray]:

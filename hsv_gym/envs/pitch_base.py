@@ -21,7 +21,7 @@ import math
 import os
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -29,14 +29,15 @@ import numpy as np
 from gymnasium import spaces, utils
 
 from hsv_gym.config import HsvConfig, load_config
+from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.simulation import (
     AlphaPulse,
     FlightCondition,
-    SimState,
     Simulation,
     SimulationError,
 )
-from hsv_gym.envs.rewards import REWARD_KEYS, RewardAccumulator, RewardWeights
+from hsv_gym.dynamics.step import REASON_NAMES, control_step, env_observe
+from hsv_gym.envs.rewards import REWARD_KEYS, RewardWeights
 from hsv_gym.envs.scenarios import (
     FlightSpec,
     ReferenceSchedule,
@@ -45,7 +46,6 @@ from hsv_gym.envs.scenarios import (
     parse_flight,
     sample_flight,
 )
-from hsv_gym.thermal.extrema import AffineMaxima
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
            "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS"]
@@ -219,11 +219,12 @@ def observation_layout(n_modes: int) -> tuple[OrderedDict[str, slice], np.ndarra
 # ---------------------------------------------------------------------------- core
 @dataclass
 class _StepResult:
+    """Views of the core's output arena (valid until the next step)."""
+
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
     diverged: np.ndarray
-    reasons: list[str | None]
 
 
 class PitchCore:
@@ -262,42 +263,87 @@ class PitchCore:
         N = self.n
         self.flight: list[FlightSpec] = [f] * N
         self.reference: list[ReferenceSchedule] = [ReferenceSchedule()] * N
-        # the schedules as padded arrays (switch times, +inf padded; levels), for one
-        # vectorised evaluation over the batch (same rule as ReferenceSchedule.value)
-        self._ref_t = np.full((N, 1), np.inf)
-        self._ref_v = np.zeros((N, 2))
         self.pulse: list[AlphaPulse] = [AlphaPulse()] * N
-        self.prev_action = np.zeros(N)
-        self.delta_target = np.zeros(N)
-        self.z_eq = np.zeros(N)
-        self.d0 = np.zeros((N, self.m))
+        # env arenas of the compiled control step (dynamics.step.control_step)
+        self._E: np.ndarray = np.zeros((N, 0))
+        self._alloc_env(4)
+        self._ep = self._env_params()
+        self._O = np.zeros((N, len(L.OUT_NAMES)))
+        self._raw = np.zeros((N, self.obs_dim))
         self.obs = np.zeros((N, self.obs_dim), dtype=np.float32)
-        self.terms = {k: np.zeros(N) for k in REWARD_KEYS}
-        self.reasons: list[str | None] = [None] * N
-        self.acc = RewardAccumulator(N)
-        self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
-        th = self.bundle.thermal
-        self._tmax = AffineMaxima([(th.T_mean, th.Psi), (th.Lk_mean, th.Lk_r),
-                                   (th.Ls_mean, th.Ls_r)])
-        self._probe_phi = np.array([v[0] for v in self.bundle.UG_ref_probe.values()])
-        self._temps: dict[str, np.ndarray] = self._temperatures()
+        self._all = np.ones(N, dtype=bool)
+        self._zp = np.zeros(settings.control_period)
+        self.d0 = np.zeros((N, self.m))
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
+        self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        env_observe(*self._kargs(), np.arange(N, dtype=np.int64), self._O, self._raw,
+                    self.obs)
 
-    def _temperatures(self) -> dict[str, np.ndarray]:
-        """Max temperatures [K] of all thermal nodes, the skin and the heat shield (N,).
+    # ------------------------------------------------------------------ arenas
+    def _alloc_env(self, kr: int) -> None:
+        """(Re)allocate the env arena for reference schedules of up to ``kr`` switches."""
+        old, old_layout = self._E, getattr(self, "_env_layout", None)
+        self._env_layout = L.Layout(L.ENV_FIELDS, {"Kr": kr, "Kr1": kr + 1})
+        E = np.zeros((self.n, self._env_layout.width))
+        self._env_layout.view(E, "ref_t")[:] = np.inf
+        if old_layout is not None:
+            for name in old_layout.names:
+                src = old_layout.view(old, name)
+                dst = self._env_layout.view(E, name)
+                if src.ndim == 1:
+                    dst[:] = src
+                else:
+                    dst[:, :src.shape[1]] = src
+                    if name == "ref_v":  # pad with the last level
+                        dst[:, src.shape[1]:] = src[:, -1:]
+        self._E = E
+        self._offs = self.sim.operators.offsets(self._env_layout)
 
-        Same quantities as :meth:`Simulation.temperatures`, exactly, through
-        :class:`~hsv_gym.thermal.extrema.AffineMaxima` (a few candidate nodes per member
-        instead of the whole reconstruction; each member's value is independent of the
-        batch).
-        """
-        T = self._tmax(self.sim.state.a)
-        return {"T_max": T[:, 0], "skin_max": T[:, 1], "shield_max": T[:, 2]}
+    def _env(self, name: str) -> np.ndarray:
+        return self._env_layout.view(self._E, name)
 
-    def _tip_elastic(self) -> np.ndarray:
-        """max |elastic z| over the probe nodes 37, 247, 475 [m] (N,)."""
-        z = np.einsum("nk,pk->np", self.sim.state.d_n, self._probe_phi)
-        return np.max(np.abs(z), axis=1)
+    def _env_params(self) -> np.ndarray:
+        s, cfg = self.s, self.s.cfg
+        env, w = cfg.envelope, s.weights
+        vals = {"moment_ref": s.moment_ref_nm, "force_ref": s.force_ref_n,
+                "delta_max": s.delta_max, "omega": self.omega, "w_moment": w.moment,
+                "w_tracking": w.tracking, "w_effort": w.effort,
+                "w_termination": w.termination, "moment_limit": s.moment_limit_nm,
+                "tip_limit": s.tip_displacement_limit_m,
+                "act_delta_limit": min(self.act_delta_limit, 1e300),
+                "act_rate_limit": min(self.act_rate_limit, 1e300),
+                "T_skin_max": self.T_skin_max, "T_shield_max": self.T_shield_max,
+                "mach_lo": env.mach[0], "mach_hi": env.mach[1], "alt_lo": env.altitude[0],
+                "alt_hi": env.altitude[1], "an_lo": env.alpha_net[0],
+                "an_hi": env.alpha_net[1], "episode_duration": s.episode_duration_s,
+                "control_dt": s.control_dt, "d_ref": D_REF, "ddot_ref": DDOT_REF,
+                "z_ref": Z_REF, "zdot_ref": ZDOT_REF, "obs_dim": self.obs_dim}
+        ep = np.array([float(vals[k]) for k in L.EP_NAMES])
+        return np.concatenate([ep, self.low.astype(float), self.high.astype(float)])
+
+    def _kargs(self) -> tuple:
+        o, st = self.sim.operators, self.sim.state
+        return (o.W, o.WI, self._offs, st.X, st.XI, self._E, self._ep)
+
+    @property
+    def z_eq(self) -> np.ndarray:
+        """Fuselage z at the start equilibrium of each member's episode [m] (N,)."""
+        return self._env("z_eq")
+
+    @property
+    def prev_action(self) -> np.ndarray:
+        return self._env("prev_action")
+
+    @property
+    def delta_target(self) -> np.ndarray:
+        return self._env("delta_target")
+
+    def bytes_per_member(self) -> int:
+        """Memory of one member's state: simulator arenas + env arena + outputs [B]."""
+        st = self.sim.state
+        total = st.X.nbytes + st.XI.nbytes + self._E.nbytes + self._O.nbytes \
+            + self._raw.nbytes + self.obs.nbytes
+        return int(total // self.n)
 
     def _fuselage_kw(self) -> dict[str, Any]:
         return {"fuselage_mass": self.s.fuselage_mass,
@@ -441,212 +487,108 @@ class PitchCore:
         self.delta_target[i] = 0.0
         self.z_eq[i] = st.q_n[i, 0]
         self.d0[i] = st.d_n[i]
-        for k in REWARD_KEYS:
-            self.terms[k][i] = 0.0
-        self.reasons[i] = None
-        self._temps = self._temperatures()
+        self._O[i] = 0.0
         if i == 0 and self.trace is not None:
             self.trace.clear()
-            self._record_trace()
+            self._trace_pending = True
 
     # ------------------------------------------------------------------ observation
     def _time(self) -> np.ndarray:
         return self.sim.state.step * self.s.dt
 
     def _set_reference_arrays(self, i: int, ref: ReferenceSchedule) -> None:
+        """Write member i's schedule into the env arena: switch times (+inf padded) and
+        levels (padded with the last), the layout the compiled step evaluates."""
         K = max(len(ref.times), 1)
-        if K > self._ref_t.shape[1]:
-            pad = K - self._ref_t.shape[1]
-            self._ref_t = np.pad(self._ref_t, ((0, 0), (0, pad)), constant_values=np.inf)
-            self._ref_v = np.pad(self._ref_v, ((0, 0), (0, pad)), mode="edge")
-        self._ref_t[i] = np.inf
-        self._ref_t[i, :len(ref.times)] = ref.times
+        if K > self._env_layout.shapes["ref_t"][0]:
+            self._alloc_env(K)
+        rt, rv = self._env("ref_t"), self._env("ref_v")
+        rt[i] = np.inf
+        rt[i, :len(ref.times)] = ref.times
         levels = (ref.initial, *ref.values)
-        self._ref_v[i] = levels[-1]
-        self._ref_v[i, :len(levels)] = levels
-
-    def _ref_values(self, t: np.ndarray) -> np.ndarray:
-        """δ_ref [rad] of every member at its times t (N, k): right-continuous steps with
-        the 1e-12 s tolerance of :meth:`ReferenceSchedule.value`."""
-        j = np.sum(self._ref_t[:, None, :] <= t[:, :, None] + 1e-12, axis=2)
-        return np.take_along_axis(self._ref_v, j, axis=1)
-
-    def _ref_now(self, offset_s: float = 0.0) -> np.ndarray:
-        return self._ref_values((self._time() + offset_s)[:, None])[:, 0]
+        rv[i] = levels[-1]
+        rv[i, :len(levels)] = levels
 
     def observe(self, idx: Sequence[int], rngs: Sequence[np.random.Generator]) -> None:
-        """Write the (noisy, clipped, float32) observations of members idx into self.obs."""
-        s, st, env = self.s, self.sim.state, self.s.cfg.envelope
-        dt = s.dt
-        N = self.n
-        o = np.empty((N, self.obs_dim))
-        S = self.structure
-        o[:, S["force_z"]] = st.F_wb[:, :1] / s.force_ref_n
-        o[:, S["moment_y"]] = st.F_wb[:, 1:2] / s.moment_ref_nm
-        o[:, S["moment_qs"]] = st.M_qs[:, None] / s.moment_ref_nm
-        o[:, S["modal_d"]] = st.d_n / D_REF
-        o[:, S["modal_ddot"]] = (st.d_n - st.d_nm1) / (dt * DDOT_REF)
-        o[:, S["fuselage"]] = np.column_stack([
-            (st.q_n[:, 0] - self.z_eq) / Z_REF, (st.q_n[:, 0] - st.q_nm1[:, 0]) / (dt * ZDOT_REF)])
-        o[:, S["actuator"]] = np.column_stack([st.act[:, 0] / s.delta_max,
-                                               st.act[:, 1] / (self.omega * s.delta_max)])
-        t = self._time()
-        o[:, S["reference"]] = self._ref_values(
-            np.column_stack([t, t + s.control_dt])) / s.delta_max
-        o[:, S["last_action"]] = self.prev_action[:, None]
-        a_lo, a_hi = env.alpha_net
-        o[:, S["flight"]] = np.column_stack([
-            2 * (st.mach - env.mach[0]) / (env.mach[1] - env.mach[0]) - 1,
-            2 * (st.altitude - env.altitude[0]) / (env.altitude[1] - env.altitude[0]) - 1,
-            2 * (st.alpha - a_lo) / (a_hi - a_lo) - 1])
-        T = self._temps
-        o[:, S["thermal"]] = np.column_stack([T["skin_max"] / self.T_skin_max,
-                                              T["shield_max"] / self.T_shield_max])
-        o[:, S["time"]] = self._time()[:, None] / s.episode_duration_s
-        idx = np.asarray(idx, dtype=np.int64)
-        rows = o[idx]
-        if s.obs_noise_std > 0:  # each member's own generator, in member order
-            rows += s.obs_noise_std * np.array([rng.standard_normal(self.obs_dim)
-                                                for rng in rngs]).reshape(rows.shape)
+        """Info numbers and (noisy, clipped, float32) observations of the members idx at
+        their current state, into :attr:`obs` (after a reset; a step writes them itself)."""
+        idx = np.ascontiguousarray(np.asarray(idx, dtype=np.int64).reshape(-1))
+        if idx.size == 0:
+            return
+        env_observe(*self._kargs(), idx, self._O, self._raw, self.obs)
+        self._add_noise(idx, rngs)
+        if getattr(self, "_trace_pending", False) and 0 in idx:
+            self._trace_pending = False
+            self._record_trace()
+
+    def _add_noise(self, idx: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
+        """Gaussian observation noise (``obs_noise_std``) from each member's generator, in
+        member order, added to the scaled observation before clipping."""
+        s = self.s
+        if s.obs_noise_std <= 0 or idx.size == 0:
+            return
+        rows = self._raw[idx] + s.obs_noise_std * np.array(
+            [rng.standard_normal(self.obs_dim) for rng in rngs]).reshape(idx.size, -1)
         rows = np.where(np.isfinite(rows), rows, 0.0)
         self.obs[idx] = np.clip(rows, self.low, self.high).astype(np.float32)
 
     def info_arrays(self) -> dict[str, np.ndarray | list]:
-        """Physical values of every member (SI: N·m, N, rad, K, s, m)."""
-        st, T = self.sim.state, self._temps
-        dt = self.s.dt
-        tip = self._tip_elastic()
-        an = self.sim.alpha_net()
-        lo, hi = self.s.cfg.envelope.alpha_net
-        info: dict[str, Any] = {
-            "time_s": self._time(),
-            "delta_rad": st.act[:, 0].copy(),
-            "delta_rate_rad_s": st.act[:, 1].copy(),
-            "delta_ref_rad": self._ref_now(),
-            "delta_target_rad": self.delta_target.copy(),
-            "moment_y_nm": st.F_wb[:, 1].copy(),
-            "moment_qs_nm": st.M_qs.copy(),
-            "force_z_n": st.F_wb[:, 0].copy(),
-            "fuselage_z_m": st.q_n[:, 0] - self.z_eq,
-            "fuselage_zdot_m_s": (st.q_n[:, 0] - st.q_nm1[:, 0]) / dt,
-            "tip_elastic_z_m": tip,
-            "skin_max_k": T["skin_max"].copy(),
-            "shield_max_k": T["shield_max"].copy(),
-            "temperature_max_k": T["T_max"].copy(),
-            "mach": st.mach.copy(),
-            "altitude_m": st.altitude.copy(),
-            "alpha_rad": st.alpha.copy(),
-            "alpha_net_rad": an,
-            "alpha_net_in_envelope": (an >= lo - 1e-12) & (an <= hi + 1e-12),
-            "secant_updates": st.secant_updates.copy(),
-            # thermal state outside the kriging training box: k*(T), F^H(T) extrapolated
-            # (the hot, high-q∞ corner; see ``hsv-gym stability``)
-            "rom_extrapolating": self.bundle.surrogate.gp.extrapolating(
-                st.a[:, :self.bundle.kriging_dims]),
-        }
+        """Physical values of every member (SI: N·m, N, rad, K, s, m), the reward terms of
+        the last step and the termination reason (one copy of the output arena, then
+        column views of it)."""
+        O = self._O.copy()
+        info: dict[str, Any] = {k: O[:, j] for j, k in enumerate(L.OUT_NAMES)
+                                if j >= L.O_TIME}
+        info["alpha_net_in_envelope"] = O[:, L.O_AN_IN] != 0.0
+        info["secant_updates"] = O[:, L.O_SECANT].astype(np.int64)
+        info["rom_extrapolating"] = O[:, L.O_EXTRAP] != 0.0
         for k in REWARD_KEYS:
-            info[k] = self.terms[k].copy()
-        info["termination_reason"] = list(self.reasons)
+            info[k] = O[:, L.OUT_NAMES.index(k)]
+        info["termination_reason"] = [REASON_NAMES[int(c)] for c in O[:, L.O_REASON]]
         return info
 
+    def info_row(self, i: int) -> dict[str, Any]:
+        """``info`` of member i as Python scalars (the single env's info dict)."""
+        row = self._O[i].tolist()
+        out = dict(zip(_INFO_KEYS, [row[j] for j in _INFO_COLS]))
+        out["alpha_net_in_envelope"] = row[L.O_AN_IN] != 0.0
+        out["secant_updates"] = int(row[L.O_SECANT])
+        out["rom_extrapolating"] = row[L.O_EXTRAP] != 0.0
+        out["termination_reason"] = REASON_NAMES[int(row[L.O_REASON])]
+        return out
+
     # ------------------------------------------------------------------ step
-    def step(self, actions: np.ndarray, active: np.ndarray) -> _StepResult:
-        """Advance every member by one control period. Members with ``active`` False are
-        stepped too (the vector env restores them afterwards) but their bookkeeping is
-        left untouched."""
-        s, sim = self.s, self.sim
-        a = np.asarray(actions, dtype=float).reshape(self.n)
+    def step(self, actions: np.ndarray, active: np.ndarray,
+             rngs: Sequence[np.random.Generator] | None = None) -> _StepResult:
+        """Advance the ``active`` members by one control period in ONE compiled call
+        (:func:`hsv_gym.dynamics.step.control_step`): actuator command, substeps, Δt_AT
+        refreshes, reward terms, termination, info numbers and observations. Inactive
+        members are not touched. ``rngs`` (one per member) draw the observation noise."""
+        a = np.ascontiguousarray(np.asarray(actions, dtype=float).reshape(self.n))
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)
-        target = a * s.delta_max
-        cmd = self.omega * target  # Eq. (36) input: steady state δ = δ_cmd/ω_δ = δ_target
-        k = s.control_period
-        t_sub = (sim.state.step[:, None] + np.arange(1, k + 1)[None, :]) * s.dt
-        dref = self._ref_values(t_sub)
-        snap = sim.get_state()
-        self.acc.clear()
-        diverged = np.zeros(self.n, dtype=bool)
-        try:
-            rec = sim.advance(cmd, k)  # compiled between Δt_AT refreshes when available
-            self.acc.add_block((rec["M_y"] - rec["M_qs"]) / s.moment_ref_nm,
-                               (rec["delta"] - dref.T) / s.delta_max)
-        except SimulationError:
-            diverged = self._fallback(snap, cmd, dref)
-        self._temps = self._temperatures()
-        st = sim.state
-        tip = self._tip_elastic()
-        finite = (np.all(np.isfinite(st.d_n), axis=1) & np.all(np.isfinite(st.F_wb), axis=1)
-                  & np.isfinite(self._temps["T_max"]))
-        # termination reasons, first match wins (same order as TERMINATION_REASONS)
-        checks = (
-            ("numerical_divergence", diverged | ~finite),
-            ("thermal_limit", (self._temps["skin_max"] > self.T_skin_max)
-             | (self._temps["shield_max"] > self.T_shield_max)),
-            ("structural_limit", (np.abs(st.F_wb[:, 1]) > s.moment_limit_nm)
-             | (tip > s.tip_displacement_limit_m)),
-            ("actuator_limit", (np.abs(st.act[:, 0]) >= self.act_delta_limit * (1 - 1e-9))
-             | (np.abs(st.act[:, 1]) >= self.act_rate_limit * (1 - 1e-9))),
-        )
-        reasons: list[str | None] = [None] * self.n
-        terminated = np.zeros(self.n, dtype=bool)
-        for name, hit in checks:
-            for i in np.flatnonzero(hit & ~terminated):
-                reasons[i] = name
-            terminated |= hit
-        bad = diverged | ~finite
-        terms = self.acc.terms(s.weights, a - self.prev_action, terminated)
-        for key in ("reward_moment", "reward_tracking", "reward_effort"):
-            terms[key] = np.where(bad, 0.0, terms[key])
-        reward = sum(terms[key] for key in REWARD_KEYS)
-        truncated = self._time() >= s.episode_duration_s - 1e-9
-        act = np.asarray(active, dtype=bool)
-        for key in REWARD_KEYS:
-            self.terms[key][act] = terms[key][act]
-        self.prev_action[act] = a[act]
-        self.delta_target[act] = target[act]
-        for i in np.flatnonzero(act):
-            self.reasons[i] = reasons[i]
+        act = self._all if active is self._all else np.ascontiguousarray(active, dtype=bool)
+        O = self._O
+        with np.errstate(all="ignore"):
+            control_step(*self._kargs(), a, act, self.s.control_period, self._zp, O,
+                         self._raw, self.obs)
+        if self.s.obs_noise_std > 0 and rngs is not None:
+            ok = np.flatnonzero(act & (O[:, L.O_DIV] == 0.0))
+            self._add_noise(ok, [rngs[i] for i in ok])
         if self.trace is not None and act[0]:
             self._record_trace()
-        return _StepResult(reward, terminated, truncated & ~terminated, bad, reasons)
-
-    def _fallback(self, snap: SimState, cmd: np.ndarray, dref: np.ndarray) -> np.ndarray:
-        """A batched step raised: restore, then redo the period member by member so only
-        the members that really diverge are terminated (they stay at their last finite
-        state)."""
-        s, k = self.s, self.s.control_period
-        self.sim.set_state(snap)
-        diverged = np.zeros(self.n, dtype=bool)
-        if self.n == 1:
-            self.acc.clear()
-            diverged[0] = True
-            return diverged
-        new = snap.copy()
-        mom, trk = np.zeros(self.n), np.zeros(self.n)
-        scratch = self.sim.with_batch(1)
-        for i in range(self.n):
-            scratch.set_state(snap.select(np.array([i])))
-            try:
-                for j in range(k):
-                    scratch.step(cmd[i:i + 1])
-                    st = scratch.state
-                    mom[i] += ((st.F_wb[0, 1] - st.M_qs[0]) / s.moment_ref_nm) ** 2
-                    trk[i] += ((st.act[0, 0] - dref[i, j]) / s.delta_max) ** 2
-            except SimulationError:
-                diverged[i] = True
-                mom[i] = trk[i] = 0.0
-                continue
-            for f in fields(SimState):
-                getattr(new, f.name)[i] = getattr(scratch.state, f.name)[0]
-        self.sim.set_state(new)
-        self.acc.moment[:], self.acc.tracking[:], self.acc.count = mom, trk, k
-        return diverged
+        return _StepResult(O[:, L.O_REWARD], O[:, L.O_TERM] != 0.0, O[:, L.O_TRUNC] != 0.0,
+                           O[:, L.O_DIV] != 0.0)
 
     def _record_trace(self) -> None:
-        st = self.sim.state
-        self.trace.append((float(st.step[0] * self.s.dt), float(st.F_wb[0, 1]),
-                           float(st.act[0, 0]), float(self._ref_now()[0])))
+        o = self._O[0]
+        self.trace.append((float(o[L.O_TIME]), float(o[L.O_MY]), float(o[L.O_DELTA]),
+                           float(o[L.O_DREF])))
+
+
+_INFO_COLS = tuple(range(L.O_TIME, len(L.OUT_NAMES))) + tuple(
+    L.OUT_NAMES.index(k) for k in REWARD_KEYS)
+_INFO_KEYS = tuple(L.OUT_NAMES[j] for j in _INFO_COLS)
 
 
 # ---------------------------------------------------------------------------- single env
@@ -724,11 +666,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         return self._core.sim
 
     def _info(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in self._core.info_arrays().items():
-            x = v[0]
-            out[k] = x if x is None or isinstance(x, str) else x.item()
-        return out
+        return self._core.info_row(0)
 
     def prime_thermal_cache(self, flights, progress: bool = False) -> int:
         """See :meth:`PitchCore.prime_thermal_cache` (episode-start pre-heats of
@@ -744,9 +682,9 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         return self._core.obs[0].copy(), self._info()
 
     def step(self, action):
-        res = self._core.step(np.asarray(action, dtype=float).reshape(1), np.ones(1, bool))
-        if not res.diverged[0]:
-            self._core.observe([0], [self.np_random])
+        core = self._core
+        res = core.step(np.asarray(action, dtype=float).reshape(1), core._all,
+                        [self.np_random])
         if self.render_mode == "human":
             self.render()
         return (self._core.obs[0].copy(), float(res.reward[0]), bool(res.terminated[0]),

@@ -87,8 +87,9 @@ class PitchVectorEnv(VectorEnv):
         self._truncations = np.zeros(N, dtype=bool)
         self._autoreset = np.zeros(N, dtype=bool)
         self._elapsed = np.zeros(N, dtype=np.int64)
-        self._reset_terms = {k: np.zeros(N) for k in self._core.terms}
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(N)]
+        self._mask = np.ones(N, dtype=bool)
+        self._mask.setflags(write=False)
         self._renderer = None
         if render_mode is not None:
             self._core.trace = []
@@ -144,17 +145,10 @@ class PitchVectorEnv(VectorEnv):
         active = ~self._autoreset
         if reset_idx.size:
             self._reset_members(reset_idx, None)
-            saved = core.sim.state.select(reset_idx)
             a = np.where(active, a, 0.0)  # ignored; any finite value
-        res = core.step(a, active)
-        if reset_idx.size:  # undo the step of the members that were just reset
-            st = core.sim.get_state()
-            for name, val in vars(saved).items():
-                getattr(st, name)[reset_idx] = val
-            core.sim.set_state(st)
-            core._temps = core._temperatures()
-        obs_idx = np.flatnonzero(active & ~res.diverged)
-        core.observe(obs_idx, [self._rngs[i] for i in obs_idx])
+            res = core.step(a, active, self._rngs)  # the reset members are not stepped
+        else:
+            res = core.step(a, core._all, self._rngs)
         self._elapsed[active] += 1
         trunc = res.truncated | (self._elapsed >= self.max_episode_steps)
         self._rewards[:] = np.where(active, res.reward, 0.0)
@@ -171,12 +165,12 @@ class PitchVectorEnv(VectorEnv):
     def _infos(self) -> dict[str, Any]:
         info = self._core.info_arrays()
         out: dict[str, Any] = {}
-        mask = np.ones(self.num_envs, dtype=bool)
+        mask = self._mask
         for k, v in info.items():
             if isinstance(v, list):
                 v = np.array(v, dtype=object)
             out[k] = v
-            out["_" + k] = mask.copy()
+            out["_" + k] = mask  # one shared read-only all-True mask
         return out
 
     def render(self):

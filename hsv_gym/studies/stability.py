@@ -100,7 +100,7 @@ def aeroelastic_stability(bundle, mach: float, altitude_m: float, alpha: float,
     (1e-7 · 2π·700 Hz ≈ 4e-4 /s, a doubling time of half an hour)."""
     from hsv_gym.dynamics.simulation import FlightCondition, Simulation
 
-    sim = Simulation(bundle, n=1, fuselage="rigid", freeze_thermal=True, backend="numpy")
+    sim = Simulation(bundle, n=1, fuselage="rigid", freeze_thermal=True)
     fc = FlightCondition(float(mach), float(altitude_m), float(alpha), delta0=float(delta0))
     sim.reset(fc, preheat=preheat)
     s = sim.state

@@ -1,0 +1,742 @@
+"""The compiled sub-kernels of the coupled step, written once (DESIGN §7).
+
+Every caller of the aerothermoelastic step goes through these functions: the envs and
+the native vector env (:func:`hsv_gym.dynamics.step.control_step`), the studies and the
+validation through :class:`~hsv_gym.dynamics.simulation.Simulation`. The reference and
+production configurations differ only in the operator buffer they pass (all panels or a
+hyper-reduced sample, kriged or exact stiffness), never in code.
+
+One member at a time: each function works on one member's rows of the state arena
+(:mod:`hsv_gym.dynamics.layout`), with scalar loops whose order is fixed by the code, so
+a member's numbers do not depend on the batch size or on how the batch is split over
+threads (bitwise). Fast-math contraction and reassociation are allowed (the panel sums
+vectorise): the order they fix is a property of the compiled code, identical for every
+member.
+
+Pieces (paper equations):
+
+* :func:`actuator_zoh` — Eq. (36), exact zero-order hold, position/rate limits;
+* :func:`piston_loads` — third-order piston theory (DESIGN §3.3) on the panels of the
+  operator set, generalised forces f, driver loads g and rigid resultants;
+* :func:`driven_surface` — the driven control surface, Eqs. (21)-(24) (or the CS-static
+  Eqs. (34)-(35)), as its response at z⁽ⁿ⁺¹⁾ = 0 plus the response per unit z;
+* :func:`secant_fuselage` — Table 2 secant iterations on the mass-spring fuselage,
+  Eqs. (26)-(29);
+* :func:`refresh_member` — the Δt_AT refresh: shock-expansion edge states, Eckert
+  heating and skin friction at the current wall temperature, thermal increment, kriged
+  k*(T) and thermal loads, then :func:`factor_member`;
+* :func:`maxima_member` — exact running temperature maxima (anchor + candidate set).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hsv_gym._jit import njit
+from hsv_gym.dynamics import layout as L
+from hsv_gym.flow_kernels import facet_states
+
+__all__ = ["dot", "actuator_zoh", "piston_loads", "factor_member", "refresh_member",
+           "heating_member", "kriging_member", "maxima_member", "panel_flux_shear",
+           "invert", "substep_member"]
+
+#: fast-math without the no-NaN/no-Inf assumptions (non-finite values still show)
+FM = {"contract", "reassoc", "arcp", "nsz"}
+
+
+# ------------------------------------------------------------------------ buffer views
+@njit(cache=True, inline="always")
+def fv(buf, offs, seg, j):
+    """Field j of a flat row ``buf`` (1-D view) whose layout segment starts at offs[seg]."""
+    return buf[offs[seg + j]:offs[seg + j + 1]]
+
+
+@njit(cache=True, inline="always")
+def fm(buf, offs, seg, j, r, c):
+    """Field j of ``buf`` as an (r, c) matrix view."""
+    return buf[offs[seg + j]:offs[seg + j + 1]].reshape((r, c))
+
+
+# ------------------------------------------------------------------------ linear algebra
+@njit(cache=True, fastmath=FM)
+def dot(x, y, n):
+    """x·y over the first n entries (vectorised; the summation order is fixed by the
+    compiled code, the same for every member)."""
+    acc = 0.0
+    for p in range(n):
+        acc += x[p] * y[p]
+    return acc
+
+
+@njit(cache=True, fastmath=FM)
+def matvec(A, x, out):
+    """out = A x for A (r, c) (row dot products)."""
+    for k in range(A.shape[0]):
+        out[k] = dot(A[k], x, A.shape[1])
+
+
+@njit(cache=True, fastmath=FM)
+def invert(A, out):
+    """out = A⁻¹ for a small dense A (n, n) by Gauss-Jordan elimination with partial
+    pivoting. Returns False (out undefined) when a pivot vanishes or is not finite."""
+    n = A.shape[0]
+    W = np.empty((n, 2 * n))
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = A[i, j]
+            W[i, n + j] = 1.0 if i == j else 0.0
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(A[i, j]))
+    if not (scale > 0.0) or not math.isfinite(scale):
+        return False
+    for c in range(n):
+        piv = c
+        best = abs(W[c, c])
+        for i in range(c + 1, n):
+            if abs(W[i, c]) > best:
+                best = abs(W[i, c])
+                piv = i
+        if not (best > 1e-14 * scale):
+            return False
+        if piv != c:
+            for j in range(2 * n):
+                t = W[c, j]
+                W[c, j] = W[piv, j]
+                W[piv, j] = t
+        inv_p = 1.0 / W[c, c]
+        for j in range(2 * n):
+            W[c, j] *= inv_p
+        for i in range(n):
+            if i != c:
+                f = W[i, c]
+                if f != 0.0:
+                    for j in range(2 * n):
+                        W[i, j] -= f * W[c, j]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = W[i, n + j]
+    return True
+
+
+# ------------------------------------------------------------------------ actuator
+@njit(cache=True, fastmath=FM)
+def actuator_zoh(act, cmd, sc):
+    """One Δt_AE of Eq. (36) with the exact ZOH matrices in the scalars block ``sc``,
+    then the position and rate limits; updates ``act`` = (δ, δ̇) in place."""
+    d0 = act[0]
+    v0 = act[1]
+    nd = sc[L.S_AD00] * d0 + sc[L.S_AD01] * v0 + cmd * sc[L.S_BD0]
+    nv = sc[L.S_AD10] * d0 + sc[L.S_AD11] * v0 + cmd * sc[L.S_BD1]
+    dlim = sc[L.S_DLIM]
+    rlim = sc[L.S_RLIM]
+    nd = min(max(nd, -dlim), dlim)
+    nv = min(max(nv, -rlim), rlim)
+    act[0] = nd
+    act[1] = nv
+
+
+@njit(cache=True, inline="always")
+def alpha_net_at(x, offs, step, dt):
+    """α_net = α + pulse(t) + δ at time level ``step`` (Eq. 37, Sec. VI.B pulse)."""
+    pulse = fv(x, offs, L.SEG_S, L.F_PULSE)
+    t = step * dt
+    an = x[offs[L.SEG_S + L.F_ALPHA]] + x[offs[L.SEG_S + L.F_ACT]]
+    if t >= pulse[0] - 1e-12 and t < pulse[0] + pulse[1] - 1e-12:
+        an += pulse[2]
+    return an
+
+
+# ------------------------------------------------------------------------ aerodynamics
+@njit(cache=True, fastmath=FM)
+def piston_pressure_weight(s, gamma):
+    """The exact third-order piston polynomial Δp/p∞ = γ s + γ(γ+1)/4 s² + γ(γ+1)/12 s³
+    of the piston Mach number s = v_n/a∞, vacuum-clipped at −1."""
+    c2 = gamma * (gamma + 1.0) / 4.0
+    c3 = gamma * (gamma + 1.0) / 12.0
+    return max(s * (gamma + s * (c2 + s * c3)), -1.0)
+
+
+@njit(cache=True, fastmath=FM)
+def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a_inf,
+                 gamma, v, w, f, g, res):
+    """Third-order piston-theory loads on the panels of the operator set.
+
+    Piston velocity of panel p in the co-rotating frame (see
+    :mod:`hsv_gym.aero.reduced`): v = −V·n₀ + U cos α (Qx d) + U sin α (Qz d) + Ψ_d ḋ
+    + δ̇ arm + ż (−sin δ n₀ₓ + cos δ n₀_z); Δp = p∞ P(v/a∞); weighted panel forces
+    w = −Δp A (A is the panel area, or area × sampling weight of a hyper-reduced set).
+    Writes f = Ψ_dᵀ w (m), g = Γᵀ w (2), res = Rᵀ w (2); v, w are scratch (Pa)."""
+    pan = fm(W, offs, L.SEG_W, L.W_PAN, 4, Pa)
+    QxT = fm(W, offs, L.SEG_W, L.W_QXT, m, Pa)
+    QzT = fm(W, offs, L.SEG_W, L.W_QZT, m, Pa)
+    PdT = fm(W, offs, L.SEG_W, L.W_PDT, m, Pa)
+    GamT = fm(W, offs, L.SEG_W, L.W_GAMT, 2, Pa)
+    RigT = fm(W, offs, L.SEG_W, L.W_RIGT, 2, Pa)
+    n0x = pan[0]
+    n0z = pan[1]
+    area = pan[2]
+    arm = pan[3]
+    Uca = U * math.cos(an)
+    Usa = U * math.sin(an)
+    zs = -zdot * math.sin(delta)
+    zc = zdot * math.cos(delta)
+    for p in range(Pa):
+        v[p] = -(Uca * n0x[p] + Usa * n0z[p]) + delta_dot * arm[p] + zs * n0x[p] + zc * n0z[p]
+    for k in range(m):
+        cx = Uca * d[k]
+        cz = Usa * d[k]
+        cv = vel[k]
+        qx = QxT[k]
+        qz = QzT[k]
+        pd = PdT[k]
+        for p in range(Pa):
+            v[p] += (cx * qx[p] + cz * qz[p]) + cv * pd[p]
+    inv_a = 1.0 / a_inf
+    c2 = gamma * (gamma + 1.0) / 4.0
+    c3 = gamma * (gamma + 1.0) / 12.0
+    for p in range(Pa):  # piston_pressure_weight, written out so the loop vectorises
+        s = v[p] * inv_a
+        w[p] = -(p_inf * max(s * (gamma + s * (c2 + s * c3)), -1.0)) * area[p]
+    for k in range(m):
+        f[k] = dot(PdT[k], w, Pa)
+    for k in range(2):
+        g[k] = dot(GamT[k], w, Pa)
+        res[k] = dot(RigT[k], w, Pa)
+
+
+# ------------------------------------------------------------------------ heating
+@njit(cache=True, fastmath=FM)
+def intermittency(Re_x, tr_re, tr_ratio):
+    """Turbulent intermittency γ(Re_x) in [0, 1]: smoothstep in log Re_x between the
+    onset ``tr_re`` and ``tr_re·tr_ratio`` (abrupt when tr_ratio ≤ 1); same law as
+    :meth:`hsv_gym.thermal.heating.SurfaceFlow.intermittency`."""
+    if tr_ratio <= 1.0:
+        return 1.0 if Re_x >= tr_re else 0.0
+    u = math.log(max(Re_x, 1e-300) / tr_re) / math.log(tr_ratio)
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+@njit(cache=True, fastmath=FM)
+def panel_flux_shear(M_e, p_e, T_e, rho_e, U_e, mu_e, x_run, T_w, R, g, tr_re, tr_ratio,
+                     eps_sigma):
+    """Net wall heat flux q [W/m²] (positive into the wall) and skin-friction shear τ [Pa]
+    of one panel: Eckert reference temperature T* = T_e (1 + 0.032 M_e² + 0.58 (T_w/T_e −
+    1)), laminar (0.664 Re*^-1/2, recovery Pr^1/2) and turbulent (0.0592 Re*^-1/5,
+    recovery Pr^1/3) Reynolds analogy blended by the intermittency, Pr = 0.71, minus
+    the radiation ε σ T_w⁴ (the formulas of :func:`hsv_gym.flow.eckert_heating`)."""
+    PR = 0.71
+    x = max(x_run, 1.0e-3)
+    Me2 = M_e * M_e
+    a_ = T_e * (1.0 + 0.032 * Me2 - 0.58)
+    pUx_R = p_e * U_e * x / R
+    Re_x = rho_e * U_e * x / mu_e
+    gt = intermittency(Re_x, tr_re, tr_ratio)
+    rec = 0.5 * (g - 1.0) * Me2
+    T_aw_lam = T_e * (1.0 + PR**0.5 * rec)
+    T_aw_turb = T_e * (1.0 + PR ** (1.0 / 3.0) * rec)
+    cp = g * R / (g - 1.0)
+    hfac = (p_e / R) * U_e * cp * 0.5 * PR ** (-2.0 / 3.0)
+    hl = (1.0 - gt) * 0.664 * hfac
+    ht = gt * 0.0592 * hfac
+    tfac = 0.5 * (p_e / R) * U_e * U_e
+    T_ref = a_ + 0.58 * T_w
+    mu = 1.458e-6 * T_ref**1.5 / (T_ref + 110.4)
+    Re = pUx_R / (T_ref * mu)
+    r5 = Re**-0.5
+    r2 = Re**-0.2
+    Tw2 = T_w * T_w
+    q = (hl * r5 * (T_aw_lam - T_w) + ht * r2 * (T_aw_turb - T_w)) / T_ref \
+        - eps_sigma * Tw2 * Tw2
+    tau = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * tfac / T_ref
+    return q, tau
+
+
+@njit(cache=True, fastmath=FM)
+def edge_states(red, inv, fs_T, fs_p, fs_rho, g, R, out):
+    """Panel edge states (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e from the facet ratios
+    ``red`` (G, 4) of :func:`hsv_gym.flow_kernels.facet_states` (Sutherland μ)."""
+    for p in range(inv.shape[0]):
+        j = inv[p]
+        M = red[j, 0]
+        T = fs_T * red[j, 2]
+        out[p, 0] = M
+        out[p, 1] = fs_p * red[j, 1]
+        out[p, 2] = T
+        out[p, 3] = fs_rho * red[j, 3]
+        out[p, 4] = M * math.sqrt(g * R * T)
+        out[p, 5] = 1.458e-6 * T**1.5 / (T + 110.4)
+
+
+@njit(cache=True, fastmath=FM)
+def heating_member(W, WI, offs, x, step):
+    """Surface flux and friction of one member at its current state (the heating part of
+    the Δt_AT refresh): writes τ and the held thermal increment g_th = H (B q + f₀).
+    Returns False when the shock-expansion solution fails (detached shock, vacuum)."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    r = dims[L.D_R]
+    P = dims[L.D_P]
+    G = dims[L.D_G]
+    sc = fv(W, offs, L.SEG_W, L.W_SCAL)
+    an = alpha_net_at(x, offs, step, sc[L.S_DT])
+    ca = math.cos(an)
+    sa = math.sin(an)
+    facn = fm(W, offs, L.SEG_W, L.W_FACN, G, 3)
+    theta = np.empty(G)
+    for j in range(G):
+        c = -(facn[j, 0] * ca + facn[j, 2] * sa)
+        theta[j] = math.asin(min(max(c, -1.0), 1.0))
+    fst = fv(x, offs, L.SEG_S, L.F_FST)  # T, rho, mach, gamma, R
+    fs = fv(x, offs, L.SEG_S, L.F_FS)  # U, p, a
+    red = facet_states(theta, fv(WI, offs, L.SEG_WI, L.J_FPART),
+                       fv(WI, offs, L.SEG_WI, L.J_FFRONT) != 0, fst[2], fst[3])
+    for j in range(G):
+        for c in range(4):
+            if not math.isfinite(red[j, c]):
+                return False
+    edge = np.empty((P, 6))
+    edge_states(red, fv(WI, offs, L.SEG_WI, L.J_FINV), fst[0], fs[1], fst[1], fst[3],
+                fst[4], edge)
+    a = fv(x, offs, L.SEG_S, L.F_A)
+    P_r = fm(W, offs, L.SEG_W, L.W_PR, P, r)
+    Twm = fv(W, offs, L.SEG_W, L.W_TWM)
+    xr = fv(W, offs, L.SEG_W, L.W_XRUN)
+    tau = fv(x, offs, L.SEG_S, L.F_TAU)
+    q = np.empty(P)
+    for p in range(P):
+        Tw = Twm[p] + dot(P_r[p], a, r)
+        q[p], tau[p] = panel_flux_shear(edge[p, 0], edge[p, 1], edge[p, 2], edge[p, 3],
+                                        edge[p, 4], edge[p, 5], xr[p], Tw, fst[4], fst[3],
+                                        sc[L.S_TR_RE], sc[L.S_TR_RATIO], sc[L.S_EPS_SIGMA])
+    HB = fm(W, offs, L.SEG_W, L.W_HB, r, P)
+    Hf = fv(W, offs, L.SEG_W, L.W_HF)
+    gth = fv(x, offs, L.SEG_S, L.F_GTH)
+    for k in range(r):
+        gth[k] = dot(HB[k], q, P) + Hf[k]
+    return True
+
+
+# ------------------------------------------------------------------------ stiffness
+@njit(cache=True, fastmath=FM)
+def kriging_predict(W, WI, offs, a, y):
+    """Universal kriging y(a) = y_ref + S a + (ȳ + σ_y Σ_t k(x, X_t) α_t), the RBF
+    kernel k = A exp(−½ Σ_j ((x_j − X_tj)/ℓ_j)²) on the first dk coordinates scaled to
+    the training box (see :mod:`hsv_gym.rom.surrogate`)."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    r = dims[L.D_R]
+    nk = dims[L.D_NK]
+    dk = dims[L.D_DK]
+    K = dims[L.D_K]
+    X = fm(W, offs, L.SEG_W, L.W_KRX, nk, dk)
+    alpha = fm(W, offs, L.SEG_W, L.W_KRA, nk, K)
+    ls = fv(W, offs, L.SEG_W, L.W_KRLS)
+    lo = fv(W, offs, L.SEG_W, L.W_KRLO)
+    hi = fv(W, offs, L.SEG_W, L.W_KRHI)
+    ym = fv(W, offs, L.SEG_W, L.W_KRYM)
+    ys = fv(W, offs, L.SEG_W, L.W_KRYS)
+    yr = fv(W, offs, L.SEG_W, L.W_KRYR)
+    S = fm(W, offs, L.SEG_W, L.W_KRS, K, r)
+    amp = W[offs[L.SEG_W + L.W_SCAL] + L.S_KR_AMP]
+    xs = np.empty(dk)
+    for j in range(dk):
+        xs[j] = (a[j] - lo[j]) / (hi[j] - lo[j])
+    kx = np.empty(nk)
+    for t in range(nk):
+        d2 = 0.0
+        for j in range(dk):
+            u = (xs[j] - X[t, j]) / ls[j]
+            d2 += u * u
+        kx[t] = amp * math.exp(-0.5 * d2)
+    gp = np.zeros(K)
+    for t in range(nk):
+        c = kx[t]
+        row = alpha[t]
+        for o in range(K):
+            gp[o] += c * row[o]
+    for o in range(K):
+        y[o] = (yr[o] + dot(S[o], a, r)) + (ym[o] + ys[o] * gp[o])
+
+
+@njit(cache=True, fastmath=FM)
+def kriging_member(W, WI, offs, x):
+    """E3 stiffness state of one member from its thermal coordinates: k*(T), Φᵀ F^H,
+    Gᵀ F^H_r (packed-symmetric unpacking of the kriged outputs)."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    m = dims[L.D_M]
+    y = np.empty(dims[L.D_K])
+    kriging_predict(W, WI, offs, fv(x, offs, L.SEG_S, L.F_A), y)
+    idx = fm(WI, offs, L.SEG_WI, L.J_KRIDX, m, m)
+    k = fm(x, offs, L.SEG_S, L.F_K, m, m)
+    for i in range(m):
+        for j in range(m):
+            k[i, j] = y[idx[i, j]]
+    nt = m * (m + 1) // 2
+    fH = fv(x, offs, L.SEG_S, L.F_FH)
+    for i in range(m):
+        fH[i] = y[nt + i]
+    gH = fv(x, offs, L.SEG_S, L.F_GH)
+    gH[0] = y[nt + m]
+    gH[1] = y[nt + m + 1]
+
+
+@njit(cache=True, fastmath=FM)
+def factor_member(W, WI, offs, x):
+    """Step matrices of one member from k*, Φᵀ F^H: H1⁻¹ = (I/Δt² + C + k/3)⁻¹ (Eq. 22a,
+    C the optional modal damping 2ζ√k_ii/(2Δt), zero in the paper), k⁻¹, the static
+    thermal deformation d_T = k⁻¹ Φᵀ F^H, ∂d⁽ⁿ⁺¹⁾/∂z = H1⁻¹ C_q,z/Δt² (0 for CS static),
+    the interface load per unit z, and the quasi-static moment row w_qs = B_qd,δ k⁻¹.
+    Returns False when k or H1 is singular."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    m = dims[L.D_M]
+    static = dims[L.D_STATIC] != 0
+    sc = fv(W, offs, L.SEG_W, L.W_SCAL)
+    dt = sc[L.S_DT]
+    dt2 = dt * dt
+    zeta = sc[L.S_ZETA]
+    k = fm(x, offs, L.SEG_S, L.F_K, m, m)
+    H1 = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            H1[i, j] = k[i, j] / 3.0
+        H1[i, i] += 1.0 / dt2 + 2.0 * zeta * math.sqrt(max(k[i, i], 0.0)) / (2.0 * dt)
+    H1inv = fm(x, offs, L.SEG_S, L.F_H1INV, m, m)
+    kinv = fm(x, offs, L.SEG_S, L.F_KINV, m, m)
+    if not invert(H1, H1inv) or not invert(k, kinv):
+        return False
+    fH = fv(x, offs, L.SEG_S, L.F_FH)
+    dT = fv(x, offs, L.SEG_S, L.F_DT)
+    matvec(kinv, fH, dT)
+    C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
+    A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
+    A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
+    B_qq = fm(W, offs, L.SEG_W, L.W_BQQ, 2, 2)
+    B_qd = fm(W, offs, L.SEG_W, L.W_BQD, 2, m)
+    dz = fv(x, offs, L.SEG_S, L.F_DZ)
+    Fz = fv(x, offs, L.SEG_S, L.F_FZ)
+    if static:
+        for i in range(m):
+            dz[i] = 0.0
+        Fz[0] = -B_qq[0, 0]
+        Fz[1] = -B_qq[1, 0]
+    else:
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += H1inv[i, j] * C_q[j, 0]
+            dz[i] = acc / dt2
+        for c in range(2):
+            acc = -(A_qq[c, 0] / dt2 + B_qq[c, 0] / 3.0)
+            for i in range(m):
+                acc -= A_qd[c, i] * dz[i] / dt2 + B_qd[c, i] * dz[i] / 3.0
+            Fz[c] = acc
+    wqs = fv(x, offs, L.SEG_S, L.F_WQS)
+    for j in range(m):
+        acc = 0.0
+        for i in range(m):
+            acc += B_qd[1, i] * kinv[i, j]
+        wqs[j] = acc
+    x[offs[L.SEG_S + L.F_CQS]] = dot(B_qd[1], dT, m)
+    return True
+
+
+@njit(cache=True, fastmath=FM)
+def refresh_member(W, WI, offs, x, step):
+    """The whole E3 Δt_AT refresh of one member at time level ``step``: heating and
+    friction, kriged stiffness, factorisation. Returns a layout STATUS_* code."""
+    if not heating_member(W, WI, offs, x, step):
+        return L.STATUS_REFRESH
+    kriging_member(W, WI, offs, x)
+    if not factor_member(W, WI, offs, x):
+        return L.STATUS_SINGULAR
+    return L.STATUS_OK
+
+
+# ------------------------------------------------------------------------ the substep
+@njit(cache=True, fastmath=FM)
+def friction_member(W, WI, offs, x, ftau, gtau, rtau):
+    """Projections of the held skin-friction shear: f_τ = P_τᵀ τ, g_τ, (F, M)_τ."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    m = dims[L.D_M]
+    P = dims[L.D_P]
+    tau = fv(x, offs, L.SEG_S, L.F_TAU)
+    PtauT = fm(W, offs, L.SEG_W, L.W_PTAUT, m, P)
+    GtauT = fm(W, offs, L.SEG_W, L.W_GTAUT, 2, P)
+    RtauT = fm(W, offs, L.SEG_W, L.W_RTAUT, 2, P)
+    for k in range(m):
+        ftau[k] = dot(PtauT[k], tau, P)
+    for k in range(2):
+        gtau[k] = dot(GtauT[k], tau, P)
+        rtau[k] = dot(RtauT[k], tau, P)
+
+
+@njit(cache=True, fastmath=FM)
+def secant_fuselage(F00, Fz0, zn, znm1, Mf, Kf, gravity, dt, tol, max_iter):
+    """Table 2: secant iterations on z⁽ⁿ⁺¹⁾ of the mass-spring fuselage (Eqs. 26-29,
+    three-level load average, weight F_r = −M_f g) driven by the control surface, whose
+    interface load is *evaluated* at trial positions (F⁽ⁿ⁺¹⁾_w(z) = F00 + Fz0 z). Returns
+    (z, updates); updates = −1 when |R| stayed above ``tol`` for ``max_iter`` updates."""
+    dt2 = dt * dt
+    I1 = Mf / dt2 + Kf / 3.0
+    I3 = 2.0 * Mf / dt2 - Kf / 3.0
+    I4 = -Mf / dt2 - Kf / 3.0
+    F_ext = -Mf * gravity
+    scale = max(Mf * max(gravity, 1.0), 1.0)
+    x0 = 2.0 * zn - znm1
+    x1 = x0 + 1e-6 * (1.0 + abs(x0))
+    R0 = I1 * x0 - (F_ext + (F00 + Fz0 * x0)) - I3 * zn - I4 * znm1
+    R1 = I1 * x1 - (F_ext + (F00 + Fz0 * x1)) - I3 * zn - I4 * znm1
+    n_upd = 0
+    while not (abs(R1) / scale <= tol):
+        if n_upd >= max_iter:
+            return x1, -1
+        denom = R1 - R0 if R1 != R0 else 1.0
+        x2 = x1 - R1 * (x1 - x0) / denom
+        R2 = I1 * x2 - (F_ext + (F00 + Fz0 * x2)) - I3 * zn - I4 * znm1
+        x0 = x1
+        R0 = R1
+        x1 = x2
+        R1 = R2
+        n_upd += 1
+    return x1, n_upd
+
+
+@njit(cache=True, fastmath=FM)
+def substep_member(W, WI, offs, x, xi, cmd, z_pres, ftau, gtau, rtau, scr_v, scr_w, scr):
+    """One Δt_AE of one member (Fig. 3): actuator → α_net → thermal ROM (every Δt_HT)
+    → piston-theory loads at the new rigid kinematics and the previous elastic state →
+    driven surface (Eqs. 21-24 or 34-35) → coupling (secant on the spring fuselage, or
+    the rigid / prescribed attachment ``z_pres``) → new level, F^W, F^{W/B}, M_y^{qs}.
+    ``scr`` is (6, m) scratch. Returns a STATUS_* code."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    m = dims[L.D_M]
+    r = dims[L.D_R]
+    sc = fv(W, offs, L.SEG_W, L.W_SCAL)
+    dt = sc[L.S_DT]
+    dt2 = dt * dt
+    S = L.SEG_S
+    act = fv(x, offs, S, L.F_ACT)
+    actuator_zoh(act, cmd, sc)
+    x[offs[S + L.F_CMD]] = cmd
+    nd = act[0]
+    nv = act[1]
+    xi[L.I_STEP] += 1
+    step = xi[L.I_STEP]
+    an = alpha_net_at(x, offs, step, dt)
+    a = fv(x, offs, S, L.F_A)
+    if dims[L.D_THERMAL] != 0 and step % dims[L.D_NHT] == 0:
+        G_th = fm(W, offs, L.SEG_W, L.W_GTH, r, r)
+        gth = fv(x, offs, S, L.F_GTH)
+        a_new = scr_v[:r]
+        for k in range(r):
+            a_new[k] = dot(G_th[k], a, r) + gth[k]
+        for k in range(r):
+            a[k] = a_new[k]
+    d_n = fv(x, offs, S, L.F_DN)
+    d_nm1 = fv(x, offs, S, L.F_DNM1)
+    q_n = fv(x, offs, S, L.F_QN)
+    q_nm1 = fv(x, offs, S, L.F_QNM1)
+    fA = scr[0]
+    vel = scr[1]
+    d10 = scr[2]
+    rhs = scr[3]
+    f1 = scr[4]
+    tmp = scr[5]
+    gA0 = gA1 = 0.0
+    res0 = res1 = 0.0
+    if dims[L.D_AERO] != 0:
+        fs = fv(x, offs, S, L.F_FS)
+        zdot = (q_n[0] - q_nm1[0]) / dt
+        for k in range(m):
+            vel[k] = (d_n[k] - d_nm1[k]) / dt
+        gA = np.empty(2)
+        rs = np.empty(2)
+        piston_loads(W, offs, m, dims[L.D_PA], fs[0], an, nd, nv, zdot, d_n, vel, fs[1],
+                     fs[2], sc[L.S_GAMMA], scr_v, scr_w, fA, gA, rs)
+        for k in range(m):
+            fA[k] += ftau[k]
+        gA0 = gA[0] + gtau[0]
+        gA1 = gA[1] + gtau[1]
+        res0 = rs[0] + rtau[0]
+        res1 = rs[1] + rtau[1]
+    else:
+        for k in range(m):
+            fA[k] = 0.0
+    fH = fv(x, offs, S, L.F_FH)
+    for k in range(m):
+        f1[k] = fH[k] + fA[k]
+    B_qq = fm(W, offs, L.SEG_W, L.W_BQQ, 2, 2)
+    B_qd = fm(W, offs, L.SEG_W, L.W_BQD, 2, m)
+    dT = fv(x, offs, S, L.F_DT)
+    dz = fv(x, offs, S, L.F_DZ)
+    Fz = fv(x, offs, S, L.F_FZ)
+    delta = nd
+    # --- driven control surface at z⁽ⁿ⁺¹⁾ = 0 (its response per unit z is dz, Fz)
+    if dims[L.D_STATIC] != 0:
+        matvec(fm(x, offs, S, L.F_KINV, m, m), f1, d10)
+        F00 = gA0 - B_qq[0, 1] * delta
+        F01 = gA1 - B_qq[1, 1] * delta
+        for k in range(m):
+            F00 -= B_qd[0, k] * (d10[k] - dT[k])
+            F01 -= B_qd[1, k] * (d10[k] - dT[k])
+    else:
+        C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
+        A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
+        A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
+        k_ = fm(x, offs, S, L.F_K, m, m)
+        f_n = fv(x, offs, S, L.F_FN)
+        f_nm1 = fv(x, offs, S, L.F_FNM1)
+        qdd0 = (-2.0 * q_n[0] + q_nm1[0]) / dt2
+        qdd1 = (delta - 2.0 * q_n[1] + q_nm1[1]) / dt2
+        # H3 d_n + H4 d_nm1 = (2 d_n − d_nm1)/Δt² + C d_nm1 − k (d_n + d_nm1)/3 (Eq. 22)
+        zeta = sc[L.S_ZETA]
+        for k in range(m):
+            tmp[k] = d_n[k] + d_nm1[k]
+        for k in range(m):
+            c_k = 0.0
+            if dims[L.D_DAMPED] != 0:
+                c_k = 2.0 * zeta * math.sqrt(max(k_[k, k], 0.0)) / (2.0 * dt)
+            rhs[k] = ((f1[k] + f_n[k] + f_nm1[k]) / 3.0 + (C_q[k, 0] * qdd0 + C_q[k, 1] * qdd1)
+                      + ((2.0 * d_n[k] - d_nm1[k]) / dt2 + c_k * d_nm1[k])
+                      - dot(k_[k], tmp, m) / 3.0)
+        matvec(fm(x, offs, S, L.F_H1INV, m, m), rhs, d10)
+        g_n = fv(x, offs, S, L.F_GN)
+        g_nm1 = fv(x, offs, S, L.F_GNM1)
+        qb0 = (q_n[0] + q_nm1[0]) / 3.0
+        qb1 = (delta + q_n[1] + q_nm1[1]) / 3.0
+        gb0 = (gA0 + g_n[0] + g_nm1[0]) / 3.0
+        gb1 = (gA1 + g_n[1] + g_nm1[1]) / 3.0
+        F00 = gb0 - (A_qq[0, 0] * qdd0 + A_qq[0, 1] * qdd1 + B_qq[0, 0] * qb0
+                     + B_qq[0, 1] * qb1)
+        F01 = gb1 - (A_qq[1, 0] * qdd0 + A_qq[1, 1] * qdd1 + B_qq[1, 0] * qb0
+                     + B_qq[1, 1] * qb1)
+        for k in range(m):
+            ddd = (d10[k] - 2.0 * d_n[k] + d_nm1[k]) / dt2
+            db = (d10[k] + d_n[k] + d_nm1[k]) / 3.0 - dT[k]
+            F00 -= A_qd[0, k] * ddd + B_qd[0, k] * db
+            F01 -= A_qd[1, k] * ddd + B_qd[1, k] * db
+    # --- coupling (Table 2): 0 spring fuselage (secant), 1 rigid mount, 2 prescribed z(t)
+    mode = dims[L.D_FUS]
+    z1 = 0.0
+    n_upd = 0
+    if mode == 2:
+        z1 = z_pres
+    elif mode == 0:
+        z1, n_upd = secant_fuselage(F00, Fz[0], q_n[0], q_nm1[0],
+                                    x[offs[S + L.F_MF]], x[offs[S + L.F_KF]],
+                                    sc[L.S_GRAVITY], dt, sc[L.S_TOL], dims[L.D_MAXIT])
+        if n_upd < 0:
+            return L.STATUS_SECANT
+    xi[L.I_SECANT] = n_upd
+    # --- commit the new level and the outputs
+    f_n = fv(x, offs, S, L.F_FN)
+    f_nm1 = fv(x, offs, S, L.F_FNM1)
+    g_n = fv(x, offs, S, L.F_GN)
+    g_nm1 = fv(x, offs, S, L.F_GNM1)
+    for k in range(m):
+        tmp[k] = d10[k] + dz[k] * z1
+    for k in range(m):
+        d_nm1[k] = d_n[k]
+        d_n[k] = tmp[k]
+        f_nm1[k] = f_n[k]
+        f_n[k] = f1[k]
+    q_nm1[0] = q_n[0]
+    q_nm1[1] = q_n[1]
+    q_n[0] = z1
+    q_n[1] = delta
+    g_nm1[0] = g_n[0]
+    g_nm1[1] = g_n[1]
+    g_n[0] = gA0
+    g_n[1] = gA1
+    F_w = fv(x, offs, S, L.F_FW)
+    F_w[0] = F00 + Fz[0] * z1
+    F_w[1] = F01 + Fz[1] * z1
+    wb0 = gA0
+    wb1 = gA1
+    for k in range(m):
+        e = tmp[k] - dT[k]
+        wb0 -= B_qd[0, k] * e
+        wb1 -= B_qd[1, k] * e
+    F_wb = fv(x, offs, S, L.F_FWB)
+    F_wb[0] = wb0
+    F_wb[1] = wb1
+    wqs = fv(x, offs, S, L.F_WQS)
+    x[offs[S + L.F_MQS]] = gA1 - dot(wqs, f1, m) + x[offs[S + L.F_CQS]]
+    rs_ = fv(x, offs, S, L.F_RES)
+    rs_[0] = res0
+    rs_[1] = res1
+    ok = math.isfinite(z1) and math.isfinite(wb0) and math.isfinite(wb1)
+    for k in range(m):
+        ok = ok and math.isfinite(tmp[k])
+    for k in range(r):
+        ok = ok and math.isfinite(a[k])
+    return L.STATUS_OK if ok else L.STATUS_NONFINITE
+
+
+# ------------------------------------------------------------------------ temperatures
+@njit(cache=True, fastmath=FM)
+def maxima_member(W, WI, offs, x, xi, out):
+    """Exact maxima of the three affine fields T = mean + R a (all thermal nodes, skin,
+    shield) of one member, in ``out`` (3,) [K].
+
+    The member keeps an anchor a⁰ and, per field, the candidate nodes within 2ρ c_max of
+    the anchor maximum (c_max the largest row norm of R, ρ = margin / (2 c_max)): while
+    ‖a − a⁰‖ ≤ ρ no other node can hold the maximum (Cauchy–Schwarz), so the maximum is
+    taken over the candidates only. Farther away (or before the first call) the member
+    is re-anchored by one full reconstruction; more candidates than the capacity Wc
+    mean a full scan until the next anchor. NaN where the state is not finite."""
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    r = dims[L.D_R]
+    nt = dims[L.D_NT]
+    Wc = dims[L.D_WC]
+    sc = fv(W, offs, L.SEG_W, L.W_SCAL)
+    a = fv(x, offs, L.SEG_S, L.F_A)
+    for k in range(r):
+        if not math.isfinite(a[k]):
+            out[0] = out[1] = out[2] = np.nan
+            return
+    mean = fv(W, offs, L.SEG_W, L.W_MAXM)
+    R = fm(W, offs, L.SEG_W, L.W_MAXR, nt, r)
+    bnd = fv(WI, offs, L.SEG_WI, L.J_MAXB)
+    a0 = fv(x, offs, L.SEG_S, L.F_MAXA0)
+    cnt = fv(xi, offs, L.SEG_SI, L.I_MAXCNT)
+    cand = fv(xi, offs, L.SEG_SI, L.I_MAXCAND).reshape((3, Wc))
+    dist = 0.0
+    for k in range(r):
+        u = a[k] - a0[k]
+        dist += u * u
+    far = not (math.sqrt(dist) <= sc[L.S_MAX_RHO])
+    for f in range(3):
+        if cnt[f] == 0:
+            far = True
+    if far:
+        margin = sc[L.S_MAX_MARGIN]
+        for k in range(r):
+            a0[k] = a[k]
+        T0 = np.empty(nt)
+        for p in range(nt):
+            T0[p] = mean[p] + dot(R[p], a, r)
+        for f in range(3):
+            top = -np.inf
+            for p in range(bnd[f], bnd[f + 1]):
+                top = max(top, T0[p])
+            c = 0
+            for p in range(bnd[f], bnd[f + 1]):
+                if T0[p] >= top - margin:
+                    if c < Wc:
+                        cand[f, c] = p
+                    c += 1
+            cnt[f] = c if c <= Wc else -1
+    for f in range(3):
+        best = -np.inf
+        if cnt[f] < 0:
+            for p in range(bnd[f], bnd[f + 1]):
+                best = max(best, mean[p] + dot(R[p], a, r))
+        else:
+            for c in range(cnt[f]):
+                p = cand[f, c]
+                best = max(best, mean[p] + dot(R[p], a, r))
+        out[f] = best

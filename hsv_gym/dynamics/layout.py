@@ -1,0 +1,201 @@
+"""Arena layouts of the production step: named fields packed into a few flat arrays.
+
+The compiled control step (:mod:`hsv_gym.dynamics.step`) takes a handful of arrays, not
+dozens: every array argument costs numba ~0.2 µs of dispatch, which at 60 arguments is
+more than a whole HalfCheetah step. As in MuJoCo's ``mjData``, the mutable per-member
+state lives in one float64 arena (N, S) and one int64 arena (N, S_i), each member's row
+contiguous; the immutable operators in one float64 and one int64 buffer. A
+:class:`Layout` maps field names to column offsets; the kernels read the same offsets
+through the integer constants of this module (``F_*``, ``W_*``, ``I_*``), which numba
+folds at compile time.
+
+Field shapes are written in the dimension symbols ``m`` (Ritz coordinates), ``r``
+(thermal POD coordinates), ``P`` (skin panels: heating and friction), ``Pa`` (panels of
+the aerodynamic pressure sum: all of them, or a hyper-reduced sample), ``G`` (planar
+facets), ``nk``/``dk``/``K`` (kriging training points, inputs, outputs), ``nt``
+(temperature-maxima nodes), ``F`` (maxima fields), ``Wc`` (maxima candidate capacity),
+``Kr`` (reference-schedule switch capacity).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["Layout", "STATE_FIELDS", "STATE_INT_FIELDS", "OPS_FIELDS", "OPS_INT_FIELDS",
+           "ENV_FIELDS", "DIM_NAMES"]
+
+Shape = tuple[str | int, ...]
+
+#: integer dimensions, first entries of the int operator buffer (index = position)
+DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc", "Kr",
+             "n_at", "n_ht", "max_iter", "fus_mode", "static", "aero_on", "thermal_on",
+             "refresh_mode", "damped")
+(D_M, D_R, D_P, D_PA, D_G, D_NK, D_DK, D_K, D_NT, D_F, D_WC, D_KR, D_NAT, D_NHT, D_MAXIT,
+ D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED) = range(len(DIM_NAMES))
+
+#: float state of one member. The first block (``act`` … ``aero_res``) is what a substep
+#: changes: a member whose step fails is restored from a copy of just that block.
+STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
+    ("act", (2,)), ("cmd", ()), ("a", ("r",)),
+    ("d_n", ("m",)), ("d_nm1", ("m",)), ("q_n", (2,)), ("q_nm1", (2,)),
+    ("f_n", ("m",)), ("f_nm1", ("m",)), ("g_n", (2,)), ("g_nm1", (2,)),
+    ("F_wb", (2,)), ("F_w", (2,)), ("M_qs", ()), ("aero_res", (2,)),
+    # held between Δt_AT refreshes
+    ("g_th", ("r",)), ("tau", ("P",)), ("k", ("m", "m")), ("fH", ("m",)), ("gH", (2,)),
+    # flight condition and fuselage of the episode
+    ("mach", ()), ("altitude", ()), ("alpha", ()), ("pulse", (3,)),
+    ("fus_mass", ()), ("fus_stiffness", ()), ("fs", (3,)), ("fs_thermo", (5,)),
+    # derived from k, fH at each Δt_AT refresh (see kernels.factor_member)
+    ("H1inv", ("m", "m")), ("kinv", ("m", "m")), ("dT", ("m",)), ("dz", ("m",)),
+    ("wqs", ("m",)), ("Fz", (2,)), ("cqs", ()),
+    # running temperature maxima (kernels.maxima_member): anchor state
+    ("max_a0", ("r",)),
+)
+(F_ACT, F_CMD, F_A, F_DN, F_DNM1, F_QN, F_QNM1, F_FN, F_FNM1, F_GN, F_GNM1, F_FWB, F_FW,
+ F_MQS, F_RES, F_GTH, F_TAU, F_K, F_FH, F_GH, F_MACH, F_ALT, F_ALPHA, F_PULSE, F_MF, F_KF,
+ F_FS, F_FST, F_H1INV, F_KINV, F_DT, F_DZ, F_WQS, F_FZ, F_CQS, F_MAXA0) = range(
+    len(STATE_FIELDS))
+#: the fields a substep changes are fields 0 … F_DYN_LAST
+F_DYN_LAST = F_RES
+
+#: int state of one member
+STATE_INT_FIELDS: tuple[tuple[str, Shape], ...] = (
+    ("step", ()), ("secant_updates", ()), ("status", ()),
+    ("max_count", ("F",)), ("max_cand", ("F", "Wc")),
+)
+I_STEP, I_SECANT, I_STATUS, I_MAXCNT, I_MAXCAND = range(len(STATE_INT_FIELDS))
+
+#: status codes of a member after a kernel call
+STATUS_OK, STATUS_SECANT, STATUS_NONFINITE, STATUS_REFRESH, STATUS_SINGULAR = range(5)
+
+#: immutable float operators
+OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
+    ("scalars", (20,)),
+    # aerodynamic pressure panels (all, or the hyper-reduced sample with weighted area)
+    ("pan", (4, "Pa")), ("QxT", ("m", "Pa")), ("QzT", ("m", "Pa")), ("PdT", ("m", "Pa")),
+    ("GamT", (2, "Pa")), ("RigT", (2, "Pa")),
+    # skin friction over all skin panels (projected once per refresh)
+    ("PtauT", ("m", "P")), ("GtauT", (2, "P")), ("RtauT", (2, "P")),
+    # structure (reduced operators of the right-hand sides)
+    ("C_q", ("m", 2)), ("A_qq", (2, 2)), ("A_qd", (2, "m")), ("B_qq", (2, 2)),
+    ("B_qd", (2, "m")),
+    # thermal ROM step and the heating refresh
+    ("G_th", ("r", "r")), ("HB", ("r", "P")), ("Hf", ("r",)), ("P_r", ("P", "r")),
+    ("Tw_mean", ("P",)), ("x_run", ("P",)), ("facet_n", ("G", 3)),
+    # kriging (universal: trend + GP on the first dk coordinates)
+    ("kr_X", ("nk", "dk")), ("kr_alpha", ("nk", "K")), ("kr_ls", ("dk",)),
+    ("kr_lo", ("dk",)), ("kr_hi", ("dk",)), ("kr_ymean", ("K",)), ("kr_ystd", ("K",)),
+    ("kr_yref", ("K",)), ("kr_S", ("K", "r")),
+    # temperature maxima fields (mean + R a) and probes
+    ("max_mean", ("nt",)), ("max_R", ("nt", "r")), ("probe_phi", (3, "m")),
+)
+(W_SCAL, W_PAN, W_QXT, W_QZT, W_PDT, W_GAMT, W_RIGT, W_PTAUT, W_GTAUT, W_RTAUT, W_CQ,
+ W_AQQ, W_AQD, W_BQQ, W_BQD, W_GTH, W_HB, W_HF, W_PR, W_TWM, W_XRUN, W_FACN, W_KRX,
+ W_KRA, W_KRLS, W_KRLO, W_KRHI, W_KRYM, W_KRYS, W_KRYR, W_KRS, W_MAXM, W_MAXR,
+ W_PROBE) = range(len(OPS_FIELDS))
+
+#: positions in the ``scalars`` block
+(S_DT, S_GAMMA, S_GRAVITY, S_TOL, S_ZETA, S_DLIM, S_RLIM, S_AD00, S_AD01, S_AD10, S_AD11,
+ S_BD0, S_BD1, S_EPS_SIGMA, S_TR_RE, S_TR_RATIO, S_KR_AMP, S_MAX_MARGIN, S_MAX_RHO,
+ S_SPARE) = range(20)
+
+#: immutable int operators (after the DIM_NAMES block)
+OPS_INT_FIELDS: tuple[tuple[str, Shape], ...] = (
+    ("dims", (len(DIM_NAMES),)), ("facet_inv", ("P",)), ("facet_partner", ("G",)),
+    ("facet_front", ("G",)), ("kr_index", ("m", "m")), ("max_bounds", (4,)),
+)
+J_DIMS, J_FINV, J_FPART, J_FFRONT, J_KRIDX, J_MAXB = range(len(OPS_INT_FIELDS))
+
+#: env-layer per-member state (reference schedule, episode bookkeeping)
+ENV_FIELDS: tuple[tuple[str, Shape], ...] = (
+    ("ref_t", ("Kr",)), ("ref_v", ("Kr1",)), ("z_eq", ()), ("prev_action", ()),
+    ("delta_target", ()), ("acc_moment", ()), ("acc_tracking", ()),
+)
+E_REFT, E_REFV, E_ZEQ, E_PREV, E_TARGET, E_ACCM, E_ACCT = range(len(ENV_FIELDS))
+
+
+#: env parameters (one 1-D float array; the observation bounds follow at EP_LOW)
+EP_NAMES = ("moment_ref", "force_ref", "delta_max", "omega", "w_moment", "w_tracking",
+            "w_effort", "w_termination", "moment_limit", "tip_limit", "act_delta_limit",
+            "act_rate_limit", "T_skin_max", "T_shield_max", "mach_lo", "mach_hi", "alt_lo",
+            "alt_hi", "an_lo", "an_hi", "episode_duration", "control_dt", "d_ref",
+            "ddot_ref", "z_ref", "zdot_ref", "obs_dim")
+(P_MREF, P_FREF, P_DMAX, P_OMEGA, P_WM, P_WT, P_WE, P_WTERM, P_MLIM, P_TIPLIM, P_ADLIM,
+ P_ARLIM, P_TSKIN, P_TSHIELD, P_MACH_LO, P_MACH_HI, P_ALT_LO, P_ALT_HI, P_AN_LO, P_AN_HI,
+ P_DURATION, P_CDT, P_DREF, P_DDREF, P_ZREF, P_ZDREF, P_OBSDIM) = range(len(EP_NAMES))
+EP_LOW = len(EP_NAMES)
+
+#: per-member outputs of a control step (reward terms, flags, the numbers ``info`` shows)
+OUT_NAMES = ("reward", "reward_moment", "reward_tracking", "reward_effort",
+             "reward_termination", "terminated", "truncated", "diverged", "reason",
+             "time_s", "delta_rad", "delta_rate_rad_s", "delta_ref_rad", "delta_target_rad",
+             "moment_y_nm", "moment_qs_nm", "force_z_n", "fuselage_z_m",
+             "fuselage_zdot_m_s", "tip_elastic_z_m", "skin_max_k", "shield_max_k",
+             "temperature_max_k", "mach", "altitude_m", "alpha_rad", "alpha_net_rad",
+             "alpha_net_in_envelope", "secant_updates", "rom_extrapolating")
+(O_REWARD, O_RM, O_RT, O_RE, O_RTERM, O_TERM, O_TRUNC, O_DIV, O_REASON, O_TIME, O_DELTA,
+ O_DRATE, O_DREF, O_DTARGET, O_MY, O_MQS, O_FZ, O_FUSZ, O_FUSZD, O_TIP, O_SKIN, O_SHIELD,
+ O_TMAX, O_MACH, O_ALT, O_ALPHA, O_AN, O_AN_IN, O_SECANT, O_EXTRAP) = range(len(OUT_NAMES))
+
+#: observation blocks (name, size symbol, bound); see envs.pitch_base.observation_layout
+OBS_BLOCKS = (("force_z", 1), ("moment_y", 1), ("moment_qs", 1), ("modal_d", "m"),
+              ("modal_ddot", "m"), ("fuselage", 2), ("actuator", 2), ("reference", 2),
+              ("last_action", 1), ("flight", 3), ("thermal", 2), ("time", 1))
+
+#: segments of the one int64 offsets array the kernels get (field j of a layout starts at
+#: offs[SEG + j] and ends at offs[SEG + j + 1])
+SEG_W = 0
+SEG_WI = SEG_W + len(OPS_FIELDS) + 1
+SEG_S = SEG_WI + len(OPS_INT_FIELDS) + 1
+SEG_SI = SEG_S + len(STATE_FIELDS) + 1
+SEG_E = SEG_SI + len(STATE_INT_FIELDS) + 1
+SEG_END = SEG_E + len(ENV_FIELDS) + 1
+
+
+class Layout:
+    """Offsets of named fields in one flat row: ``offsets[j]`` is where field j starts,
+    ``sizes[j]`` its length; ``shapes[name]`` the field's shape (row-major)."""
+
+    def __init__(self, fields: Sequence[tuple[str, Shape]], dims: Mapping[str, int]):
+        self.names = tuple(n for n, _ in fields)
+        self.shapes: dict[str, tuple[int, ...]] = {}
+        offs, sizes = [], []
+        o = 0
+        for name, spec in fields:
+            shape = tuple(int(dims[s]) if isinstance(s, str) else int(s) for s in spec)
+            if any(n < 0 for n in shape):
+                raise ValueError(f"field {name!r}: negative size {shape}")
+            self.shapes[name] = shape
+            n = int(np.prod(shape)) if shape else 1
+            offs.append(o)
+            sizes.append(n)
+            o += n
+        self.offsets = np.array(offs + [o], dtype=np.int64)
+        self.sizes = np.array(sizes, dtype=np.int64)
+        self.width = int(o)
+
+    def slice(self, name: str) -> slice:
+        j = self.names.index(name)
+        return slice(int(self.offsets[j]), int(self.offsets[j] + self.sizes[j]))
+
+    def view(self, arena: np.ndarray, name: str) -> np.ndarray:
+        """Named view of ``arena`` (…, width): shape (…, *field shape); writes go through."""
+        sl = self.slice(name)
+        v = arena[..., sl]
+        shape = self.shapes[name]
+        return v.reshape(v.shape[:-1] + shape) if shape else v[..., 0]
+
+    def pack(self, values: Mapping[str, np.ndarray], dtype=float) -> np.ndarray:
+        """One flat buffer from ``values`` (every field required, shapes checked)."""
+        out = np.zeros(self.width, dtype=dtype)
+        for name in self.names:
+            if name not in values:
+                raise KeyError(f"missing field {name!r}")
+            x = np.asarray(values[name], dtype=dtype)
+            if x.shape != self.shapes[name]:
+                raise ValueError(f"field {name!r}: shape {x.shape}, expected "
+                                 f"{self.shapes[name]}")
+            out[self.slice(name)] = x.reshape(-1)
+        return out

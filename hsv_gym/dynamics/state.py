@@ -1,0 +1,132 @@
+"""Preallocated batched simulator state with named views (the MuJoCo ``mjData``).
+
+All per-member state lives in two arenas, ``X`` float64 (N, S) and ``XI`` int64
+(N, S_i), laid out by :mod:`hsv_gym.dynamics.layout` with each member's row
+contiguous. Every field is a named numpy view into them (``state.d_n`` is (N, m),
+``state.k`` is (N, m, m)); writing into a view writes the arena, and assigning a field
+(``state.a = ...``) copies into it, so the compiled step and Python always see the same
+numbers. Derived quantities have named accessors (:attr:`SimState.moment_y`,
+:attr:`SimState.z`, ...) so callers need not know which column is which.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hsv_gym.dynamics import layout as L
+
+__all__ = ["SimState"]
+
+
+class SimState:
+    """Complete simulator state of N members (arrays with the batch as first axis).
+
+    Fields (SI units, angles in rad): ``act`` (δ, δ̇), ``cmd`` δ_cmd, ``a`` thermal POD
+    coordinates, ``d_n``/``d_nm1`` Ritz coordinates at levels n and n−1, ``q_n``/
+    ``q_nm1`` driver coordinates (z, δ), ``f_n``/``f_nm1`` and ``g_n``/``g_nm1`` past
+    loads, ``F_wb`` F^{W/B} on (z, δ), ``F_w`` F^W, ``M_qs`` quasi-static moment,
+    ``aero_res`` aerodynamic resultants (F_z, M_y); held between Δt_AT refreshes:
+    ``g_th`` thermal increment, ``tau`` skin-friction shear per panel [Pa], ``k`` k*(T),
+    ``fH`` Φᵀ F^H, ``gH`` Gᵀ F^H_r; episode: ``mach``, ``altitude``, ``alpha``, ``pulse``
+    (t_start, duration, amplitude), ``fus_mass``, ``fus_stiffness``, ``fs`` (U, p∞, a∞),
+    ``fs_thermo`` (T∞, ρ∞, M∞, γ, R); derived at each refresh: ``H1inv``, ``kinv``,
+    ``dT``, ``dz``, ``wqs``, ``Fz``, ``cqs``; ints: ``step``, ``secant_updates``,
+    ``status`` (layout.STATUS_*).
+    """
+
+    FIELD_NAMES = tuple(n for n, _ in L.STATE_FIELDS) + tuple(
+        n for n, _ in L.STATE_INT_FIELDS)
+
+    def __init__(self, X: np.ndarray, XI: np.ndarray, layout: L.Layout,
+                 int_layout: L.Layout) -> None:
+        if X.ndim != 2 or XI.ndim != 2 or X.shape[0] != XI.shape[0]:
+            raise ValueError("state arenas must be (N, S) and (N, S_i)")
+        if X.shape[1] != layout.width or XI.shape[1] != int_layout.width:
+            raise ValueError("state arena widths do not match the layouts")
+        object.__setattr__(self, "X", X)
+        object.__setattr__(self, "XI", XI)
+        object.__setattr__(self, "layout", layout)
+        object.__setattr__(self, "int_layout", int_layout)
+        views = {n: layout.view(X, n) for n in layout.names}
+        views.update({n: int_layout.view(XI, n) for n in int_layout.names})
+        object.__setattr__(self, "_views", views)
+
+    @classmethod
+    def zeros(cls, n: int, layout: L.Layout, int_layout: L.Layout) -> SimState:
+        return cls(np.zeros((n, layout.width)), np.zeros((n, int_layout.width), np.int64),
+                   layout, int_layout)
+
+    @property
+    def n(self) -> int:
+        return int(self.X.shape[0])
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        views = self.__dict__.get("_views")
+        if views is not None and name in views:
+            return views[name]
+        raise AttributeError(f"SimState has no field {name!r}")
+
+    def __setattr__(self, name: str, value) -> None:
+        views = self.__dict__["_views"]
+        if name not in views:
+            raise AttributeError(f"SimState has no field {name!r} (fields: "
+                                 f"{list(self.FIELD_NAMES)})")
+        views[name][...] = value
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self.FIELD_NAMES))
+
+    # ------------------------------------------------------------------ named accessors
+    @property
+    def moment_y(self) -> np.ndarray:
+        """Pitching moment M_y^{W/B} about the hinge line [N·m] (N,), positive nose-up."""
+        return self.F_wb[:, 1]
+
+    @property
+    def force_z(self) -> np.ndarray:
+        """Interface force F_z^{W/B} [N] (N,)."""
+        return self.F_wb[:, 0]
+
+    @property
+    def moment_qs(self) -> np.ndarray:
+        """Quasi-static (CS-static) pitching moment for the same loads [N·m] (N,)."""
+        return self.M_qs
+
+    @property
+    def z(self) -> np.ndarray:
+        """Attachment (fuselage) z at level n [m] (N,)."""
+        return self.q_n[:, 0]
+
+    @property
+    def z_prev(self) -> np.ndarray:
+        """Attachment z at level n − 1 [m] (N,)."""
+        return self.q_nm1[:, 0]
+
+    @property
+    def delta(self) -> np.ndarray:
+        """Deflection δ [rad] (N,)."""
+        return self.act[:, 0]
+
+    @property
+    def delta_rate(self) -> np.ndarray:
+        """Deflection rate δ̇ [rad/s] (N,)."""
+        return self.act[:, 1]
+
+    # ------------------------------------------------------------------ copies
+    def copy(self) -> SimState:
+        return SimState(self.X.copy(), self.XI.copy(), self.layout, self.int_layout)
+
+    def select(self, idx) -> SimState:
+        """A new state of the members ``idx`` (copies)."""
+        return SimState(np.array(self.X[idx], copy=True, ndmin=2),
+                        np.array(self.XI[idx], copy=True, ndmin=2), self.layout,
+                        self.int_layout)
+
+    def put(self, idx, other: SimState) -> None:
+        """Write the members of ``other`` into rows ``idx`` of this state."""
+        self.X[idx] = other.X
+        self.XI[idx] = other.XI
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.X.nbytes + self.XI.nbytes)
