@@ -105,3 +105,29 @@ def test_bad_vector_kwargs():
         gym.make_vec("hsv_gym/SurfacePitch-v0", num_envs=2, speed=3, **KW)
     with pytest.raises(ValueError, match="num_envs = 0"):
         gym.make_vec("hsv_gym/SurfacePitch-v0", num_envs=0, **KW)
+
+
+def test_thread_count_does_not_change_a_rollout(env_id):
+    """num_threads=1 and the default split of the batch give the same rollout bitwise."""
+    numba = pytest.importorskip("numba")
+    kw = {k: v for k, v in KW.items() if k != "max_episode_steps"}
+    outs = []
+    for threads in (1, int(numba.config.NUMBA_NUM_THREADS)):
+        v = gym.make_vec(env_id, num_envs=5, vectorization_mode="vector_entry_point",
+                         num_threads=threads, **kw)
+        rng = np.random.default_rng(3)
+        obs, _ = v.reset(seed=11)
+        rows = [obs]
+        for _ in range(40):
+            obs, r, te, tr, _ = v.step(rng.uniform(-1, 1, (5, 1)))
+            rows += [obs, r, te, tr]
+        outs.append(rows)
+        v.close()
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_num_threads_is_validated():
+    with pytest.raises(ValueError, match=r"num_threads = 0 must be an integer in \[1, "):
+        gym.make_vec(ENV_IDS[0], num_envs=2, vectorization_mode="vector_entry_point",
+                     num_threads=0, config="test")

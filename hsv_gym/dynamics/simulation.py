@@ -161,6 +161,7 @@ class Simulation:
         self._probe_phi = np.array([b.UG_ref_probe[k][0] for k in self._probe_names])
         self._probe_ug = np.array([b.UG_ref_probe[k][1] for k in self._probe_names])
         self._active = np.ones(self.n, dtype=bool)
+        self._freestreams: dict[tuple[float, float], object] = {}
         self._no_rec = np.empty((0, self.n, 5 + self.m))
         self.state = SimState.zeros(self.n, self.operators.state_layout,
                                     self.operators.state_int_layout)
@@ -195,6 +196,17 @@ class Simulation:
                                   idx, heating, stiffness and not exact, factor)
         if fails:
             self._raise_status(idx)
+
+    def _freestream(self, mach: float, altitude: float):
+        """Standard-atmosphere free stream, memoised per (M, h): the atmosphere call is
+        the slow part of a reset (bounded: cleared beyond 256 entries)."""
+        key = (float(mach), float(altitude))
+        fs = self._freestreams.get(key)
+        if fs is None:
+            if len(self._freestreams) >= 256:
+                self._freestreams.clear()
+            fs = self._freestreams[key] = freestream(*key)
+        return fs
 
     def _raise_status(self, idx: np.ndarray) -> None:
         s = self.state
@@ -244,7 +256,7 @@ class Simulation:
         preheat = cfg.time.preheat if preheat is None else float(preheat)
         for j, (i, fc, pl) in enumerate(zip(idx, flights, pulses)):
             _check_flight(fc, cfg)
-            fs = freestream(fc.mach, fc.altitude)
+            fs = self._freestream(fc.mach, fc.altitude)
             s.mach[i], s.altitude[i], s.alpha[i] = fc.mach, fc.altitude, fc.alpha
             s.fs[i] = (fs.U, fs.p, fs.a)
             s.fs_thermo[i] = (fs.T, fs.rho, fs.mach, fs.gamma, fs.R)

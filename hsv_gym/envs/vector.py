@@ -4,8 +4,9 @@
 vectorization_mode="vector_entry_point", **env_kwargs)`` builds
 :class:`CoupledPitchVectorEnv` (and likewise ``SurfacePitchVectorEnv``). Every env kwarg
 of the single env is accepted (``render_mode`` only ``None`` or ``"rgb_array"``, which
-renders member 0), plus ``max_episode_steps`` (passed by ``make_vec`` from the spec) and
-``copy``.
+renders member 0), plus ``max_episode_steps`` (passed by ``make_vec`` from the spec),
+``copy`` and ``num_threads`` (threads the compiled batched step splits the members over;
+default all of numba's; results are bitwise the same for any value).
 
 Semantics are those of ``gymnasium.vector.SyncVectorEnv`` over N single envs:
 
@@ -51,7 +52,8 @@ class PitchVectorEnv(VectorEnv):
                                           "render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None,
-                 copy: bool = True, render_mode: str | None = None, **kwargs: Any) -> None:
+                 copy: bool = True, render_mode: str | None = None,
+                 num_threads: int | None = None, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
                 or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
@@ -72,6 +74,7 @@ class PitchVectorEnv(VectorEnv):
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps = {max_episode_steps} must be >= 1")
         self.copy = bool(copy)
+        self.num_threads = _check_threads(num_threads)
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata,
                          "render_fps": int(round(1.0 / self.settings.control_dt))}
@@ -139,6 +142,8 @@ class PitchVectorEnv(VectorEnv):
             core.observe([int(i)], [self._rngs[i]])
 
     def step(self, actions):
+        if self.num_threads is not None:
+            _use_threads(self.num_threads)
         core, N = self._core, self.num_envs
         a = np.asarray(actions, dtype=float).reshape(N)
         reset_idx = np.flatnonzero(self._autoreset)
@@ -186,6 +191,28 @@ class PitchVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _check_threads(n: int | None) -> int | None:
+    """Validate ``num_threads`` (None: numba's default, all cores)."""
+    if n is None:
+        return None
+    try:
+        import numba
+    except ImportError:  # pragma: no cover
+        return None
+    top = int(numba.config.NUMBA_NUM_THREADS)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= top:
+        raise ValueError(f"num_threads = {n!r} must be an integer in [1, {top}] (numba's "
+                         "NUMBA_NUM_THREADS)")
+    return int(n)
+
+
+def _use_threads(n: int) -> None:
+    import numba
+
+    if numba.get_num_threads() != n:
+        numba.set_num_threads(n)
 
 
 def _init_params(cls: type) -> dict:
