@@ -149,6 +149,19 @@ def test_thermal_cache_is_exact(env_id):
     assert len(e1.unwrapped._core._thermal_cache) == 1
 
 
+def test_cached_start_state_gives_bitwise_the_same_episode(env_id):
+    """The second reset at a flight copies the cached equilibrated start state: the
+    episode equals the one from a fresh reset (cache off), observations, rewards, infos."""
+    flight = {"mach": 6.0, "altitude_km": 33.0, "alpha_deg": 1.0}
+    cached, plain = make(env_id), make(env_id, thermal_reset_cache=False)
+    first = rollout_with(cached, flight)
+    assert len(cached.unwrapped._core._state_cache) == 1
+    for env in (cached, plain):  # cached: a cache hit; plain: a full reset
+        for (oa, ra, ia), (ob, rb, ib) in zip(first, rollout_with(env, flight)):
+            np.testing.assert_array_equal(oa, ob)
+            assert ra == rb and ia == ib
+
+
 def test_primed_thermal_cache_gives_the_same_episodes(env_id):
     flight = {"mach": 6.0, "altitude_km": 33.0, "alpha_deg": 1.0}
     primed, plain = make(env_id), make(env_id, thermal_reset_cache=False)

@@ -93,8 +93,9 @@ class CoupledPitchEnv(PitchEnv):
     ``altitude_km``, ``alpha_deg``) or, with ``flight_sampling="uniform"``, M and h are
     drawn uniformly inside Table 3 and α such that α + δ_ref stays inside the α_net
     envelope [0°, 4°]. With ``thermal_reset_cache=True`` the pre-heated thermal state is
-    computed once per (flight condition, pre-heat) and reused (pre-heating is
-    deterministic). ``reset(options=...)`` accepts ``flight`` (dict with ``mach``,
+    computed once per (flight condition, pre-heat) and reused, and so is the whole
+    equilibrated start state (both are deterministic; a cached reset is bitwise the
+    reset it replaces). ``reset(options=...)`` accepts ``flight`` (dict with ``mach``,
     ``altitude_km``, ``alpha_deg``), ``reference`` and ``disturbance`` (see
     :mod:`hsv_gym.envs.scenarios`); bad values raise ``ValueError`` naming the key and the
     allowed range. All randomness comes from ``np_random``. Where the pre-heated surface
@@ -147,7 +148,7 @@ class CoupledPitchEnv(PitchEnv):
     | `obs_noise_std` | float | `0` | observation noise (scaled units) |
     | `delta_limit_deg` | float | `4.0` | δ_max |
     | `moment_limit_nm`, `tip_displacement_limit_m` | float | 1e6, 0.5 | structural limits |
-    | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states |
+    | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states and equilibrated start states |
     | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
 
     ## Version History

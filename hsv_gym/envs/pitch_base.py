@@ -276,6 +276,9 @@ class PitchCore:
         self.d0 = np.zeros((N, self.m))
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
         self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        # whole start states (simulator arena rows) by flight and α_net(0): a reset at a
+        # flight seen before copies the row instead of re-equilibrating (bounded, 512)
+        self._state_cache: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         env_observe(*self._kargs(), np.arange(N, dtype=np.int64), self._O, self._raw,
                     self.obs)
 
@@ -473,13 +476,26 @@ class PitchCore:
         s = self.s
         fc = FlightCondition(flight.mach, flight.altitude, flight.alpha)
         key = self._thermal_key(fc)
-        cached = self._thermal_cache.get(key) if s.thermal_reset_cache else None
-        idx = np.array([i])
-        self.sim.reset([fc], preheat=s.preheat_s, pulse=[pulse], idx=idx,
-                       thermal_state=None if cached is None else cached[None, :],
-                       **self._fuselage_kw())
-        if s.thermal_reset_cache and cached is None:
-            self._cache_thermal(key, self.sim.state.a[i].copy())
+        st = self.sim.state
+        # the start state depends on the pulse only through α_net at t = 0
+        on0 = pulse.t_start <= 1e-12 < pulse.t_start + pulse.duration
+        skey = key + (pulse.amplitude if on0 else 0.0,)
+        row = self._state_cache.get(skey) if s.thermal_reset_cache else None
+        if row is not None:  # the exact start state a reset computed before
+            st.X[i], st.XI[i] = row
+            st.pulse[i] = (pulse.t_start, pulse.duration, pulse.amplitude)
+        else:
+            cached = self._thermal_cache.get(key) if s.thermal_reset_cache else None
+            idx = np.array([i])
+            self.sim.reset([fc], preheat=s.preheat_s, pulse=[pulse], idx=idx,
+                           thermal_state=None if cached is None else cached[None, :],
+                           **self._fuselage_kw())
+            if s.thermal_reset_cache:
+                if cached is None:
+                    self._cache_thermal(key, st.a[i].copy())
+                self._state_cache[skey] = (st.X[i].copy(), st.XI[i].copy())
+                while len(self._state_cache) > 512:
+                    self._state_cache.popitem(last=False)
         st = self.sim.state
         self.flight[i], self.reference[i], self.pulse[i] = flight, ref, pulse
         self._set_reference_arrays(i, ref)
