@@ -356,8 +356,8 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
     for j in range(k):
         big.step(cmd_gain * u)
         s = big.state
-        mom[j] = s.F_wb[:, 1] - s.M_qs
-        dl[j] = s.act[:, 0]
+        mom[j] = s.moment_y - s.moment_qs
+        dl[j] = s.delta
     X1 = np.array([_state_vector(big.state, i, m, dt, fus) for i in range(M)])
     den = np.concatenate([2 * eps, [2 * eps_u]])
     J = (X1[0::2] - X1[1::2]) / den[:, None]  # (nx+1, nx)

@@ -130,14 +130,14 @@ def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
     sim.reset(FlightCondition(6.5, 35000.0, math.radians(2.0)), thermal_state=a[None, :],
               fuselage_mass=fz.mass, fuselage_stiffness=fz.stiffness)
     s = sim.state
-    s.q_n[:, 0] = 0.0  # released at rest from the unstretched-spring position
-    s.q_nm1[:, 0] = 0.0
+    s.z[:] = 0.0  # released at rest from the unstretched-spring position
+    s.z_prev[:] = 0.0
     t0 = time.perf_counter()
     rows3 = []
     upd3 = 0
     for k in range(n + 1):
         pz = sim.probe_z("total")
-        rows3.append([float(sim.state.q_n[0, 0])] + [float(pz[p][0]) for p in probes])
+        rows3.append([float(sim.state.z[0])] + [float(pz[p][0]) for p in probes])
         if k < n:
             sim.step(0.0)
             upd3 = max(upd3, int(sim.state.secant_updates.max()))

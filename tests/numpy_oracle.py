@@ -189,7 +189,7 @@ class Simulation:
         self.P = b.aero.n_panels
         self.ops = b.ops_ref
         th = b.thermal
-        self._G_th, self._H_th = th._step_ops(self.dt * self.n_ht, 1.0)
+        self._G_th, self._H_th = th.step_operators(self.dt * self.n_ht, 1.0)
         self._HB = self._H_th @ th.B_r
         self._Hf = self._H_th @ th.f0
         self._probe_names = list(b.UG_ref_probe)

@@ -135,7 +135,7 @@ def test_kernel_heating_matches_reference_eckert(test_bundle):
         ref = surface_heating(th.surface, freestream(fc.mach, fc.altitude), an, Tw)
         tau_ref = ref.heating.tau_w
         np.testing.assert_allclose(sim.state.tau[0], tau_ref, rtol=1e-9)
-        _, H = th._step_ops(sim.dt * sim.n_ht, 1.0)
+        _, H = th.step_operators(sim.dt * sim.n_ht, 1.0)
         np.testing.assert_allclose(sim.state.g_th[0], H @ (th.B_r @ ref.q_net + th.f0),
                                    rtol=1e-9, atol=1e-9 * np.abs(sim.state.g_th).max())
 

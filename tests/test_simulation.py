@@ -222,3 +222,21 @@ def test_prescribed_constant_velocity_excites_no_elastic_response(test_bundle, h
     sim.state.q_nm1[0, 0] = 0.0
     rec = sim.advance(0.0, 200)
     assert np.abs(rec["d"][:, 0, :] - d0[0]).max() / np.abs(d0).max() > 1e-4
+
+
+def test_state_named_views_write_through_the_arena(test_bundle):
+    sim = Simulation(test_bundle, n=2, fuselage="spring")
+    sim.reset(FC, preheat=5.0, fuselage_mass="balance", fuselage_frequency_hz=10.0)
+    s = sim.state
+    assert np.shares_memory(s.moment_y, s.X) and np.array_equal(s.moment_y, s.F_wb[:, 1])
+    assert np.array_equal(s.force_z, s.F_wb[:, 0]) and np.array_equal(s.z, s.q_n[:, 0])
+    assert np.array_equal(s.delta, s.act[:, 0]) and s.k.shape == (2, sim.m, sim.m)
+    s.a = np.zeros_like(s.a)  # assigning a field copies into the arena
+    assert not np.any(s.X[:, s.layout.slice("a")])
+    s.z[:] = 0.25
+    assert np.all(s.q_n[:, 0] == 0.25)
+    with pytest.raises(AttributeError, match="no field 'moment'"):
+        s.moment = 1.0
+    copy = s.copy()
+    copy.d_n[:] = 7.0
+    assert not np.any(s.d_n == 7.0)

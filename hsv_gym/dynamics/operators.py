@@ -174,7 +174,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
             "refresh_mode": REFRESH_MODES[refresh] if thermal else 0,
             "damped": int(cfg.rom.structural_damping > 0)}
     act = Actuator.from_config(cfg.actuator, dt)
-    G_th, H_th = th._step_ops(dt * n_ht, 1.0)
+    G_th, H_th = th.step_operators(dt * n_ht, 1.0)
     scal = np.zeros(20)
     scal[L.S_DT] = dt
     scal[L.S_GAMMA] = A.gamma

@@ -328,11 +328,11 @@ def record_run(sim, n_steps: int, command=None) -> dict:
 
     def grab():
         s = sim.state
-        rec["z"].append(float(s.q_n[0, 0]))
-        rec["delta"].append(float(s.act[0, 0]))
-        rec["F_z"].append(float(s.F_wb[0, 0]))
-        rec["M_y"].append(float(s.F_wb[0, 1]))
-        rec["M_qs"].append(float(s.M_qs[0]))
+        rec["z"].append(float(s.z[0]))
+        rec["delta"].append(float(s.delta[0]))
+        rec["F_z"].append(float(s.force_z[0]))
+        rec["M_y"].append(float(s.moment_y[0]))
+        rec["M_qs"].append(float(s.moment_qs[0]))
         T = sim.temperatures()
         rec["T_min"].append(float(T["T_min"][0]))
         rec["T_max"].append(float(T["T_max"][0]))

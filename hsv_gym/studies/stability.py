@@ -106,7 +106,7 @@ def aeroelastic_stability(bundle, mach: float, altitude_m: float, alpha: float,
     s = sim.state
     U, p_inf, a_inf = (float(x) for x in s.fs[0])
     an = float(sim.alpha_net()[0])
-    Ad, Av = aero_derivatives(bundle.aero, U, p_inf, a_inf, an, float(s.act[0, 0]), s.d_n[0])
+    Ad, Av = aero_derivatives(bundle.aero, U, p_inf, a_inf, an, float(s.delta[0]), s.d_n[0])
     m = Ad.shape[0]
     k = s.k[0]
     zeta = bundle.cfg.rom.structural_damping  # modal viscous damping option (paper: 0)

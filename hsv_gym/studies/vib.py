@@ -91,7 +91,7 @@ def _simulate(bundle, a, dt_alphas, n_steps, fuselage_mass, fc) -> dict:
             sim.reset(fc, thermal_state=a[None, :], pulse=AlphaPulse(T_I, dta, D_ALPHA),
                       fuselage_mass=fuselage_mass, fuselage_frequency_hz=10.0)
             info = {"M_f": float(sim.state.fus_mass[0]), "K_f": float(sim.state.fus_stiffness[0]),
-                    "lift": float(sim.state.F_wb[0, 0]), "k": sim.state.k[0].copy()}
+                    "lift": float(sim.state.force_z[0]), "k": sim.state.k[0].copy()}
             rec = record_run(sim, n_steps)
             rec["spectra"] = _spectra(rec, sim.dt, T_I + dta + sim.dt)
             rec["info"] = info
@@ -129,12 +129,12 @@ def free_oscillation_hz(bundle, a: np.ndarray, M_f: float, n_steps: int = 1024) 
                      freeze_thermal=True)
     sim.reset(FlightCondition(MACH, ALTITUDE, ALPHA), thermal_state=a[None, :],
               fuselage_mass=M_f, fuselage_stiffness=K_f)
-    sim.state.q_n[:, 0] = 0.0
-    sim.state.q_nm1[:, 0] = 0.0
+    sim.state.z[:] = 0.0
+    sim.state.z_prev[:] = 0.0
     z_rom = [0.0]
     for _ in range(n_steps):
         sim.step(0.0)
-        z_rom.append(float(sim.state.q_n[0, 0]))
+        z_rom.append(float(sim.state.z[0]))
     return {"full_order": dominant_frequency(np.array(z_fo), dt),
             "rom": dominant_frequency(np.array(z_rom), dt)}
 

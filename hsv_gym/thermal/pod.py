@@ -276,7 +276,9 @@ class ThermalROM:
         return self.E_mean + float(self.E_r @ a)
 
     # ---- time marching ----------------------------------------------------------------
-    def _step_ops(self, dt: float, theta: float) -> tuple[Array, Array]:
+    def step_operators(self, dt: float, theta: float) -> tuple[Array, Array]:
+        """(G, H) of the θ-scheme step a⁺ = G a + H (B q + f₀) over ``dt`` [s] (memoised):
+        H = (C/dt + θK)⁻¹, G = H (C/dt − (1−θ)K); θ = 1 backward Euler."""
         key = (float(dt), float(theta))
         ops = self._ops.get(key)
         if ops is None:
@@ -291,7 +293,7 @@ class ThermalROM:
                 scheme: str = "backward_euler") -> Array:
         """Advance ``n_steps`` steps of ``dt`` with a held panel flux ``q_panels`` [W/m²]."""
         theta = 1.0 if scheme == "backward_euler" else 0.5
-        G, H = self._step_ops(dt, theta)
+        G, H = self.step_operators(dt, theta)
         g = H @ (self.B_r @ q_panels + self.f0)
         for _ in range(int(n_steps)):
             a = G @ a + g
@@ -323,7 +325,7 @@ class ThermalROM:
         n_ref = _steps(duration, dt, self.refresh_dt if refresh_dt is None else refresh_dt,
                        "refresh_dt")
         n_rec = _steps(duration, dt, record_every, "record_every")
-        G, H = self._step_ops(dt, theta)
+        G, H = self.step_operators(dt, theta)
         HB = H @ self.B_r
         Hf = H @ self.f0
         sched = FlightSchedule(self.surface, flight)
