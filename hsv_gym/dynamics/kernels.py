@@ -71,6 +71,17 @@ def dot(x, y, n):
 
 
 @njit(cache=True, fastmath=FM)
+def dot2(x1, x2, y, n):
+    """(x1·y, x2·y) over the first n entries in one pass over y."""
+    s1 = 0.0
+    s2 = 0.0
+    for p in range(n):
+        s1 += x1[p] * y[p]
+        s2 += x2[p] * y[p]
+    return s1, s2
+
+
+@njit(cache=True, fastmath=FM)
 def matvec(A, x, out):
     """out = A x for A (r, c) (row dot products)."""
     for k in range(A.shape[0]):
@@ -186,26 +197,35 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
     zc = zdot * math.cos(delta)
     for p in range(Pa):
         v[p] = -(Uca * n0x[p] + Usa * n0z[p]) + delta_dot * arm[p] + zs * n0x[p] + zc * n0z[p]
-    for k in range(m):
-        cx = Uca * d[k]
-        cz = Usa * d[k]
-        cv = vel[k]
-        qx = QxT[k]
-        qz = QzT[k]
-        pd = PdT[k]
+    k0 = 0
+    while k0 + 1 < m:  # two modes per pass over the panels (half the traffic on v)
+        ax, az, av = Uca * d[k0], Usa * d[k0], vel[k0]
+        bx, bz, bv = Uca * d[k0 + 1], Usa * d[k0 + 1], vel[k0 + 1]
+        qx, qz, pd = QxT[k0], QzT[k0], PdT[k0]
+        rx, rz, rd = QxT[k0 + 1], QzT[k0 + 1], PdT[k0 + 1]
         for p in range(Pa):
-            v[p] += (cx * qx[p] + cz * qz[p]) + cv * pd[p]
+            v[p] += ((ax * qx[p] + az * qz[p]) + av * pd[p]) + (
+                (bx * rx[p] + bz * rz[p]) + bv * rd[p])
+        k0 += 2
+    if k0 < m:
+        ax, az, av = Uca * d[k0], Usa * d[k0], vel[k0]
+        qx, qz, pd = QxT[k0], QzT[k0], PdT[k0]
+        for p in range(Pa):
+            v[p] += (ax * qx[p] + az * qz[p]) + av * pd[p]
     inv_a = 1.0 / a_inf
     c2 = gamma * (gamma + 1.0) / 4.0
     c3 = gamma * (gamma + 1.0) / 12.0
     for p in range(Pa):  # piston_pressure_weight, written out so the loop vectorises
         s = v[p] * inv_a
         w[p] = -(p_inf * max(s * (gamma + s * (c2 + s * c3)), -1.0)) * area[p]
-    for k in range(m):
-        f[k] = dot(PdT[k], w, Pa)
-    for k in range(2):
-        g[k] = dot(GamT[k], w, Pa)
-        res[k] = dot(RigT[k], w, Pa)
+    k0 = 0
+    while k0 + 1 < m:  # two projections per pass over w
+        f[k0], f[k0 + 1] = dot2(PdT[k0], PdT[k0 + 1], w, Pa)
+        k0 += 2
+    if k0 < m:
+        f[k0] = dot(PdT[k0], w, Pa)
+    g[0], g[1] = dot2(GamT[0], GamT[1], w, Pa)
+    res[0], res[1] = dot2(RigT[0], RigT[1], w, Pa)
 
 
 # ------------------------------------------------------------------------ heating
@@ -510,7 +530,7 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, ftau, gtau, rtau, scr_v, scr
     → piston-theory loads at the new rigid kinematics and the previous elastic state →
     driven surface (Eqs. 21-24 or 34-35) → coupling (secant on the spring fuselage, or
     the rigid / prescribed attachment ``z_pres``) → new level, F^W, F^{W/B}, M_y^{qs}.
-    ``scr`` is (6, m) scratch. Returns a STATUS_* code."""
+    ``scr`` is (8, max(m, 2)) scratch. Returns a STATUS_* code."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
     r = dims[L.D_R]
@@ -552,8 +572,8 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, ftau, gtau, rtau, scr_v, scr
         zdot = (q_n[0] - q_nm1[0]) / dt
         for k in range(m):
             vel[k] = (d_n[k] - d_nm1[k]) / dt
-        gA = np.empty(2)
-        rs = np.empty(2)
+        gA = scr[6]
+        rs = scr[7]
         piston_loads(W, offs, m, dims[L.D_PA], fs[0], an, nd, nv, zdot, d_n, vel, fs[1],
                      fs[2], sc[L.S_GAMMA], scr_v, scr_w, fA, gA, rs)
         for k in range(m):

@@ -92,7 +92,7 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
     nv = max(Pa, r)
     scr_v = np.empty(nv)
     scr_w = np.empty(Pa)
-    scr = np.empty((6, m))
+    scr = np.empty((8, max(m, 2)))
     dt = W[offs[L.SEG_W + L.W_SCAL] + L.S_DT]
     do_rec = rec.shape[0] == n_steps and n_steps > 0
     status = L.STATUS_OK
