@@ -20,7 +20,11 @@ import numpy as np
 
 from hsv_gym._jit import njit
 
-__all__ = ["facet_states"]
+__all__ = ["facet_states", "edge_states", "intermittency", "panel_constants",
+           "flux_from_constants", "panel_fluxes", "N_HEAT_CONST"]
+
+#: fast-math without the no-NaN/no-Inf assumptions (non-finite values still show)
+FM = {"contract", "reassoc", "arcp", "nsz"}
 
 
 @njit(cache=True)
@@ -134,3 +138,96 @@ def facet_states(theta, partner, front, mach, gamma):
             out[i, 2] = out[j, 2] * Tr
             out[i, 3] = out[j, 3] * rr
     return out
+
+
+@njit(cache=True, fastmath=FM)
+def intermittency(Re_x, tr_re, tr_ratio):
+    """Turbulent intermittency γ(Re_x) in [0, 1]: smoothstep in log Re_x between the
+    onset ``tr_re`` and ``tr_re·tr_ratio`` (abrupt when tr_ratio ≤ 1); same law as
+    :meth:`hsv_gym.thermal.heating.SurfaceFlow.intermittency`."""
+    if tr_ratio <= 1.0:
+        return 1.0 if Re_x >= tr_re else 0.0
+    u = math.log(max(Re_x, 1e-300) / tr_re) / math.log(tr_ratio)
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+#: columns of the per-panel heating constants (:func:`panel_constants`)
+N_HEAT_CONST = 8
+
+
+@njit(cache=True, fastmath=FM)
+def panel_constants(edge, x_run, R, g, tr_re, tr_ratio, C):
+    """The wall-temperature-independent part of the Eckert heating of every panel, from
+    its edge state (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e: C (P, 8) = (a, p_e U_e x/R, γ_tr,
+    T_aw,lam, T_aw,turb, h_lam factor, h_turb factor, τ factor) with T* = a + 0.58 T_w;
+    the formulas of :func:`hsv_gym.flow.eckert_heating` (Pr = 0.71, laminar 0.664 Re*^-1/2
+    with recovery Pr^1/2, turbulent 0.0592 Re*^-1/5 with recovery Pr^1/3, blended by the
+    intermittency γ_tr(Re_x); x the running length, ≥ 1 mm)."""
+    PR = 0.71
+    cp = g * R / (g - 1.0)
+    for p in range(x_run.shape[0]):
+        M_e = edge[p, 0]
+        p_e = edge[p, 1]
+        T_e = edge[p, 2]
+        U_e = edge[p, 4]
+        x = max(x_run[p], 1.0e-3)
+        Me2 = M_e * M_e
+        Re_x = edge[p, 3] * U_e * x / edge[p, 5]
+        gt = intermittency(Re_x, tr_re, tr_ratio)
+        rec = 0.5 * (g - 1.0) * Me2
+        hfac = (p_e / R) * U_e * cp * 0.5 * PR ** (-2.0 / 3.0)
+        C[p, 0] = T_e * (1.0 + 0.032 * Me2 - 0.58)
+        C[p, 1] = p_e * U_e * x / R
+        C[p, 2] = gt
+        C[p, 3] = T_e * (1.0 + PR**0.5 * rec)
+        C[p, 4] = T_e * (1.0 + PR ** (1.0 / 3.0) * rec)
+        C[p, 5] = (1.0 - gt) * 0.664 * hfac
+        C[p, 6] = gt * 0.0592 * hfac
+        C[p, 7] = 0.5 * (p_e / R) * U_e * U_e
+
+
+@njit(cache=True, fastmath=FM)
+def flux_from_constants(C, T_wall, eps_sigma, q, tau):
+    """Net wall heat flux q [W/m²] (positive into the wall: convection − ε σ T_w⁴) and
+    skin-friction shear τ [Pa] of every panel at wall temperatures T_wall [K], from the
+    constants of :func:`panel_constants`. This is the one implementation of the Eckert
+    flux: :class:`~hsv_gym.thermal.heating.PreparedHeating`, the thermal ROM march and the
+    simulator's Δt_AT refresh all run it."""
+    for p in range(T_wall.shape[0]):
+        T_w = T_wall[p]
+        gt = C[p, 2]
+        T_ref = C[p, 0] + 0.58 * T_w
+        mu = 1.458e-6 * T_ref * math.sqrt(T_ref) / (T_ref + 110.4)
+        Re = C[p, 1] / (T_ref * mu)
+        r5 = 1.0 / math.sqrt(Re)
+        r2 = Re**-0.2
+        Tw2 = T_w * T_w
+        q[p] = (C[p, 5] * r5 * (C[p, 3] - T_w) + C[p, 6] * r2 * (C[p, 4] - T_w)) / T_ref \
+            - eps_sigma * Tw2 * Tw2
+        tau[p] = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * C[p, 7] / T_ref
+
+
+@njit(cache=True, fastmath=FM)
+def edge_states(red, inv, fs_T, fs_p, fs_rho, g, R, out):
+    """Panel edge states (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e from the facet ratios
+    ``red`` (G, 4) of :func:`hsv_gym.flow_kernels.facet_states` (Sutherland μ)."""
+    for p in range(inv.shape[0]):
+        j = inv[p]
+        M = red[j, 0]
+        T = fs_T * red[j, 2]
+        out[p, 0] = M
+        out[p, 1] = fs_p * red[j, 1]
+        out[p, 2] = T
+        out[p, 3] = fs_rho * red[j, 3]
+        out[p, 4] = M * math.sqrt(g * R * T)
+        out[p, 5] = 1.458e-6 * T**1.5 / (T + 110.4)
+
+
+@njit(cache=True, fastmath=FM)
+def panel_fluxes(edge, x_run, T_wall, R, g, tr_re, tr_ratio, eps_sigma, q, tau):
+    """:func:`panel_constants` then :func:`flux_from_constants`: edge (P, 6), wall
+    temperatures T_wall (P,) [K] → q (P,) [W/m²], τ (P,) [Pa]."""
+    C = np.empty((x_run.shape[0], N_HEAT_CONST))
+    panel_constants(edge, x_run, R, g, tr_re, tr_ratio, C)
+    flux_from_constants(C, T_wall, eps_sigma, q, tau)

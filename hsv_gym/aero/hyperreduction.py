@@ -279,8 +279,8 @@ def collect_snapshots(bundle, *, seed: int = 0, n_lhs: int = 6, duration: float 
     ``n_lhs`` Latin-hypercube points; each with a rigid-mount ±3.9° δ_cmd step, a rigid-
     mount random piecewise-constant command within ±4°, a spring-fuselage (weight = lift,
     10 Hz) α pulse of 8-10° for 20-30 ms and a spring-fuselage random command. Pre-heat
-    cycles through ``preheat`` [s]. Runs whose reset fails (no equilibrium, coupling) are
-    skipped; a run failing later keeps its snapshots up to the failure.
+    cycles through ``preheat`` [s]. Runs that fail (no equilibrium at the reset, coupling
+    failure or divergence in the march) are skipped whole and listed in ``skipped``.
 
     Every ``sample_every`` steps (from the start state on) the state gives the piston
     velocities v = BatchedPiston.normal_velocity(U, α_net, δ, δ̇, ż, d, ḋ) with ḋ =
@@ -328,17 +328,28 @@ def collect_snapshots(bundle, *, seed: int = 0, n_lhs: int = 6, duration: float 
         except (SimulationError, ValueError, np.linalg.LinAlgError) as err:
             skipped.append((run, f"reset: {err}"))
             continue
+        n0 = len(cols["run"])
         r_id = len(done)
-        done.append(run)
         grab(sim, r_id)
         cuts = np.arange(sample_every, n_steps + 1, sample_every)
+        why = None
         try:
             for a, b in _segments(cmd, cuts):
                 sim.advance(cmd[a], b - a, record=False)
                 if b % sample_every == 0:
                     grab(sim, r_id)
         except SimulationError as err:
-            skipped.append((run, f"march (snapshots kept up to the failure): {err}"))
+            why = f"march: {err}"
+        if why is None and not all(np.all(np.isfinite(x)) for x in cols["d"][n0:]):
+            why = "march: non-finite state"
+        if why is not None:
+            # a diverging run (e.g. M 8, 25 km, 4°: its states grow without bound before
+            # the failure) would dominate the least-squares rows: drop it whole
+            for v in cols.values():
+                del v[n0:]
+            skipped.append((run, why))
+            continue
+        done.append(run)
     if not done:
         raise RuntimeError("collect_snapshots: every training run failed to start")
     A = bundle.aero
@@ -482,7 +493,7 @@ def ecsw_path(C: np.ndarray, b: np.ndarray | None = None, *, tols=DEFAULT_TOLS,
     first meets ‖C ξ − b‖ ≤ τ ‖b‖ (with the exactness rows met to ``exact_rtol``).
 
     C (n_rows, P), b (n_rows,) [default C 1]; exact_rows (E, e): constraints E ξ = e,
-    appended to the NNLS rows normalised to unit target and weighted by ``exact_weight``
+    appended to the NNLS rows, each divided by ‖E_i‖₁ and weighted by ``exact_weight``
     ‖b‖, then enforced on the selected set to round-off (:func:`_exact_polish`).
     Returns one :class:`PathPoint` per tolerance met (loosest first); a tolerance not met
     within ``max_panels`` / no further descent is left out, except that the last point of
@@ -498,7 +509,9 @@ def ecsw_path(C: np.ndarray, b: np.ndarray | None = None, *, tols=DEFAULT_TOLS,
         e = np.asarray(exact_rows[1], float)
         if E.shape[1] != P:
             raise ValueError("exact_rows: E must have P columns")
-        sc = 1.0 / np.where(np.abs(e) > 0, np.abs(e), np.linalg.norm(E, axis=1) + 1e-300)
+        # unit scale per row: ‖E_i‖₁ (= e_i for an area row; the natural size of a
+        # moment row, whose target about the group centroid is ≈ 0)
+        sc = 1.0 / (np.sum(np.abs(E), axis=1) + 1e-300)
         En, en = E * sc[:, None], e * sc
     else:
         En, en = np.zeros((0, P)), np.zeros(0)

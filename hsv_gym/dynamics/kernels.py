@@ -36,11 +36,10 @@ import numpy as np
 
 from hsv_gym._jit import njit
 from hsv_gym.dynamics import layout as L
-from hsv_gym.flow_kernels import facet_states
+from hsv_gym.flow_kernels import edge_states, facet_states, panel_fluxes
 
 __all__ = ["dot", "actuator_zoh", "piston_loads", "factor_member", "refresh_member",
-           "heating_member", "kriging_member", "maxima_member", "panel_flux_shear",
-           "invert", "substep_member"]
+           "heating_member", "kriging_member", "maxima_member", "invert", "substep_member"]
 
 #: fast-math without the no-NaN/no-Inf assumptions (non-finite values still show)
 FM = {"contract", "reassoc", "arcp", "nsz"}
@@ -230,69 +229,6 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
 
 # ------------------------------------------------------------------------ heating
 @njit(cache=True, fastmath=FM)
-def intermittency(Re_x, tr_re, tr_ratio):
-    """Turbulent intermittency γ(Re_x) in [0, 1]: smoothstep in log Re_x between the
-    onset ``tr_re`` and ``tr_re·tr_ratio`` (abrupt when tr_ratio ≤ 1); same law as
-    :meth:`hsv_gym.thermal.heating.SurfaceFlow.intermittency`."""
-    if tr_ratio <= 1.0:
-        return 1.0 if Re_x >= tr_re else 0.0
-    u = math.log(max(Re_x, 1e-300) / tr_re) / math.log(tr_ratio)
-    u = min(max(u, 0.0), 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
-@njit(cache=True, fastmath=FM)
-def panel_flux_shear(M_e, p_e, T_e, rho_e, U_e, mu_e, x_run, T_w, R, g, tr_re, tr_ratio,
-                     eps_sigma):
-    """Net wall heat flux q [W/m²] (positive into the wall) and skin-friction shear τ [Pa]
-    of one panel: Eckert reference temperature T* = T_e (1 + 0.032 M_e² + 0.58 (T_w/T_e −
-    1)), laminar (0.664 Re*^-1/2, recovery Pr^1/2) and turbulent (0.0592 Re*^-1/5,
-    recovery Pr^1/3) Reynolds analogy blended by the intermittency, Pr = 0.71, minus
-    the radiation ε σ T_w⁴ (the formulas of :func:`hsv_gym.flow.eckert_heating`)."""
-    PR = 0.71
-    x = max(x_run, 1.0e-3)
-    Me2 = M_e * M_e
-    a_ = T_e * (1.0 + 0.032 * Me2 - 0.58)
-    pUx_R = p_e * U_e * x / R
-    Re_x = rho_e * U_e * x / mu_e
-    gt = intermittency(Re_x, tr_re, tr_ratio)
-    rec = 0.5 * (g - 1.0) * Me2
-    T_aw_lam = T_e * (1.0 + PR**0.5 * rec)
-    T_aw_turb = T_e * (1.0 + PR ** (1.0 / 3.0) * rec)
-    cp = g * R / (g - 1.0)
-    hfac = (p_e / R) * U_e * cp * 0.5 * PR ** (-2.0 / 3.0)
-    hl = (1.0 - gt) * 0.664 * hfac
-    ht = gt * 0.0592 * hfac
-    tfac = 0.5 * (p_e / R) * U_e * U_e
-    T_ref = a_ + 0.58 * T_w
-    mu = 1.458e-6 * T_ref**1.5 / (T_ref + 110.4)
-    Re = pUx_R / (T_ref * mu)
-    r5 = Re**-0.5
-    r2 = Re**-0.2
-    Tw2 = T_w * T_w
-    q = (hl * r5 * (T_aw_lam - T_w) + ht * r2 * (T_aw_turb - T_w)) / T_ref \
-        - eps_sigma * Tw2 * Tw2
-    tau = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * tfac / T_ref
-    return q, tau
-
-
-@njit(cache=True, fastmath=FM)
-def edge_states(red, inv, fs_T, fs_p, fs_rho, g, R, out):
-    """Panel edge states (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e from the facet ratios
-    ``red`` (G, 4) of :func:`hsv_gym.flow_kernels.facet_states` (Sutherland μ)."""
-    for p in range(inv.shape[0]):
-        j = inv[p]
-        M = red[j, 0]
-        T = fs_T * red[j, 2]
-        out[p, 0] = M
-        out[p, 1] = fs_p * red[j, 1]
-        out[p, 2] = T
-        out[p, 3] = fs_rho * red[j, 3]
-        out[p, 4] = M * math.sqrt(g * R * T)
-        out[p, 5] = 1.458e-6 * T**1.5 / (T + 110.4)
-
-
-@njit(cache=True, fastmath=FM)
 def heating_member(W, WI, offs, x, step):
     """Surface flux and friction of one member at its current state (the heating part of
     the Δt_AT refresh): writes τ and the held thermal increment g_th = H (B q + f₀).
@@ -326,12 +262,12 @@ def heating_member(W, WI, offs, x, step):
     Twm = fv(W, offs, L.SEG_W, L.W_TWM)
     xr = fv(W, offs, L.SEG_W, L.W_XRUN)
     tau = fv(x, offs, L.SEG_S, L.F_TAU)
-    q = np.empty(P)
+    Tw = np.empty(P)
     for p in range(P):
-        Tw = Twm[p] + dot(P_r[p], a, r)
-        q[p], tau[p] = panel_flux_shear(edge[p, 0], edge[p, 1], edge[p, 2], edge[p, 3],
-                                        edge[p, 4], edge[p, 5], xr[p], Tw, fst[4], fst[3],
-                                        sc[L.S_TR_RE], sc[L.S_TR_RATIO], sc[L.S_EPS_SIGMA])
+        Tw[p] = Twm[p] + dot(P_r[p], a, r)
+    q = np.empty(P)
+    panel_fluxes(edge, xr, Tw, fst[4], fst[3], sc[L.S_TR_RE], sc[L.S_TR_RATIO],
+                 sc[L.S_EPS_SIGMA], q, tau)
     HB = fm(W, offs, L.SEG_W, L.W_HB, r, P)
     Hf = fv(W, offs, L.SEG_W, L.W_HF)
     gth = fv(x, offs, L.SEG_S, L.F_GTH)

@@ -329,9 +329,13 @@ def surface_heating(
 class PreparedHeating:
     """Surface heating at a fixed flight condition; only the T_w-dependent part is evaluated.
 
-    ``net_flux(T_w)`` costs a few vector operations over the panels (no validation), the
-    same formulas as :func:`hsv_gym.flow.eckert_heating` with ``Pr = 0.71``, the
-    1/7-power-law turbulent correlation and abrupt transition at edge Re_x.
+    The flux and the friction come from the compiled panel kernels
+    :func:`hsv_gym.flow_kernels.panel_constants` (once) and
+    :func:`~hsv_gym.flow_kernels.flux_from_constants` (per call): Eckert reference
+    temperature, ``Pr = 0.71``, laminar/turbulent Reynolds analogy blended by the
+    intermittency, radiation;
+    the same code the simulator's Δt_AT refresh and the thermal ROM march run; it is
+    checked against :func:`hsv_gym.flow.eckert_heating` by the tests.
     """
 
     PR = 0.71
@@ -341,11 +345,9 @@ class PreparedHeating:
         self.fs = fs
         self.alpha_net = alpha_net
         self.edge = edge
-        g, R = edge.gamma, edge.R
+        g = edge.gamma
         x = np.maximum(surface.x_run, 1.0e-3)
         Me2 = edge.M_e**2
-        self._a = edge.T_e * (1.0 + 0.032 * Me2 - 0.58)  # T* = a + 0.58 T_w
-        self._pUx_R = edge.p_e * edge.U_e * x / R  # rho* U x = this / T*
         self.Re_x = edge.rho_e * edge.U_e * x / edge.mu_e
         self.gamma_tr = surface.intermittency(self.Re_x)
         self.turbulent = self.gamma_tr >= 0.5
@@ -354,47 +356,43 @@ class PreparedHeating:
         self.T_aw_turb = edge.T_e * (1.0 + self.PR ** (1.0 / 3.0) * rec)
         gt = self.gamma_tr
         self.T_aw = (1.0 - gt) * self.T_aw_lam + gt * self.T_aw_turb
-        cp = g * R / (g - 1.0)
-        hfac = (edge.p_e / R) * edge.U_e * cp * 0.5 * self.PR ** (-2.0 / 3.0)
-        self._hl = (1.0 - gt) * 0.664 * hfac  # h_lam = _hl Re^-1/2 / T*
-        self._ht = gt * 0.0592 * hfac  # h_turb = _ht Re^-1/5 / T*
-        self._tfac = 0.5 * (edge.p_e / R) * edge.U_e**2
         self.q_edge = 0.5 * edge.rho_e * edge.U_e**2
         self._eps_sigma = surface.emissivity * SIGMA_SB
+        n = surface.n_panels
+        self.edge6 = np.ascontiguousarray(np.column_stack([
+            np.broadcast_to(v, (n,)) for v in (edge.M_e, edge.p_e, edge.T_e, edge.rho_e,
+                                               edge.U_e, edge.mu_e)]), dtype=float)
+        from hsv_gym.flow_kernels import N_HEAT_CONST, panel_constants
 
-    def _parts(self, T_wall: Array) -> tuple[Array, Array, Array]:
-        T_ref = self._a + 0.58 * T_wall
-        mu = 1.458e-6 * T_ref**1.5 / (T_ref + 110.4)
-        Re = self._pUx_R / (T_ref * mu)
-        return T_ref, Re**-0.5, Re**-0.2
+        #: per-panel constants of the compiled flux (flow_kernels.panel_constants)
+        self.constants = np.empty((n, N_HEAT_CONST))
+        panel_constants(self.edge6, np.ascontiguousarray(surface.x_run, dtype=float),
+                        float(edge.R), float(g), float(surface.transition_reynolds),
+                        float(surface.transition_ratio), self.constants)
 
-    def convective_flux(self, T_wall: Array) -> Array:
-        """q_conv [W/m²] (intermittency-blended laminar/turbulent)."""
-        T_ref, r5, r2 = self._parts(T_wall)
-        return (self._hl * r5 * (self.T_aw_lam - T_wall)
-                + self._ht * r2 * (self.T_aw_turb - T_wall)) / T_ref
+    def flux_and_shear(self, T_wall: Array) -> tuple[Array, Array]:
+        """(net wall flux q [W/m²], positive into the wall; skin-friction shear τ_w [Pa])."""
+        from hsv_gym.flow_kernels import flux_from_constants
+
+        n = self.surface.n_panels
+        Tw = np.ascontiguousarray(np.broadcast_to(np.asarray(T_wall, dtype=float), (n,)))
+        q, tau = np.empty(n), np.empty(n)
+        flux_from_constants(self.constants, Tw, float(self._eps_sigma), q, tau)
+        return q, tau
 
     def net_flux(self, T_wall: Array) -> Array:
         """q_conv − ε σ T_w⁴ [W/m²] (positive into the wall)."""
-        Tw2 = T_wall * T_wall
-        return self.convective_flux(T_wall) - self._eps_sigma * Tw2 * Tw2
+        return self.flux_and_shear(T_wall)[0]
 
-    def flux_and_shear(self, T_wall: Array) -> tuple[Array, Array]:
-        """(:meth:`net_flux`, τ_w of :meth:`skin_friction`) in one pass [W/m², Pa]."""
-        T_ref, r5, r2 = self._parts(T_wall)
-        gt = self.gamma_tr
-        Tw2 = T_wall * T_wall
-        q = ((self._hl * r5 * (self.T_aw_lam - T_wall)
-              + self._ht * r2 * (self.T_aw_turb - T_wall)) / T_ref
-             - self._eps_sigma * Tw2 * Tw2)
-        tau = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * self._tfac / T_ref
-        return q, tau
+    def convective_flux(self, T_wall: Array) -> Array:
+        """q_conv [W/m²] (intermittency-blended laminar/turbulent)."""
+        Tw = np.asarray(T_wall, dtype=float)
+        Tw2 = Tw * Tw
+        return self.net_flux(Tw) + self._eps_sigma * Tw2 * Tw2
 
     def skin_friction(self, T_wall: Array) -> tuple[Array, Array]:
         """(cf referenced to q_edge [-], τ_w [Pa])."""
-        T_ref, r5, r2 = self._parts(T_wall)
-        gt = self.gamma_tr
-        tau = ((1.0 - gt) * 0.664 * r5 + gt * 0.0592 * r2) * self._tfac / T_ref
+        tau = self.flux_and_shear(T_wall)[1]
         return tau / self.q_edge, tau
 
 

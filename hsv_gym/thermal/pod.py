@@ -37,8 +37,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import qmc
 
+from hsv_gym._jit import njit
 from hsv_gym.config import HsvConfig
-from hsv_gym.thermal.heating import SurfaceFlow
+from hsv_gym.flow_kernels import flux_from_constants
+from hsv_gym.thermal.heating import SIGMA_SB, SurfaceFlow
 from hsv_gym.thermal.model import (
     T_SANITY_MAX,
     T_SANITY_MIN,
@@ -326,37 +328,106 @@ class ThermalROM:
                        "refresh_dt")
         n_rec = _steps(duration, dt, record_every, "record_every")
         G, H = self.step_operators(dt, theta)
-        HB = H @ self.B_r
+        HB = np.ascontiguousarray(H @ self.B_r)
         Hf = H @ self.f0
         sched = FlightSchedule(self.surface, flight)
-        area = self.surface.area
-        ts, As = [0.0], [a.copy()]
-        q_in, Q = 0.0, 0.0
-        g = Hf
-        for i in range(n):
-            if i % n_ref == 0:
-                Tw = self.Tw_mean + self.P_r @ a
-                lo, hi = float(Tw.min()), float(Tw.max())
-                if not (np.isfinite(lo) and np.isfinite(hi)) or hi > T_SANITY_MAX \
-                        or lo < T_SANITY_MIN:
-                    raise ThermalDivergenceError(
-                        f"thermal ROM diverged at t = {i * dt:.4g} s: wall T in [{lo:.6g}, "
-                        f"{hi:.6g}] K outside [{T_SANITY_MIN}, {T_SANITY_MAX}] K or non-finite; "
-                        "reduce dt/refresh_dt or use more POD modes")
-                qp = sched.at(i * dt).net_flux(Tw)
-                g = HB @ qp + Hf
-                Q = float(area @ qp)
-            a = G @ a + g
-            q_in += Q * dt
-            if (i + 1) % n_rec == 0 or i + 1 == n:
-                ts.append((i + 1) * dt)
-                As.append(a.copy())
-        A = np.array(As)
+        # the edge states of every refresh (one table entry per distinct flight condition)
+        n_refresh = (n + n_ref - 1) // n_ref
+        preps: list = []
+        eidx = np.zeros(n_refresh, dtype=np.int64)
+        for j in range(n_refresh if callable(flight) else 1):
+            prep = sched.at(j * n_ref * dt)
+            if not preps or prep is not preps[-1]:
+                preps.append(prep)
+            eidx[j] = len(preps) - 1
+        consts = np.ascontiguousarray(np.stack([p.constants for p in preps]))
+        srf = self.surface
+        n_out = 1 + sum(1 for j in range(1, n + 1) if j % n_rec == 0 or j == n)
+        A = np.empty((n_out, a.size))
+        A[0] = a
+        ts = np.array([0.0] + [j * dt for j in range(1, n + 1) if j % n_rec == 0 or j == n])
+        info = np.zeros(4)
+        _march_kernel(np.ascontiguousarray(G), HB, Hf, np.ascontiguousarray(self.P_r),
+                      np.ascontiguousarray(self.Tw_mean), np.ascontiguousarray(srf.x_run,
+                                                                               dtype=float),
+                      consts, eidx, float(srf.emissivity * SIGMA_SB),
+                      np.ascontiguousarray(srf.area, dtype=float), a.copy(), n, n_ref, n_rec,
+                      dt, T_SANITY_MIN, T_SANITY_MAX, A, info)
+        if info[0] >= 0:
+            raise ThermalDivergenceError(
+                f"thermal ROM diverged at t = {info[0] * dt:.4g} s: wall T in [{info[1]:.6g}, "
+                f"{info[2]:.6g}] K outside [{T_SANITY_MIN}, {T_SANITY_MAX}] K or non-finite; "
+                "reduce dt/refresh_dt or use more POD modes")
+        q_in = float(info[3])
         if not np.all(np.isfinite(A)):
             raise ThermalDivergenceError("thermal ROM produced non-finite coordinates")
         wall = time.perf_counter() - w0
         T = self.reconstruct(A) if reconstruct else np.empty((0, self.n_dof))
-        return ThermalHistory(t=np.array(ts), T=T, heat_input=q_in, a=A, wall_time_s=wall)
+        return ThermalHistory(t=ts, T=T, heat_input=q_in, a=A, wall_time_s=wall)
+
+
+@njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})
+def _march_kernel(G, HB, Hf, P_r, Tw_mean, x_run, consts, eidx, eps_sigma, area, a, n,
+                  n_ref, n_rec, dt, T_lo, T_hi, A, info):
+    """The POD ROM march of :meth:`ThermalROM.march` in compiled code: every ``n_ref``
+    steps the wall temperature T_w = T̄_w + P_r a, the Eckert flux q(T_w) from the
+    refresh's panel constants (:func:`hsv_gym.flow_kernels.flux_from_constants`) and the
+    held increment g = H (B q + f₀); every step a ← G a + g; records every ``n_rec`` steps
+    and at the end into A[1:]. info = (step of a sanity failure or −1, its min/max wall T,
+    heat input)."""
+    r = a.shape[0]
+    P = x_run.shape[0]
+    Tw = np.empty(P)
+    q = np.empty(P)
+    tau = np.empty(P)
+    g = Hf.copy()
+    a_new = np.empty(r)
+    Q = 0.0
+    q_in = 0.0
+    rec = 1
+    info[0] = -1.0
+    for i in range(n):
+        if i % n_ref == 0:
+            lo = np.inf
+            hi = -np.inf
+            bad = False
+            for p in range(P):
+                acc = Tw_mean[p]
+                for k in range(r):
+                    acc += P_r[p, k] * a[k]
+                Tw[p] = acc
+                if not np.isfinite(acc):
+                    bad = True
+                lo = min(lo, acc)
+                hi = max(hi, acc)
+            if bad or hi > T_hi or lo < T_lo:
+                info[0] = i
+                info[1] = lo
+                info[2] = hi
+                return
+            e = eidx[i // n_ref]
+            flux_from_constants(consts[e], Tw, eps_sigma, q, tau)
+            for k in range(r):
+                acc = 0.0
+                for p in range(P):
+                    acc += HB[k, p] * q[p]
+                g[k] = acc + Hf[k]
+            Q = 0.0
+            for p in range(P):
+                Q += area[p] * q[p]
+        for k in range(r):
+            acc = 0.0
+            for l in range(r):
+                acc += G[k, l] * a[l]
+            a_new[k] = acc + g[k]
+        for k in range(r):
+            a[k] = a_new[k]
+        q_in += Q * dt
+        if (i + 1) % n_rec == 0 or i + 1 == n:
+            for k in range(r):
+                A[rec, k] = a[k]
+            rec += 1
+    info[3] = q_in
 
 
 # -------------------------------------------------------------------------- pipeline
@@ -430,6 +501,7 @@ def rom_check(
     record_every = th.snapshot_dt if record_every is None else record_every
     flight = (M, h, alpha)
     full = model.march(model.uniform(T0), duration, dt, flight, record_every=record_every)
+    rom.march(T0, dt, dt, flight, reconstruct=False)  # compile/load the kernel: untimed
     red = rom.march(T0, duration, dt, flight, record_every=record_every, reconstruct=False)
     T_rom = rom.reconstruct(red.a)
     scale = float(np.max(np.abs(full.T - T0)))
