@@ -42,7 +42,12 @@ from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.actuator import Actuator
 from hsv_gym.dynamics.operators import Operators, PanelSample, build_operators
 from hsv_gym.dynamics.state import SimState
-from hsv_gym.dynamics.step import REC_COLUMNS, advance_batch, refresh_batch
+from hsv_gym.dynamics.step import (
+    REC_COLUMNS,
+    advance_batch,
+    advance_batch_serial,
+    refresh_batch,
+)
 from hsv_gym.rom.bundle import RomBundle
 
 __all__ = ["Simulation", "SimState", "FlightCondition", "AlphaPulse", "SimulationError"]
@@ -450,8 +455,8 @@ class Simulation:
         else:
             zp = np.zeros(k)
         with np.errstate(all="ignore"):
-            fails = advance_batch(o.W, o.WI, self._offs, s.X, s.XI, cmd, self._active, k,
-                                  zp, rec)
+            kernel = advance_batch if self.n > 1 else advance_batch_serial
+            fails = kernel(o.W, o.WI, self._offs, s.X, s.XI, cmd, self._active, k, zp, rec)
         if fails:
             self._raise_status(np.arange(self.n))
 

@@ -48,7 +48,8 @@ try:  # prange is numba's; without numba the kernels run as Python loops
 except ImportError:  # pragma: no cover
     prange = range
 
-__all__ = ["advance_batch", "control_step", "env_observe", "REC_COLUMNS", "REASON_NAMES"]
+__all__ = ["advance_batch", "advance_batch_serial", "control_step", "control_step_serial",
+           "env_observe", "refresh_batch", "REC_COLUMNS", "REASON_NAMES"]
 
 #: columns of the per-step record of advance_batch (then the m Ritz coordinates)
 REC_COLUMNS = ("M_y", "M_qs", "delta", "F_z", "z")
@@ -138,20 +139,34 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
 
 @njit(cache=True, fastmath=FM, parallel=True)
 def advance_batch(W, WI, offs, X, XI, cmd, active, n_steps, zp, rec):
-    """:func:`run_member` for every active member, in parallel (simulator call).
+    """:func:`run_member` for every active member, split over threads (simulator call).
     ``rec`` (n_steps, N, 5 + m) or an empty (0, N, 5 + m) array; ``zp`` (n_steps,)
     prescribed attachment z [m] (fuselage mode 2). Returns the number of failed members
     (their ``status`` says why)."""
     N = X.shape[0]
     e = np.empty(0)
-    ep = np.empty(0)
     fails = np.zeros(N, dtype=np.int64)
     for i in prange(N):
         if active[i]:
-            st = run_member(W, WI, offs, X[i], XI[i], cmd[i], n_steps, zp, rec, i, e, ep,
+            st = run_member(W, WI, offs, X[i], XI[i], cmd[i], n_steps, zp, rec, i, e, e,
                             False)
             fails[i] = 1 if st != L.STATUS_OK else 0
     return int(fails.sum())
+
+
+@njit(cache=True, fastmath=FM)
+def advance_batch_serial(W, WI, offs, X, XI, cmd, active, n_steps, zp, rec):
+    """:func:`advance_batch` on the calling thread (N = 1, or one thread): no thread-pool
+    round trip, which on a loaded machine can cost milliseconds."""
+    N = X.shape[0]
+    e = np.empty(0)
+    fails = 0
+    for i in range(N):
+        if active[i]:
+            st = run_member(W, WI, offs, X[i], XI[i], cmd[i], n_steps, zp, rec, i, e, e,
+                            False)
+            fails += 1 if st != L.STATUS_OK else 0
+    return fails
 
 
 @njit(cache=True, fastmath=FM)
@@ -326,34 +341,48 @@ def finish_member(W, WI, offs, x, xi, e, ep, action, n_steps, status, o):
     return bad
 
 
+@njit(cache=True, fastmath=FM)
+def control_member(W, WI, offs, X, XI, E, ep, actions, n_steps, zp, O, raw, obs, i):
+    """One control step of member i (see :func:`control_step`)."""
+    a = min(max(actions[i], -1.0), 1.0)
+    target = a * ep[L.P_DMAX]
+    cmd = ep[L.P_OMEGA] * target
+    rec = np.empty((0, 1, 1))
+    st = run_member(W, WI, offs, X[i], XI[i], cmd, n_steps, zp, rec, i, E[i], ep, True)
+    E[i, offs[L.SEG_E + L.E_TARGET]] = target
+    info_member(W, WI, offs, X[i], XI[i], E[i], ep, O[i])
+    bad = finish_member(W, WI, offs, X[i], XI[i], E[i], ep, a, n_steps, st, O[i])
+    if not bad:
+        observe_member(W, WI, offs, X[i], XI[i], E[i], ep, O[i], raw[i], obs[i])
+
+
 @njit(cache=True, fastmath=FM, parallel=True)
 def control_step(W, WI, offs, X, XI, E, ep, actions, active, n_steps, zp, O, raw, obs):
-    """One control step of every active member: action a ∈ [−1, 1] (clipped) → target
-    δ = a δ_max → Eq. (36) command ω δ held for ``n_steps`` substeps → reward terms,
-    flags and info numbers in ``O`` (N, len(OUT_NAMES)) → observation in ``raw``
-    (float64) and ``obs`` (float32), not rewritten for a diverged member. Inactive
-    members are not touched."""
-    N = X.shape[0]
-    rec = np.empty((0, N, 1))
-    for i in prange(N):
+    """One control step of every active member, split over threads: action a ∈ [−1, 1]
+    (clipped) → target δ = a δ_max → Eq. (36) command ω δ held for ``n_steps`` substeps
+    → reward terms, flags and info numbers in ``O`` (N, len(OUT_NAMES)) → observation in
+    ``raw`` (float64) and ``obs`` (float32), not rewritten for a diverged member.
+    Inactive members are not touched."""
+    for i in prange(X.shape[0]):
         if active[i]:
-            a = min(max(actions[i], -1.0), 1.0)
-            target = a * ep[L.P_DMAX]
-            cmd = ep[L.P_OMEGA] * target
-            st = run_member(W, WI, offs, X[i], XI[i], cmd, n_steps, zp, rec, i, E[i], ep,
-                            True)
-            E[i, offs[L.SEG_E + L.E_TARGET]] = target
-            info_member(W, WI, offs, X[i], XI[i], E[i], ep, O[i])
-            bad = finish_member(W, WI, offs, X[i], XI[i], E[i], ep, a, n_steps, st, O[i])
-            if not bad:
-                observe_member(W, WI, offs, X[i], XI[i], E[i], ep, O[i], raw[i], obs[i])
+            control_member(W, WI, offs, X, XI, E, ep, actions, n_steps, zp, O, raw, obs, i)
 
 
-@njit(cache=True, fastmath=FM, parallel=True)
+@njit(cache=True, fastmath=FM)
+def control_step_serial(W, WI, offs, X, XI, E, ep, actions, active, n_steps, zp, O, raw,
+                        obs):
+    """:func:`control_step` on the calling thread (the single env; a vector env with one
+    thread): the same member code, no thread-pool round trip."""
+    for i in range(X.shape[0]):
+        if active[i]:
+            control_member(W, WI, offs, X, XI, E, ep, actions, n_steps, zp, O, raw, obs, i)
+
+
+@njit(cache=True, fastmath=FM)
 def env_observe(W, WI, offs, X, XI, E, ep, idx, O, raw, obs):
     """Info numbers and observation of the members ``idx`` at their current state (after a
     reset): reward terms and flags zero."""
-    for c in prange(idx.shape[0]):
+    for c in range(idx.shape[0]):
         i = idx[c]
         for k in range(L.O_TIME):
             O[i, k] = 0.0
@@ -361,13 +390,13 @@ def env_observe(W, WI, offs, X, XI, E, ep, idx, O, raw, obs):
         observe_member(W, WI, offs, X[i], XI[i], E[i], ep, O[i], raw[i], obs[i])
 
 
-@njit(cache=True, fastmath=FM, parallel=True)
+@njit(cache=True, fastmath=FM)
 def refresh_batch(W, WI, offs, X, XI, idx, heating, stiffness, factor):
     """The pieces of the Δt_AT refresh for members ``idx`` at their current step (reset,
     external E2 refresh, set_state): heating/friction, kriged stiffness, factorisation.
     Returns the number of failed members (``status`` says why)."""
     fails = np.zeros(idx.shape[0], dtype=np.int64)
-    for c in prange(idx.shape[0]):
+    for c in range(idx.shape[0]):
         i = idx[c]
         x = X[i]
         xi = XI[i]

@@ -36,7 +36,12 @@ from hsv_gym.dynamics.simulation import (
     Simulation,
     SimulationError,
 )
-from hsv_gym.dynamics.step import REASON_NAMES, control_step, env_observe
+from hsv_gym.dynamics.step import (
+    REASON_NAMES,
+    control_step,
+    control_step_serial,
+    env_observe,
+)
 from hsv_gym.envs.rewards import REWARD_KEYS, RewardWeights
 from hsv_gym.envs.scenarios import (
     FlightSpec,
@@ -272,6 +277,9 @@ class PitchCore:
         self._raw = np.zeros((N, self.obs_dim))
         self.obs = np.zeros((N, self.obs_dim), dtype=np.float32)
         self._all = np.ones(N, dtype=bool)
+        self._a1 = np.zeros(N)  # the single env's action buffer
+        #: split the batch over numba's threads (False: the calling thread only)
+        self.parallel = N > 1
         self._zp = np.zeros(settings.control_period)
         self.d0 = np.zeros((N, self.m))
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
@@ -563,9 +571,10 @@ class PitchCore:
         info["termination_reason"] = [REASON_NAMES[int(c)] for c in O[:, L.O_REASON]]
         return info
 
-    def info_row(self, i: int) -> dict[str, Any]:
-        """``info`` of member i as Python scalars (the single env's info dict)."""
-        row = self._O[i].tolist()
+    def info_row(self, i: int, row: list[float] | None = None) -> dict[str, Any]:
+        """``info`` of member i as Python scalars (the single env's info dict); ``row``:
+        ``self._O[i].tolist()`` if the caller has it already."""
+        row = self._O[i].tolist() if row is None else row
         out = dict(zip(_INFO_KEYS, [row[j] for j in _INFO_COLS]))
         out["alpha_net_in_envelope"] = row[L.O_AN_IN] != 0.0
         out["secant_updates"] = int(row[L.O_SECANT])
@@ -576,25 +585,34 @@ class PitchCore:
     # ------------------------------------------------------------------ step
     def step(self, actions: np.ndarray, active: np.ndarray,
              rngs: Sequence[np.random.Generator] | None = None) -> _StepResult:
-        """Advance the ``active`` members by one control period in ONE compiled call
-        (:func:`hsv_gym.dynamics.step.control_step`): actuator command, substeps, Δt_AT
-        refreshes, reward terms, termination, info numbers and observations. Inactive
-        members are not touched. ``rngs`` (one per member) draw the observation noise."""
+        """Validate the actions (N,) and :meth:`advance`; returns views of the outputs."""
         a = np.ascontiguousarray(np.asarray(actions, dtype=float).reshape(self.n))
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         act = self._all if active is self._all else np.ascontiguousarray(active, dtype=bool)
+        self.advance(a, act, rngs)
         O = self._O
-        with np.errstate(all="ignore"):
-            control_step(*self._kargs(), a, act, self.s.control_period, self._zp, O,
-                         self._raw, self.obs)
-        if self.s.obs_noise_std > 0 and rngs is not None:
-            ok = np.flatnonzero(act & (O[:, L.O_DIV] == 0.0))
-            self._add_noise(ok, [rngs[i] for i in ok])
-        if self.trace is not None and act[0]:
-            self._record_trace()
         return _StepResult(O[:, L.O_REWARD], O[:, L.O_TERM] != 0.0, O[:, L.O_TRUNC] != 0.0,
                            O[:, L.O_DIV] != 0.0)
+
+    def advance(self, a: np.ndarray, active: np.ndarray,
+                rngs: Sequence[np.random.Generator] | None = None) -> None:
+        """Advance the ``active`` members by one control period in ONE compiled call
+        (:func:`hsv_gym.dynamics.step.control_step`): actuator command, substeps, Δt_AT
+        refreshes, reward terms, termination, info numbers and observations, written into
+        the output arena; inactive members are not touched. ``a``: finite float64 (N,)
+        actions (validated by the caller); ``rngs`` (one per member) draw the observation
+        noise. The kernels raise no floating-point warnings: trouble shows as a member's
+        ``diverged`` flag, never as NaN in the outputs."""
+        o, st = self.sim.operators, self.sim.state
+        kernel = control_step if self.parallel else control_step_serial
+        kernel(o.W, o.WI, self._offs, st.X, st.XI, self._E, self._ep, a, active,
+               self.s.control_period, self._zp, self._O, self._raw, self.obs)
+        if self.s.obs_noise_std > 0 and rngs is not None:
+            ok = np.flatnonzero(active & (self._O[:, L.O_DIV] == 0.0))
+            self._add_noise(ok, [rngs[i] for i in ok])
+        if self.trace is not None and active[0]:
+            self._record_trace()
 
     def _record_trace(self) -> None:
         o = self._O[0]
@@ -699,12 +717,19 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
 
     def step(self, action):
         core = self._core
-        res = core.step(np.asarray(action, dtype=float).reshape(1), core._all,
-                        [self.np_random])
+        x = np.asarray(action, dtype=float)
+        if x.size != 1:
+            raise ValueError(f"action must hold one value (shape (1,)), got shape {x.shape}")
+        v = float(x.reshape(-1)[0])
+        if not math.isfinite(v):
+            raise ValueError(f"action must be finite, got {[v]}")
+        core._a1[0] = v
+        core.advance(core._a1, core._all, [self.np_random])
+        row = core._O[0].tolist()
         if self.render_mode == "human":
             self.render()
-        return (self._core.obs[0].copy(), float(res.reward[0]), bool(res.terminated[0]),
-                bool(res.truncated[0]), self._info())
+        return (core.obs[0].copy(), row[L.O_REWARD], row[L.O_TERM] != 0.0,
+                row[L.O_TRUNC] != 0.0, core.info_row(0, row))
 
     def render(self):
         if self.render_mode is None:

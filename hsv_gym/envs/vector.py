@@ -75,6 +75,7 @@ class PitchVectorEnv(VectorEnv):
             raise ValueError(f"max_episode_steps = {max_episode_steps} must be >= 1")
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
+        self._core.parallel = self.num_envs > 1 and self.num_threads != 1
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata,
                          "render_fps": int(round(1.0 / self.settings.control_dt))}
