@@ -79,7 +79,8 @@ __all__ = [
 VERSION = "ecsw-1"
 
 #: greedy-path tolerances tried by :func:`build_hyperreduction` (loosest first)
-DEFAULT_TOLS = (3e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5)
+DEFAULT_TOLS = (3e-2, 1e-2, 5e-3, 3e-3, 2e-3, 1.5e-3, 1e-3, 7e-4, 5e-4, 3e-4, 2e-4, 1e-4,
+                5e-5, 2e-5, 1e-5)
 
 
 # ============================================================================ snapshots
@@ -752,9 +753,11 @@ def validate(bundle, sample: PanelSample | None, *, scenarios=None,
 # ============================================================================ build
 @dataclass(frozen=True, eq=False)
 class HyperReduction:
-    """The chosen sample (None: full panel set) and its report (``my_nrmse`` worst case,
-    ``n_panels``, ``n_panels_full``, ``area_coverage``, ``accepted``, ``reason``,
-    ``candidates``, ``training``, per-scenario ``validation``)."""
+    """The chosen sample (None: full panel set) and its report: ``my_nrmse`` (worst-case
+    M_y NRMSE of the chosen sample; when none was accepted, that of the best candidate,
+    while ``sample`` is None and the full set is exact), ``accepted``, ``reason``,
+    ``n_panels``, ``n_panels_full``, ``area_coverage``, ``candidates``, ``training`` and
+    the per-scenario ``validation``."""
 
     sample: PanelSample | None
     report: dict = field(default_factory=dict)
@@ -838,10 +841,14 @@ def build_hyperreduction(bundle, *, target_nrmse: float = 0.005, margin: float =
                f"no candidate with fewer than {P} panels reached worst NRMSE <= "
                f"{target_nrmse:g} (best {best['my_nrmse']:.3g} with {best['n_panels']} "
                "panels)")
+        # my_nrmse: the error the hyper-reduction would have (best candidate), not the 0
+        # of the full set that is used instead, so a report never reads as a perfect one
         rep.update({"accepted": False, "reason": why + "; using the full panel set",
-                    "my_nrmse": 0.0, "my_nrmse_rms": 0.0, "guard_nrmse": 0.0,
+                    "my_nrmse": math.inf if best is None else best["my_nrmse"],
+                    "my_nrmse_rms": math.inf if best is None else best["my_nrmse_rms"],
+                    "guard_nrmse": math.inf if best is None else best["guard_nrmse"],
                     "n_panels": P, "area_coverage": 1.0,
-                    "best_candidate_nrmse": None if best is None else best["my_nrmse"]})
+                    "best_candidate_panels": None if best is None else best["n_panels"]})
         return HyperReduction(None, rep)
     val = chosen["validation"]
     rep.update({"accepted": True, "reason": rule, "tol": chosen["tol"],
@@ -891,6 +898,7 @@ def load_or_build(bundle, *, rebuild: bool = False, **kw) -> HyperReduction:
 
 def report(bundle) -> dict:
     """The hyper-reduction report of a bundle (cached; built on the first call): keys
-    ``my_nrmse`` (worst M_y NRMSE of the chosen sample, 0 when the full set is kept),
+    ``my_nrmse`` (worst M_y NRMSE of the chosen sample; of the best rejected candidate
+    when ``accepted`` is False and the full set is kept),
     ``accepted``, ``reason``, ``n_panels``, ``n_panels_full``, ``area_coverage``, …"""
     return dict(load_or_build(bundle).report)
