@@ -78,9 +78,10 @@ __all__ = [
 #: version of the training recipe / selection / validation (part of the cache key)
 VERSION = "ecsw-1"
 
-#: greedy-path tolerances tried by :func:`build_hyperreduction` (loosest first)
-DEFAULT_TOLS = (3e-2, 1e-2, 5e-3, 3e-3, 2e-3, 1.5e-3, 1e-3, 7e-4, 5e-4, 3e-4, 2e-4, 1e-4,
-                5e-5, 2e-5, 1e-5)
+#: greedy-path tolerances tried by :func:`build_hyperreduction` (loosest first); the
+#: path (one NNLS per added panel) stops at the tightest, ~half the panels on the paper
+#: config, beyond which a sample would save little
+DEFAULT_TOLS = (3e-2, 1e-2, 5e-3, 3e-3, 2e-3, 1.5e-3, 1e-3, 7e-4, 5e-4, 3e-4, 2e-4, 1e-4)
 
 
 # ============================================================================ snapshots

@@ -273,6 +273,7 @@ def heating_member(W, WI, offs, x, step):
     gth = fv(x, offs, L.SEG_S, L.F_GTH)
     for k in range(r):
         gth[k] = dot(HB[k], q, P) + Hf[k]
+    friction_member(W, WI, offs, x)
     return True
 
 
@@ -413,8 +414,10 @@ def refresh_member(W, WI, offs, x, step):
 
 # ------------------------------------------------------------------------ the substep
 @njit(cache=True, fastmath=FM)
-def friction_member(W, WI, offs, x, ftau, gtau, rtau):
-    """Projections of the held skin-friction shear: f_τ = P_τᵀ τ, g_τ, (F, M)_τ."""
+def friction_member(W, WI, offs, x):
+    """Projections of the held skin-friction shear, f_τ = P_τᵀ τ, g_τ = Γ_τᵀ τ and the
+    rigid resultants R_τᵀ τ, into the state (they change only when τ does: at the
+    Δt_AT refresh)."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
     P = dims[L.D_P]
@@ -422,6 +425,9 @@ def friction_member(W, WI, offs, x, ftau, gtau, rtau):
     PtauT = fm(W, offs, L.SEG_W, L.W_PTAUT, m, P)
     GtauT = fm(W, offs, L.SEG_W, L.W_GTAUT, 2, P)
     RtauT = fm(W, offs, L.SEG_W, L.W_RTAUT, 2, P)
+    ftau = fv(x, offs, L.SEG_S, L.F_FTAU)
+    gtau = fv(x, offs, L.SEG_S, L.F_GTAU)
+    rtau = fv(x, offs, L.SEG_S, L.F_RTAU)
     for k in range(m):
         ftau[k] = dot(PtauT[k], tau, P)
     for k in range(2):
@@ -461,7 +467,7 @@ def secant_fuselage(F00, Fz0, zn, znm1, Mf, Kf, gravity, dt, tol, max_iter):
 
 
 @njit(cache=True, fastmath=FM)
-def substep_member(W, WI, offs, x, xi, cmd, z_pres, ftau, gtau, rtau, scr_v, scr_w, scr):
+def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     """One Δt_AE of one member (Fig. 3): actuator → α_net → thermal ROM (every Δt_HT)
     → piston-theory loads at the new rigid kinematics and the previous elastic state →
     driven surface (Eqs. 21-24 or 34-35) → coupling (secant on the spring fuselage, or
@@ -505,6 +511,9 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, ftau, gtau, rtau, scr_v, scr
     res0 = res1 = 0.0
     if dims[L.D_AERO] != 0:
         fs = fv(x, offs, S, L.F_FS)
+        ftau = fv(x, offs, S, L.F_FTAU)
+        gtau = fv(x, offs, S, L.F_GTAU)
+        rtau = fv(x, offs, S, L.F_RTAU)
         zdot = (q_n[0] - q_nm1[0]) / dt
         for k in range(m):
             vel[k] = (d_n[k] - d_nm1[k]) / dt

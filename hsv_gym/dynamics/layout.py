@@ -43,7 +43,8 @@ STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("f_n", ("m",)), ("f_nm1", ("m",)), ("g_n", (2,)), ("g_nm1", (2,)),
     ("F_wb", (2,)), ("F_w", (2,)), ("M_qs", ()), ("aero_res", (2,)),
     # held between Δt_AT refreshes
-    ("g_th", ("r",)), ("tau", ("P",)), ("k", ("m", "m")), ("fH", ("m",)), ("gH", (2,)),
+    ("g_th", ("r",)), ("tau", ("P",)), ("ftau", ("m",)), ("gtau", (2,)), ("rtau", (2,)),
+    ("k", ("m", "m")), ("fH", ("m",)), ("gH", (2,)),
     # flight condition and fuselage of the episode
     ("mach", ()), ("altitude", ()), ("alpha", ()), ("pulse", (3,)),
     ("fus_mass", ()), ("fus_stiffness", ()), ("fs", (3,)), ("fs_thermo", (5,)),
@@ -54,9 +55,9 @@ STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("max_a0", ("r",)),
 )
 (F_ACT, F_CMD, F_A, F_DN, F_DNM1, F_QN, F_QNM1, F_FN, F_FNM1, F_GN, F_GNM1, F_FWB, F_FW,
- F_MQS, F_RES, F_GTH, F_TAU, F_K, F_FH, F_GH, F_MACH, F_ALT, F_ALPHA, F_PULSE, F_MF, F_KF,
- F_FS, F_FST, F_H1INV, F_KINV, F_DT, F_DZ, F_WQS, F_FZ, F_CQS, F_MAXA0) = range(
-    len(STATE_FIELDS))
+ F_MQS, F_RES, F_GTH, F_TAU, F_FTAU, F_GTAU, F_RTAU, F_K, F_FH, F_GH, F_MACH, F_ALT,
+ F_ALPHA, F_PULSE, F_MF, F_KF, F_FS, F_FST, F_H1INV, F_KINV, F_DT, F_DZ, F_WQS, F_FZ,
+ F_CQS, F_MAXA0) = range(len(STATE_FIELDS))
 #: the fields a substep changes are fields 0 … F_DYN_LAST
 F_DYN_LAST = F_RES
 

@@ -26,7 +26,8 @@ class SimState:
     ``q_nm1`` driver coordinates (z, δ), ``f_n``/``f_nm1`` and ``g_n``/``g_nm1`` past
     loads, ``F_wb`` F^{W/B} on (z, δ), ``F_w`` F^W, ``M_qs`` quasi-static moment,
     ``aero_res`` aerodynamic resultants (F_z, M_y); held between Δt_AT refreshes:
-    ``g_th`` thermal increment, ``tau`` skin-friction shear per panel [Pa], ``k`` k*(T),
+    ``g_th`` thermal increment, ``tau`` skin-friction shear per panel [Pa] and its
+    projections ``ftau``, ``gtau``, ``rtau`` (generalised, driver, resultant), ``k`` k*(T),
     ``fH`` Φᵀ F^H, ``gH`` Gᵀ F^H_r; episode: ``mach``, ``altitude``, ``alpha``, ``pulse``
     (t_start, duration, amplitude), ``fus_mass``, ``fus_stiffness``, ``fs`` (U, p∞, a∞),
     ``fs_thermo`` (T∞, ρ∞, M∞, γ, R); derived at each refresh: ``H1inv``, ``kinv``,

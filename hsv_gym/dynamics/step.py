@@ -86,10 +86,6 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
     save = x[:dyn_end].copy()
     step0 = xi[L.I_STEP]
     upd0 = xi[L.I_SECANT]
-    ftau = np.empty(m)
-    gtau = np.empty(2)
-    rtau = np.empty(2)
-    friction_member(W, WI, offs, x, ftau, gtau, rtau)
     nv = max(Pa, r)
     scr_v = np.empty(nv)
     scr_w = np.empty(Pa)
@@ -106,9 +102,7 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
             status = refresh_member(W, WI, offs, x, step)
             if status != L.STATUS_OK:
                 break
-            friction_member(W, WI, offs, x, ftau, gtau, rtau)
-        status = substep_member(W, WI, offs, x, xi, cmd, zp[j], ftau, gtau, rtau, scr_v,
-                                scr_w, scr)
+        status = substep_member(W, WI, offs, x, xi, cmd, zp[j], scr_v, scr_w, scr)
         if status != L.STATUS_OK:
             break
         F_wb = fv(x, offs, L.SEG_S, L.F_FWB)
@@ -405,8 +399,10 @@ def refresh_batch(W, WI, offs, X, XI, idx, heating, stiffness, factor):
             st = L.STATUS_REFRESH
         if st == L.STATUS_OK and stiffness:
             kriging_member(W, WI, offs, x)
-        if st == L.STATUS_OK and factor and not factor_member(W, WI, offs, x):
-            st = L.STATUS_SINGULAR
+        if st == L.STATUS_OK and factor:
+            friction_member(W, WI, offs, x)  # τ's projections (τ may have been set)
+            if not factor_member(W, WI, offs, x):
+                st = L.STATUS_SINGULAR
         xi[L.I_STATUS] = st
         fails[c] = 1 if st != L.STATUS_OK else 0
     return int(fails.sum())
