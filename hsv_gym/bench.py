@@ -25,7 +25,7 @@ simulated time by default); a ``HalfCheetah-v5`` step is 50 ms of simulated time
 
 Missing pieces do not fail the benchmark: without MuJoCo the ``halfcheetah_*`` fields and
 the ratios to it are None; ``hyperreduced_my_nrmse`` is None unless the ROM bundle (or
-``hsv_gym.aero.hyperreduction``) reports a hyper-reduction error of the root moment M_y.
+``hsv_gym.hyperreduction``) reports a hyper-reduction error of the root moment M_y.
 The reason for every None is in ``notes``.
 
 This module prints nothing; ``benchmarks/bench_vs_peers.py`` and ``hsv-gym bench`` do.
@@ -307,7 +307,7 @@ def hyperreduced_my_nrmse(bundle: Any) -> tuple[float | None, str | None]:
 
     Looked up, in order: ``bundle.hyperreduction`` (an object or dict with a field such as
     ``my_nrmse``; a method is called), ``bundle.info["hyperreduction"]``, and a module
-    ``hsv_gym.aero.hyperreduction`` exposing ``report(bundle)`` /
+    ``hsv_gym.hyperreduction`` exposing ``report(bundle)`` /
     ``hyperreduction_report(bundle)`` / ``my_nrmse(bundle)``. Returns ``(value, None)`` or
     ``(None, reason)``; nothing here computes the error itself.
     """
@@ -330,7 +330,7 @@ def hyperreduced_my_nrmse(bundle: Any) -> tuple[float | None, str | None]:
         if val is not None:
             return val, None
     try:
-        mod = importlib.import_module("hsv_gym.aero.hyperreduction")
+        mod = importlib.import_module("hsv_gym.hyperreduction")
     except ImportError:
         mod = None
     if mod is not None:
@@ -341,13 +341,13 @@ def hyperreduced_my_nrmse(bundle: Any) -> tuple[float | None, str | None]:
             try:
                 val = _nrmse_from(fn(bundle))
             except Exception as err:  # noqa: BLE001
-                errors.append(f"hsv_gym.aero.hyperreduction.{name}: "
+                errors.append(f"hsv_gym.hyperreduction.{name}: "
                               f"{type(err).__name__}: {err}")
                 continue
             if val is not None:
                 return val, None
     why = "no hyper-reduction report (bundle.hyperreduction, bundle.info['hyperreduction'] " \
-          "or hsv_gym.aero.hyperreduction) is available"
+          "or hsv_gym.hyperreduction) is available"
     if errors:
         why += "; " + "; ".join(errors)
     return None, why

@@ -186,10 +186,14 @@ def rollout_with(env, flight, n_steps: int = 5):
 
 
 # ---------------------------------------------------------------------------- physics
-def test_open_loop_step_matches_direct_simulation():
-    """a = 3.9°/δ_max from t = 0.01 s reproduces Eq. (38) run on the Simulation itself."""
-    env = make("hsv_gym/SurfacePitch-v0", episode_duration_s=0.3)
+@pytest.mark.parametrize("aero_panels", ["hyperreduced", "all"])
+def test_open_loop_step_matches_direct_simulation(aero_panels):
+    """a = 3.9°/δ_max from t = 0.01 s reproduces Eq. (38) run on the Simulation itself,
+    with the same panel set (the env's hyper-reduced sample, or all panels)."""
+    env = make("hsv_gym/SurfacePitch-v0", episode_duration_s=0.3, aero_panels=aero_panels)
     u = env.unwrapped
+    panels = u._core.panels
+    assert (panels is None) == (aero_panels == "all")
     obs, info = env.reset(seed=0)
     a_step = 3.9 / 4.0
     env_delta, env_moment = [info["delta_rad"]], [info["moment_y_nm"]]
@@ -197,7 +201,7 @@ def test_open_loop_step_matches_direct_simulation():
         obs, r, term, trunc, info = env.step(np.array([a_step if k >= 1 else 0.0]))
         env_delta.append(info["delta_rad"])
         env_moment.append(info["moment_y_nm"])
-    sim = Simulation(u.bundle, n=1, cs_model="rom", fuselage="rigid")
+    sim = Simulation(u.bundle, n=1, cs_model="rom", fuselage="rigid", panels=panels)
     sim.reset(FlightCondition(6.5, 35000.0, math.radians(0.1)), preheat=20.0,
               fuselage_mass="balance", fuselage_frequency_hz=10.0)
     cmd = 20.0 * math.radians(3.9)

@@ -1,4 +1,4 @@
-"""ECSW hyper-reduction of the piston loads (hsv_gym.aero.hyperreduction), test config."""
+"""ECSW hyper-reduction of the piston loads (hsv_gym.hyperreduction), test config."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from hsv_gym.aero import hyperreduction as H
+from hsv_gym import hyperreduction as H
 from hsv_gym.dynamics.operators import PanelSample
 from hsv_gym.dynamics.simulation import FlightCondition, Simulation
 

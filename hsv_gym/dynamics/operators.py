@@ -10,7 +10,7 @@ integer settings (fuselage model, CS model, refresh mode).
 The reference and production configurations are different operator sets for the same
 kernels: :func:`build_operators` with ``panels=None`` uses every aerodynamic panel;
 with a :class:`PanelSample` (a hyper-reduced subset with weights, see
-:mod:`hsv_gym.aero.hyperreduction`) the pressure sum runs over the sample only.
+:mod:`hsv_gym.hyperreduction`) the pressure sum runs over the sample only.
 """
 
 from __future__ import annotations

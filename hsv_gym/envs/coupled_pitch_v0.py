@@ -149,10 +149,15 @@ class CoupledPitchEnv(PitchEnv):
     | `delta_limit_deg` | float | `4.0` | δ_max |
     | `moment_limit_nm`, `tip_displacement_limit_m` | float | 1e6, 0.5 | structural limits |
     | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states and equilibrated start states |
+    | `aero_panels` | `"hyperreduced"`, `"all"` | `"hyperreduced"` | piston-theory pressure loads from the ECSW panel sample of the ROM (built once and cached; used only if its marched M_y error passed the 0.5 % guard, else all panels with a warning) or from every panel |
     | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release. Second round: the whole control step runs in one compiled call
+      (same physics to round-off), and the pressure loads use the hyper-reduced panel
+      sample by default (``aero_panels="hyperreduced"``: M_y within 0.2 % NRMSE of all
+      panels on the Sec. VI.B/VI.C scenarios on the paper config; ``"all"`` restores the
+      all-panel loads).
     """
 
     _variant: ClassVar[dict[str, Any]] = {

@@ -97,6 +97,7 @@ class PitchSettings:
     moment_limit_nm: float
     tip_displacement_limit_m: float
     thermal_reset_cache: bool
+    aero_panels: str
 
     @property
     def dt(self) -> float:
@@ -140,8 +141,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
                      moment_weight: float, tracking_weight: float, effort_weight: float,
                      termination_penalty: float, moment_ref_nm: float, force_ref_n: float,
                      obs_noise_std: float, delta_limit_deg: float, moment_limit_nm: float,
-                     tip_displacement_limit_m: float, thermal_reset_cache: bool
-                     ) -> PitchSettings:
+                     tip_displacement_limit_m: float, thermal_reset_cache: bool,
+                     aero_panels: str = "hyperreduced") -> PitchSettings:
     """Validate the env kwargs (``None``/``"default"`` → the variant's default)."""
     cfg = config if isinstance(config, HsvConfig) else load_config(config)
     cs_model = _choice("cs_model", cs_model, ("rom", "static"))
@@ -198,7 +199,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
         delta_max=delta_max, moment_limit_nm=_positive("moment_limit_nm", moment_limit_nm),
         tip_displacement_limit_m=_positive("tip_displacement_limit_m",
                                            tip_displacement_limit_m),
-        thermal_reset_cache=bool(thermal_reset_cache))
+        thermal_reset_cache=bool(thermal_reset_cache),
+        aero_panels=_choice("aero_panels", aero_panels, ("hyperreduced", "all")))
 
 
 # ---------------------------------------------------------------------------- layout
@@ -247,8 +249,9 @@ class PitchCore:
         self.s = settings
         self.n = int(n)
         self.bundle = load_or_build(settings.cfg, progress=True)
+        self.panels = self._panel_sample() if settings.aero_panels == "hyperreduced" else None
         self.sim = Simulation(self.bundle, n=self.n, cs_model=settings.cs_model,
-                              fuselage=settings.fuselage)
+                              fuselage=settings.fuselage, panels=self.panels)
         self.m = self.bundle.n_modes
         cfg = settings.cfg
         self.omega = cfg.actuator.omega
@@ -289,6 +292,26 @@ class PitchCore:
         self._state_cache: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         env_observe(*self._kargs(), np.arange(N, dtype=np.int64), self._O, self._raw,
                     self.obs)
+
+    def _panel_sample(self):
+        """The ECSW sample of the aerodynamic panels (:mod:`hsv_gym.hyperreduction`,
+        built once per ROM and cached), or None (all panels) when its marched M_y error
+        did not pass the guard."""
+        import sys
+
+        from hsv_gym.hyperreduction import cached as hr_cached
+        from hsv_gym.hyperreduction import load_or_build as load_hr
+
+        if not hr_cached(self.bundle):
+            print("hsv_gym: building the hyper-reduced panel sample of this ROM once "
+                  "(ECSW + marched validation; cached)", file=sys.stderr)
+        hr = load_hr(self.bundle)
+        if hr.sample is None or not hr.accepted:
+            gym.logger.warn(f"aero_panels='hyperreduced': the panel sample of this ROM did "
+                            f"not pass the M_y guard ({hr.report.get('reason')}); using "
+                            "all panels")
+            return None
+        return hr.sample
 
     # ------------------------------------------------------------------ arenas
     def _alloc_env(self, kr: int) -> None:
@@ -666,6 +689,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         moment_limit_nm: float = 1.0e6,
         tip_displacement_limit_m: float = 0.5,
         thermal_reset_cache: bool = True,
+        aero_panels: Literal["hyperreduced", "all"] = "hyperreduced",
         render_mode: str | None = None,
     ) -> None:
         kwargs = dict(locals())

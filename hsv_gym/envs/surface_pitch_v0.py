@@ -106,7 +106,8 @@ class SurfacePitchEnv(PitchEnv):
     ``fuselage_frequency_hz`` have no effect on the rigid mount.
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release. Second round: one compiled call per step and hyper-reduced
+      pressure loads by default, as ``CoupledPitch-v0``.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

@@ -869,6 +869,11 @@ def _cache_path(bundle):
     return cache_dir() / f"hyperreduction_{name}_{bundle.config_hash}_{VERSION}.npz"
 
 
+def cached(bundle) -> bool:
+    """Whether :func:`load_or_build` would find this bundle's result on disk."""
+    return _cache_path(bundle).is_file()
+
+
 def load_or_build(bundle, *, rebuild: bool = False, **kw) -> HyperReduction:
     """The cached :class:`HyperReduction` of a bundle (built by
     :func:`build_hyperreduction` with ``kw`` and saved on a miss). The cache key is the
