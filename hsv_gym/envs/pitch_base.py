@@ -524,6 +524,10 @@ class PitchCore:
             if s.thermal_reset_cache:
                 if cached is None:
                     self._cache_thermal(key, st.a[i].copy())
+                # anchor the temperature maxima now, so a cache hit starts anchored (the
+                # anchor is a function of the state: the maxima stay bitwise the same)
+                env_observe(*self._kargs(), np.array([i], dtype=np.int64), self._O,
+                            self._raw, self.obs)
                 self._state_cache[skey] = (st.X[i].copy(), st.XI[i].copy())
                 while len(self._state_cache) > 512:
                     self._state_cache.popitem(last=False)
