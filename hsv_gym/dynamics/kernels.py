@@ -39,7 +39,8 @@ from hsv_gym.dynamics import layout as L
 from hsv_gym.flow_kernels import edge_states, facet_states, panel_fluxes
 
 __all__ = ["dot", "actuator_zoh", "piston_loads", "factor_member", "refresh_member",
-           "heating_member", "kriging_member", "maxima_member", "invert", "substep_member"]
+           "heating_member", "kriging_member", "maxima_member", "invert", "substep_member",
+           "thermal_catch_up"]
 
 #: fast-math without the no-NaN/no-Inf assumptions (non-finite values still show)
 FM = {"contract", "reassoc", "arcp", "nsz"}
@@ -475,7 +476,6 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     ``scr`` is (8, max(m, 2)) scratch. Returns a STATUS_* code."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
-    r = dims[L.D_R]
     sc = fv(W, offs, L.SEG_W, L.W_SCAL)
     dt = sc[L.S_DT]
     dt2 = dt * dt
@@ -488,15 +488,8 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     xi[L.I_STEP] += 1
     step = xi[L.I_STEP]
     an = alpha_net_at(x, offs, step, dt)
-    a = fv(x, offs, S, L.F_A)
-    if dims[L.D_THERMAL] != 0 and step % dims[L.D_NHT] == 0:
-        G_th = fm(W, offs, L.SEG_W, L.W_GTH, r, r)
-        gth = fv(x, offs, S, L.F_GTH)
-        a_new = scr_v[:r]
-        for k in range(r):
-            a_new[k] = dot(G_th[k], a, r) + gth[k]
-        for k in range(r):
-            a[k] = a_new[k]
+    # the thermal ROM step of this level (every Δt_HT) is applied lazily by the caller
+    # (thermal_catch_up): nothing in the aeroelastic step reads a between refreshes
     d_n = fv(x, offs, S, L.F_DN)
     d_nm1 = fv(x, offs, S, L.F_DNM1)
     q_n = fv(x, offs, S, L.F_QN)
@@ -636,9 +629,32 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     ok = math.isfinite(z1) and math.isfinite(wb0) and math.isfinite(wb1)
     for k in range(m):
         ok = ok and math.isfinite(tmp[k])
-    for k in range(r):
-        ok = ok and math.isfinite(a[k])
     return L.STATUS_OK if ok else L.STATUS_NONFINITE
+
+
+@njit(cache=True, fastmath=FM)
+def thermal_catch_up(W, WI, offs, x, j):
+    """Apply j pending thermal ROM steps at once: a ← G^j a + (Σ_{i<j} G^i) g_th (the
+    flux is held between refreshes, so this equals j single steps up to round-off).
+    Returns False when the result is not finite."""
+    if j == 0:
+        return True
+    dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
+    r = dims[L.D_R]
+    J = dims[L.D_J]
+    Gp = fm(W, offs, L.SEG_W, L.W_GPOW, J * r, r)
+    Sp = fm(W, offs, L.SEG_W, L.W_SPOW, J * r, r)
+    a = fv(x, offs, L.SEG_S, L.F_A)
+    g = fv(x, offs, L.SEG_S, L.F_GTH)
+    a_new = np.empty(r)
+    ok = True
+    for k in range(r):
+        v = dot(Gp[j * r + k], a, r) + dot(Sp[j * r + k], g, r)
+        a_new[k] = v
+        ok = ok and math.isfinite(v)
+    for k in range(r):
+        a[k] = a_new[k]
+    return ok
 
 
 # ------------------------------------------------------------------------ temperatures

@@ -14,7 +14,7 @@ Field shapes are written in the dimension symbols ``m`` (Ritz coordinates), ``r`
 the aerodynamic pressure sum: all of them, or a hyper-reduced sample), ``G`` (planar
 facets), ``nk``/``dk``/``K`` (kriging training points, inputs, outputs), ``nt``
 (temperature-maxima nodes), ``F`` (maxima fields), ``Wc`` (maxima candidate capacity),
-``Kr`` (reference-schedule switch capacity).
+``Kr`` (reference-schedule switch capacity), ``J`` (thermal steps per Δt_AT + 1).
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ Shape = tuple[str | int, ...]
 #: integer dimensions, first entries of the int operator buffer (index = position)
 DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc", "Kr",
              "n_at", "n_ht", "max_iter", "fus_mode", "static", "aero_on", "thermal_on",
-             "refresh_mode", "damped")
+             "refresh_mode", "damped", "J")
 (D_M, D_R, D_P, D_PA, D_G, D_NK, D_DK, D_K, D_NT, D_F, D_WC, D_KR, D_NAT, D_NHT, D_MAXIT,
- D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED) = range(len(DIM_NAMES))
+ D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED, D_J) = range(len(DIM_NAMES))
 
 #: float state of one member. The first block (``act`` … ``aero_res``) is what a substep
 #: changes: a member whose step fails is restored from a copy of just that block.
@@ -83,7 +83,8 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("C_q", ("m", 2)), ("A_qq", (2, 2)), ("A_qd", (2, "m")), ("B_qq", (2, 2)),
     ("B_qd", (2, "m")),
     # thermal ROM step and the heating refresh
-    ("G_th", ("r", "r")), ("HB", ("r", "P")), ("Hf", ("r",)), ("P_r", ("P", "r")),
+    ("G_pow", ("J", "r", "r")), ("S_pow", ("J", "r", "r")), ("HB", ("r", "P")),
+    ("Hf", ("r",)), ("P_r", ("P", "r")),
     ("Tw_mean", ("P",)), ("x_run", ("P",)), ("facet_n", ("G", 3)),
     # kriging (universal: trend + GP on the first dk coordinates)
     ("kr_X", ("nk", "dk")), ("kr_alpha", ("nk", "K")), ("kr_ls", ("dk",)),
@@ -93,7 +94,7 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("max_mean", ("nt",)), ("max_R", ("nt", "r")), ("probe_phi", (3, "m")),
 )
 (W_SCAL, W_PAN, W_QXT, W_QZT, W_PDT, W_GAMT, W_RIGT, W_PTAUT, W_GTAUT, W_RTAUT, W_CQ,
- W_AQQ, W_AQD, W_BQQ, W_BQD, W_GTH, W_HB, W_HF, W_PR, W_TWM, W_XRUN, W_FACN, W_KRX,
+ W_AQQ, W_AQD, W_BQQ, W_BQD, W_GPOW, W_SPOW, W_HB, W_HF, W_PR, W_TWM, W_XRUN, W_FACN, W_KRX,
  W_KRA, W_KRLS, W_KRLO, W_KRHI, W_KRYM, W_KRYS, W_KRYR, W_KRS, W_MAXM, W_MAXR,
  W_PROBE) = range(len(OPS_FIELDS))
 

@@ -172,9 +172,18 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
             "fus_mode": FUSELAGE_MODES[fuselage], "static": int(cs_model == "static"),
             "aero_on": int(bool(aero)), "thermal_on": int(bool(thermal)),
             "refresh_mode": REFRESH_MODES[refresh] if thermal else 0,
-            "damped": int(cfg.rom.structural_damping > 0)}
+            "damped": int(cfg.rom.structural_damping > 0), "J": n_at // n_ht + 1}
     act = Actuator.from_config(cfg.actuator, dt)
     G_th, H_th = th.step_operators(dt * n_ht, 1.0)
+    # powers of the thermal step for the lazy march between refreshes (kernels.
+    # thermal_catch_up): a after j steps = G^j a + (Σ_{i<j} G^i) g_th, j = 0 … n_at/n_ht
+    J = n_at // n_ht + 1
+    r_ = G_th.shape[0]
+    G_pow, S_pow = np.empty((J, r_, r_)), np.empty((J, r_, r_))
+    G_pow[0], S_pow[0] = np.eye(r_), 0.0
+    for j in range(1, J):
+        G_pow[j] = G_th @ G_pow[j - 1]
+        S_pow[j] = S_pow[j - 1] + G_pow[j - 1]
     scal = np.zeros(20)
     scal[L.S_DT] = dt
     scal[L.S_GAMMA] = A.gamma
@@ -197,7 +206,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
         "PtauT": A.P_tau.T, "GtauT": A.G_tau.T, "RtauT": A.R_tau.T,
         "C_q": ops.C_q, "A_qq": ops.A_qq, "A_qd": ops.A_qd, "B_qq": ops.B_qq,
         "B_qd": ops.B_qd,
-        "G_th": G_th, "HB": H_th @ th.B_r, "Hf": H_th @ th.f0, "P_r": th.P_r,
+        "G_pow": G_pow, "S_pow": S_pow, "HB": H_th @ th.B_r, "Hf": H_th @ th.f0, "P_r": th.P_r,
         "Tw_mean": th.Tw_mean, "x_run": surf.x_run, "facet_n": surf.normal[rep],
         "kr_X": gp.X, "kr_alpha": gp.alpha, "kr_ls": gp.length_scales, "kr_lo": gp.x_lo,
         "kr_hi": gp.x_hi, "kr_ymean": gp.y_mean, "kr_ystd": gp.y_std, "kr_yref": sur.y_ref,

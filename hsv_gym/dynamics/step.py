@@ -41,6 +41,7 @@ from hsv_gym.dynamics.kernels import (
     maxima_member,
     refresh_member,
     substep_member,
+    thermal_catch_up,
 )
 
 try:  # prange is numba's; without numba the kernels run as Python loops
@@ -81,7 +82,10 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
     Pa = dims[L.D_PA]
     r = dims[L.D_R]
     n_at = dims[L.D_NAT]
+    n_ht = dims[L.D_NHT]
+    thermal = dims[L.D_THERMAL] != 0
     refresh = dims[L.D_REFRESH]
+    pending = 0  # thermal ROM steps not yet applied (thermal_catch_up)
     dyn_end = offs[L.SEG_S + L.F_DYN_LAST + 1]
     save = x[:dyn_end].copy()
     step0 = xi[L.I_STEP]
@@ -99,12 +103,18 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
     for j in range(n_steps):
         step = xi[L.I_STEP]
         if refresh == 1 and step > 0 and step % n_at == 0:
+            if not thermal_catch_up(W, WI, offs, x, pending):
+                status = L.STATUS_NONFINITE
+                break
+            pending = 0
             status = refresh_member(W, WI, offs, x, step)
             if status != L.STATUS_OK:
                 break
         status = substep_member(W, WI, offs, x, xi, cmd, zp[j], scr_v, scr_w, scr)
         if status != L.STATUS_OK:
             break
+        if thermal and xi[L.I_STEP] % n_ht == 0:
+            pending += 1
         F_wb = fv(x, offs, L.SEG_S, L.F_FWB)
         M_qs = x[offs[L.SEG_S + L.F_MQS]]
         delta = x[offs[L.SEG_S + L.F_ACT]]
@@ -123,6 +133,8 @@ def run_member(W, WI, offs, x, xi, cmd, n_steps, zp, rec, i, e, ep, env_on):
             et = (delta - ref_value(e, offs, xi[L.I_STEP] * dt)) / ep[L.P_DMAX]
             e[offs[L.SEG_E + L.E_ACCM]] += em * em
             e[offs[L.SEG_E + L.E_ACCT]] += et * et
+    if status == L.STATUS_OK and not thermal_catch_up(W, WI, offs, x, pending):
+        status = L.STATUS_NONFINITE
     if status != L.STATUS_OK:
         x[:dyn_end] = save
         xi[L.I_STEP] = step0
