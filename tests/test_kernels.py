@@ -165,3 +165,26 @@ def test_failed_member_is_restored_and_named(test_bundle):
         sim.advance(np.array([1.0, 1.0]), 5)
     np.testing.assert_array_equal(sim.state.step, before.step)
     np.testing.assert_array_equal(sim.state.d_n, before.d_n)
+
+
+def test_running_temperature_maxima_equal_full_reconstruction():
+    """The kernel's candidate-set maxima (kernels.maxima_member) reported in info equal
+    the maxima of the full POD reconstruction (Simulation.temperatures), through
+    re-anchors, over an episode with a hot flight and random actions."""
+    import gymnasium as gym
+
+    import hsv_gym  # noqa: F401
+
+    env = gym.make("hsv_gym/CoupledPitch-v0", config="test", preheat_s=30.0, mach=8.0,
+                   altitude_km=30.0, episode_duration_s=3.0)
+    u = env.unwrapped
+    _, info = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for k in range(300):
+        if k % 30 == 0 or k == 299:
+            T = u.simulation.temperatures()
+            assert info["temperature_max_k"] == pytest.approx(float(T["T_max"][0]), abs=1e-9)
+            assert info["skin_max_k"] == pytest.approx(float(T["skin_max"][0]), abs=1e-9)
+            assert info["shield_max_k"] == pytest.approx(float(T["shield_max"][0]), abs=1e-9)
+        _, _, term, trunc, info = u.step(rng.uniform(-1, 1, 1))  # no TimeLimit wrapper
+        assert not term and (not trunc or k == 299)

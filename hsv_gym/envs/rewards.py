@@ -16,6 +16,9 @@ M^{qs} is the quasi-static ("CS static", Eqs. 34-35) moment for the same loads
 moment the control surface exerts on the fuselage. Averaging over the k sub-steps (rather
 than sampling at the control instants) keeps the 25-55 Hz surface modes from aliasing at
 the default 100 Hz control rate.
+
+The terms are accumulated per substep and combined in compiled code
+(:func:`hsv_gym.dynamics.step.finish_member`); this module holds the weights.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RewardWeights", "RewardAccumulator", "REWARD_KEYS"]
+__all__ = ["RewardWeights", "REWARD_KEYS"]
 
 REWARD_KEYS = ("reward_moment", "reward_tracking", "reward_effort", "reward_termination")
 
@@ -45,42 +48,3 @@ class RewardWeights:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{kw} = {v} must be finite and >= 0")
-
-
-class RewardAccumulator:
-    """Sums the per-sub-step squared errors of one control period (buffers reused)."""
-
-    def __init__(self, n: int) -> None:
-        self.moment = np.zeros(n)
-        self.tracking = np.zeros(n)
-        self.count = 0
-
-    def clear(self) -> None:
-        self.moment[:] = 0.0
-        self.tracking[:] = 0.0
-        self.count = 0
-
-    def add(self, moment_err: np.ndarray, tracking_err: np.ndarray) -> None:
-        """moment_err = (M_y − M_qs)/M_ref, tracking_err = (δ − δ_ref)/δ_max, each (N,)."""
-        self.moment += moment_err * moment_err
-        self.tracking += tracking_err * tracking_err
-        self.count += 1
-
-    def add_block(self, moment_err: np.ndarray, tracking_err: np.ndarray) -> None:
-        """:meth:`add` for k sub-steps at once: both errors (k, N). Summed row by row in
-        sub-step order, as :meth:`add` does (a reduction call would sum a single column
-        pairwise, and a single env would then differ from a vector env in the last bit)."""
-        m2 = moment_err * moment_err
-        t2 = tracking_err * tracking_err
-        for j in range(m2.shape[0]):
-            self.moment += m2[j]
-            self.tracking += t2[j]
-        self.count += m2.shape[0]
-
-    def terms(self, w: RewardWeights, action_rate: np.ndarray,
-              terminated: np.ndarray) -> dict[str, np.ndarray]:
-        k = max(self.count, 1)
-        return {"reward_moment": -w.moment * self.moment / k,
-                "reward_tracking": -w.tracking * self.tracking / k,
-                "reward_effort": -w.effort * action_rate * action_rate,
-                "reward_termination": np.where(terminated, -w.termination, 0.0)}
