@@ -420,7 +420,8 @@ def run_benchmark(config: str | Path | Any | None = None, *,
     vector_sizes : batch sizes N of the native vector env of ``hsv_gym/CoupledPitch-v0``
         (or a string ``"1,8,64"``); default :data:`DEFAULT_VECTOR_SIZES`
         (:data:`QUICK_VECTOR_SIZES` when ``quick``).
-    steps : timed control steps of each single hsv_gym env (default 2000; quick 40).
+    steps : timed control steps of each single hsv_gym env per round (default 5000; quick
+        40); single envs and peers run in interleaved rounds (3; quick 1), medians kept.
     ppo_steps : timed PPO timesteps per env (default 4096; quick 512), after a warm-up
         ``learn`` of one rollout (``n_steps`` = 256) per env.
     threads : numba thread count to set first (default: leave it).
@@ -450,7 +451,7 @@ def run_benchmark(config: str | Path | Any | None = None, *,
                                          else DEFAULT_VECTOR_SIZES)))
     if not sizes or any(n < 1 for n in sizes):
         raise ValueError(f"vector_sizes = {sizes!r} must be positive integers")
-    steps = int(steps if steps is not None else (40 if quick else 2000))
+    steps = int(steps if steps is not None else (40 if quick else 5000))
     ppo_steps = int(ppo_steps if ppo_steps is not None else (512 if quick else 4096))
     peer_steps = int(peer_steps if peer_steps is not None else (300 if quick else 20000))
     vec_steps = int(vector_env_steps if vector_env_steps is not None
@@ -468,38 +469,46 @@ def run_benchmark(config: str | Path | Any | None = None, *,
 
     n_threads = numba_threads(threads)
 
-    # ------------------------------------------------------------------ peers
-    halfcheetah = None
+    # ------------------------------------------------------------------ single envs
+    # Interleaved rounds (peer, hsv, peer, hsv, ...) and the median of each: the rates of
+    # a shared machine drift by tens of percent within a minute, and a ratio of numbers
+    # measured seconds apart would carry that drift.
+    rounds = 1 if quick else 3
+    peers: dict[str, gym.Env] = {}
     why = _have_mujoco()
     if why is None:
-        say(f"{HALFCHEETAH_ID}: {peer_steps} steps")
-        env = _quiet_make(HALFCHEETAH_ID)
-        rate_single(env, min(peer_steps, 200), seed)  # warm-up
-        halfcheetah = rate_single(env, peer_steps, seed)
-        env.close()
+        peers[HALFCHEETAH_ID] = _quiet_make(HALFCHEETAH_ID)
     else:
         notes.append(why)
-    say(f"{PENDULUM_ID}: {peer_steps} steps")
-    env = gym.make(PENDULUM_ID)
-    rate_single(env, min(peer_steps, 200), seed)
-    pendulum = rate_single(env, peer_steps, seed)
-    env.close()
-
-    # ------------------------------------------------------------------ single hsv envs
-    single: dict[str, float] = {}
+    peers[PENDULUM_ID] = gym.make(PENDULUM_ID)
+    hsv_envs: dict[str, gym.Env] = {}
     control_dt = None
     bundle = None
     for env_id in HSV_IDS:
-        say(f"{env_id} [{config}]: warm-up, then {steps} steps")
+        say(f"{env_id} [{config}]: build and warm-up")
         env = _quiet_make(env_id, config=config)
         _warm_single(env, warm_steps, seed)
-        single[env_id] = rate_single(env, steps, seed + 1)
+        hsv_envs[env_id] = env
         base = env.unwrapped
         if control_dt is None:
             control_dt = getattr(getattr(base, "settings", None), "control_dt", None)
         if bundle is None:
             bundle = getattr(base, "bundle", None)
+    for env in peers.values():
+        rate_single(env, min(peer_steps, 200), seed)  # warm-up
+    samples: dict[str, list[float]] = {k: [] for k in (*peers, *hsv_envs)}
+    for r in range(rounds):
+        say(f"single envs, round {r + 1}/{rounds}: {peer_steps} peer / {steps} hsv steps")
+        for env_id, env in peers.items():
+            samples[env_id].append(rate_single(env, peer_steps, seed))
+        for env_id, env in hsv_envs.items():
+            samples[env_id].append(rate_single(env, steps, seed + 1 + r))
+    for env in (*peers.values(), *hsv_envs.values()):
         env.close()
+    med = {k: float(np.median(v)) for k, v in samples.items()}
+    halfcheetah = med.get(HALFCHEETAH_ID)
+    pendulum = med[PENDULUM_ID]
+    single = {k: med[k] for k in hsv_envs}
 
     # ------------------------------------------------------------------ vector env
     vector: dict[int, float] = {}
@@ -553,6 +562,8 @@ def run_benchmark(config: str | Path | Any | None = None, *,
         "hyperreduced_my_nrmse": nrmse,
         "hsv_control_dt_s": control_dt,
         "threads": n_threads,
+        "single_rounds": rounds,
+        "single_samples_steps_per_s": samples,
         "steps": {"single": steps, "peer": peer_steps, "ppo": ppo_steps,
                   "vector_env_steps": vec_steps, "vector_min_batches": vec_min,
                   "warmup": warm_steps},
