@@ -183,10 +183,17 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
     probes = sm.mesh.probes
     names = list(probes)
 
-    # E2 / E3: reduced, prescribed attachment motion, thermal state held
-    for case, model in (("E2", "rom_exact"), ("E3", "rom")):
+    # E2 / E3: reduced, prescribed attachment motion, thermal state held; E3_HR: E3 with
+    # the envs' hyper-reduced pressure loads (hsv_gym.hyperreduction), when it passed
+    from hsv_gym.hyperreduction import load_or_build as load_hr
+
+    hr = load_hr(bundle)
+    cases = [("E2", "rom_exact", None), ("E3", "rom", None)]
+    if hr.accepted and hr.sample is not None:
+        cases.append(("E3_HR", "rom", hr.sample))
+    for case, model, panels in cases:
         sim = Simulation(bundle, n=1, cs_model=model, fuselage="prescribed",
-                         base_motion=_base_motion, freeze_thermal=True)
+                         base_motion=_base_motion, freeze_thermal=True, panels=panels)
         sim.reset(fc, thermal_state=a[None, :])
         tot0 = [float(v[0]) for v in sim.probe_z("total").values()]
         el0 = [float(v[0]) for v in sim.probe_z("elastic").values()]
@@ -278,4 +285,11 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         "e3_vs_e1_nrmse_per_probe": dict(zip(names, per_probe("E3", "total").tolist())),
         "speedup_e3_vs_e1": out["E1"]["wall_time_s"] / max(out["E3"]["wall_time_s"], 1e-12),
     })
+    if "E3_HR" in out:
+        out.update({
+            "e3hr_vs_e1_nrmse": nrmse("E3_HR", "total"),
+            "e3hr_panels": int(hr.sample.index.size),
+            "speedup_e3hr_vs_e1": (out["E1"]["wall_time_s"]
+                                   / max(out["E3_HR"]["wall_time_s"], 1e-12)),
+        })
     return out

@@ -6,8 +6,9 @@ computes the first ten natural frequencies at the 400 s heated state (M 6.5, α_
 h 35 km) of the full-order model and of the ROM (exact and kriged k*), and runs the
 Table 5 study (Eq. 33 base excitation, 1 s): ``e2_vs_e1_nrmse``, ``e3_vs_e1_nrmse``
 (max over the probes of RMS error / RMS of E1, total z displacement),
-``speedup_e3_vs_e1`` (wall time per simulated second); ``--plot DIR`` writes the Fig. 13
-analogue.
+``speedup_e3_vs_e1`` (wall time per simulated second), and the same for E3 with the envs'
+hyper-reduced pressure loads (``e3hr_vs_e1_nrmse``, ``speedup_e3hr_vs_e1``,
+``e3hr_panels``); ``--plot DIR`` writes the Fig. 13 analogue.
 """
 
 from __future__ import annotations
@@ -78,8 +79,11 @@ def run(args: argparse.Namespace) -> int:
         **{k: res[k] for k in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "e2_vs_e1_nrmse_elastic",
                                "e3_vs_e1_nrmse_elastic", "e2_vs_e1_nrmse_per_probe",
                                "e3_vs_e1_nrmse_per_probe", "speedup_e3_vs_e1")},
+        # E3 with the envs' hyper-reduced pressure loads (absent if the guard failed)
+        **{k: res[k] for k in ("e3hr_vs_e1_nrmse", "e3hr_panels", "speedup_e3hr_vs_e1")
+           if k in res},
         "wall_time_per_simulated_s": {c: res[c]["wall_time_s"] / args.duration
-                                      for c in ("E1", "E2", "E3")},
+                                      for c in ("E1", "E2", "E3", "E3_HR") if c in res},
         "kriging": bundle.info.get("kriging"),
         "build_time_s": bundle.info.get("build_time_s"),
     }

@@ -71,6 +71,20 @@ def dot(x, y, n):
 
 
 @njit(cache=True, fastmath=FM)
+def axpy3(y, a, x, b, z, c, w, n):
+    """y += a x + b z + c w over the first n entries."""
+    for p in range(n):
+        y[p] += (a * x[p] + b * z[p]) + c * w[p]
+
+
+@njit(cache=True, fastmath=FM)
+def axpy6(y, a, x, b, z, c, w, a2, x2, b2, z2, c2, w2, n):
+    """y += (a x + b z + c w) + (a2 x2 + b2 z2 + c2 w2) over the first n entries."""
+    for p in range(n):
+        y[p] += ((a * x[p] + b * z[p]) + c * w[p]) + ((a2 * x2[p] + b2 * z2[p]) + c2 * w2[p])
+
+
+@njit(cache=True, fastmath=FM)
 def dot2(x1, x2, y, n):
     """(x1·y, x2·y) over the first n entries in one pass over y."""
     s1 = 0.0
@@ -199,19 +213,12 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
         v[p] = -(Uca * n0x[p] + Usa * n0z[p]) + delta_dot * arm[p] + zs * n0x[p] + zc * n0z[p]
     k0 = 0
     while k0 + 1 < m:  # two modes per pass over the panels (half the traffic on v)
-        ax, az, av = Uca * d[k0], Usa * d[k0], vel[k0]
-        bx, bz, bv = Uca * d[k0 + 1], Usa * d[k0 + 1], vel[k0 + 1]
-        qx, qz, pd = QxT[k0], QzT[k0], PdT[k0]
-        rx, rz, rd = QxT[k0 + 1], QzT[k0 + 1], PdT[k0 + 1]
-        for p in range(Pa):
-            v[p] += ((ax * qx[p] + az * qz[p]) + av * pd[p]) + (
-                (bx * rx[p] + bz * rz[p]) + bv * rd[p])
+        axpy6(v, Uca * d[k0], QxT[k0], Usa * d[k0], QzT[k0], vel[k0], PdT[k0],
+              Uca * d[k0 + 1], QxT[k0 + 1], Usa * d[k0 + 1], QzT[k0 + 1], vel[k0 + 1],
+              PdT[k0 + 1], Pa)
         k0 += 2
     if k0 < m:
-        ax, az, av = Uca * d[k0], Usa * d[k0], vel[k0]
-        qx, qz, pd = QxT[k0], QzT[k0], PdT[k0]
-        for p in range(Pa):
-            v[p] += (ax * qx[p] + az * qz[p]) + av * pd[p]
+        axpy3(v, Uca * d[k0], QxT[k0], Usa * d[k0], QzT[k0], vel[k0], PdT[k0], Pa)
     inv_a = 1.0 / a_inf
     c2 = gamma * (gamma + 1.0) / 4.0
     c3 = gamma * (gamma + 1.0) / 12.0
