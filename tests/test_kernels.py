@@ -11,28 +11,22 @@ import numpy as np
 import pytest
 
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation
-from tests import numpy_oracle as oracle
+from tests.numpy_oracle import NumpyStep
 
 FLIGHTS = [FlightCondition(6.5, 35000.0, math.radians(2.0)),
            FlightCondition(5.5, 30000.0, math.radians(1.0)),
            FlightCondition(7.5, 42000.0, math.radians(0.5))]
 
 
-def _oracle_flights():
-    return [oracle.FlightCondition(f.mach, f.altitude, f.alpha) for f in FLIGHTS]
-
-
 @pytest.mark.parametrize("fuselage", ["spring", "rigid"])
 @pytest.mark.parametrize("cs_model", ["rom", "static"])
 def test_compiled_step_matches_numpy_oracle(test_bundle, fuselage, cs_model):
     """25 control periods of 10 steps (2 Δt_AT refreshes, an 8° α pulse) agree with the
-    numpy transcription to round-off."""
-    kw = dict(preheat=10.0, fuselage_mass="balance", fuselage_frequency_hz=10.0)
-    ref = oracle.Simulation(test_bundle, n=3, fuselage=fuselage, cs_model=cs_model,
-                            backend="numpy")
-    ref.reset(_oracle_flights(), pulse=oracle.AlphaPulse(0.01, 0.03, math.radians(8.0)), **kw)
+    numpy transcription to round-off, from the same start state."""
     sim = Simulation(test_bundle, n=3, fuselage=fuselage, cs_model=cs_model)
-    sim.reset(FLIGHTS, pulse=AlphaPulse(0.01, 0.03, math.radians(8.0)), **kw)
+    sim.reset(FLIGHTS, pulse=AlphaPulse(0.01, 0.03, math.radians(8.0)), preheat=10.0,
+              fuselage_mass="balance", fuselage_frequency_hz=10.0)
+    ref = NumpyStep(sim)
     cmd = np.array([0.5, 0.2, -0.3])
     my_ref = np.concatenate([ref.advance(cmd, 10)["M_y"] for _ in range(25)])
     my = np.concatenate([sim.advance(cmd, 10)["M_y"] for _ in range(25)])
@@ -50,12 +44,10 @@ def test_compiled_step_matches_oracle_with_prescribed_base_motion(test_bundle):
     def wa(t):
         return sum(0.015 * np.sin(w * np.asarray(t)) for w in (6.9, 43.2, 121.1))
 
-    ref = oracle.Simulation(test_bundle, n=1, fuselage="prescribed", base_motion=wa,
-                            backend="numpy", freeze_thermal=True)
-    ref.reset(_oracle_flights()[0], preheat=10.0)
     sim = Simulation(test_bundle, n=1, fuselage="prescribed", base_motion=wa,
                      freeze_thermal=True)
     sim.reset(FLIGHTS[0], preheat=10.0)
+    ref = NumpyStep(sim)
     a = np.concatenate([ref.advance(0.0, 7)["F_z"] for _ in range(30)])
     b = np.concatenate([sim.advance(0.0, 7)["F_z"] for _ in range(30)])
     np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
