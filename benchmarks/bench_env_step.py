@@ -12,34 +12,11 @@ env-steps (num_envs per batched step).
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
-import numpy as np
 
 import hsv_gym.envs  # noqa: F401  (registers the ids)
-
-
-def rate_single(env: gym.Env, steps: int, seed: int = 0) -> float:
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    acts = rng.uniform(-1, 1, (steps, *env.action_space.shape)).astype(np.float32)
-    t0 = time.perf_counter()
-    for a in acts:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
-
-
-def rate_vector(venv, steps: int, seed: int = 0) -> float:
-    rng = np.random.default_rng(seed)
-    venv.reset(seed=seed)
-    acts = rng.uniform(-1, 1, (steps, *venv.action_space.shape)).astype(np.float32)
-    t0 = time.perf_counter()
-    for a in acts:
-        venv.step(a)  # NEXT_STEP autoreset inside
-    return steps * venv.num_envs / (time.perf_counter() - t0)
+from hsv_gym.bench import rate_single, rate_vector
 
 
 def main() -> None:
