@@ -101,8 +101,10 @@ def test_kernel_piston_loads_match_numpy_maps(test_bundle):
             rng.normal(0, 0.3), rng.normal(0, 0.5)
         p_inf, a_inf = 560.0, 300.0
         f, g, res = np.empty(m), np.empty(2), np.empty(2)
-        piston_loads(ops.W, offs, m, P, U, an, dl, dd, zd, d, vel, p_inf, a_inf, A.gamma,
-                     np.empty(P), np.empty(P), f, g, res)
+        from hsv_gym.aero.piston import piston_coefficients
+
+        piston_loads(ops.W, offs, m, P, U, an, dl, dd, zd, d, vel, p_inf, a_inf,
+                     *piston_coefficients(A.gamma), np.empty(P), np.empty(P), f, g, res)
         v = A.normal_velocity(np.array([U]), np.array([an]), np.array([dl]), np.array([dd]),
                               np.array([zd]), d[None], vel[None])
         fr, gr, rr = A.loads(A.pressure_jump(v, np.array([p_inf]), np.array([a_inf])))

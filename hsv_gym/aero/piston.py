@@ -184,14 +184,23 @@ class EdgeState:
         return 0.5 * self.rho * np.sum(self.velocity ** 2, axis=1)
 
 
-def piston_polynomial(s, gamma: float, order: int = 3):
-    """``p/p_r`` as the piston series in ``s = v_n/a_r`` truncated at ``order`` (1, 2 or 3)."""
+def piston_coefficients(gamma: float, order: int = 3) -> tuple[float, float, float]:
+    """Coefficients (c1, c2, c3) of the piston series p/p_r = 1 + c1 s + c2 s² + c3 s³,
+    s = v_n/a_r (Ashley & Zartarian 1956): c1 = γ, c2 = γ(γ+1)/4, c3 = γ(γ+1)/12, the
+    terms above ``order`` (1, 2 or 3) zero. The one definition every piston-theory path
+    (full order, reduced numpy, compiled kernels) takes its coefficients from."""
     if order not in (1, 2, 3):
         raise ValueError("order must be 1, 2 or 3")
+    g = float(gamma)
+    return (g, g * (g + 1.0) / 4.0 if order >= 2 else 0.0,
+            g * (g + 1.0) / 12.0 if order >= 3 else 0.0)
+
+
+def piston_polynomial(s, gamma: float, order: int = 3):
+    """``p/p_r`` as the piston series in ``s = v_n/a_r`` truncated at ``order`` (1, 2 or 3)."""
+    c1, c2, c3 = piston_coefficients(gamma, order)
     s = np.asarray(s, dtype=float)
-    c2 = gamma * (gamma + 1.0) / 4.0 if order >= 2 else 0.0
-    c3 = gamma * (gamma + 1.0) / 12.0 if order >= 3 else 0.0
-    return 1.0 + s * (gamma + s * (c2 + s * c3))
+    return 1.0 + s * (c1 + s * (c2 + s * c3))
 
 
 def _ratio(v, a):
@@ -516,9 +525,7 @@ class LinearizedPiston:
         self._R = np.ascontiguousarray(np.column_stack([self.arm, n0]))
         self._inv_a = np.zeros_like(self.a_r)
         np.divide(1.0, self.a_r, out=self._inv_a, where=self.a_r > 0)
-        g = flow.gamma
-        self._c = (g, g * (g + 1.0) / 4.0 if self.order >= 2 else 0.0,
-                   g * (g + 1.0) / 12.0 if self.order >= 3 else 0.0)
+        self._c = piston_coefficients(flow.gamma, self.order)
         self.An = panels.areas[:, None] * n0                       # (n,3)
         self.cxAn = np.cross(panels.centroids - self.r_h[None, :], self.An)
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hsv_gym.aero.panels import PanelSet, panel_set, panel_slopes_operator
+from hsv_gym.aero.piston import piston_coefficients
 
 __all__ = ["BatchedPiston", "build_batched_piston"]
 
@@ -76,10 +77,10 @@ class BatchedPiston:
 
     def pressure_jump(self, v_n: np.ndarray, p_inf, a_inf) -> np.ndarray:
         """Δp = p − p∞ (N, P) [Pa] from the exact third-order polynomial, vacuum-clipped."""
-        g = self.gamma
+        c1, c2, c3 = piston_coefficients(self.gamma)
         p_inf = np.asarray(p_inf, float)[:, None]
         s = v_n / np.asarray(a_inf, float)[:, None]
-        poly = s * (g + s * (g * (g + 1) / 4 + s * g * (g + 1) / 12))
+        poly = s * (c1 + s * (c2 + s * c3))
         return p_inf * np.maximum(poly, -1.0)
 
     def elastic_jacobians(self, U, p_inf, a_inf, alpha_net, delta, d
@@ -91,10 +92,10 @@ class BatchedPiston:
         N, m = np.shape(d)
         z = np.zeros(N)
         v = self.normal_velocity(U, alpha_net, delta, z, z, d, np.zeros((N, m)))
-        g = self.gamma
+        c1, c2, c3 = piston_coefficients(self.gamma)
         s = v / np.asarray(a_inf, float)[:, None]
-        poly = s * (g + s * (g * (g + 1) / 4 + s * g * (g + 1) / 12))
-        dP = g + s * (g * (g + 1) / 2 + s * g * (g + 1) / 4)
+        poly = s * (c1 + s * (c2 + s * c3))
+        dP = c1 + s * (2.0 * c2 + s * 3.0 * c3)
         w = np.where(poly > -1.0, self.area * (np.asarray(p_inf, float)
                                                / np.asarray(a_inf, float))[:, None] * dP, 0.0)
         ca = np.cos(alpha_net)[:, None]

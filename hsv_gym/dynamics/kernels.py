@@ -177,22 +177,15 @@ def alpha_net_at(x, offs, step, dt):
 
 # ------------------------------------------------------------------------ aerodynamics
 @njit(cache=True, fastmath=FM)
-def piston_pressure_weight(s, gamma):
-    """The exact third-order piston polynomial Δp/p∞ = γ s + γ(γ+1)/4 s² + γ(γ+1)/12 s³
-    of the piston Mach number s = v_n/a∞, vacuum-clipped at −1."""
-    c2 = gamma * (gamma + 1.0) / 4.0
-    c3 = gamma * (gamma + 1.0) / 12.0
-    return max(s * (gamma + s * (c2 + s * c3)), -1.0)
-
-
-@njit(cache=True, fastmath=FM)
 def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a_inf,
-                 gamma, v, w, f, g, res):
+                 c1, c2, c3, v, w, f, g, res):
     """Third-order piston-theory loads on the panels of the operator set.
 
     Piston velocity of panel p in the co-rotating frame (see
     :mod:`hsv_gym.aero.reduced`): v = −V·n₀ + U cos α (Qx d) + U sin α (Qz d) + Ψ_d ḋ
-    + δ̇ arm + ż (−sin δ n₀ₓ + cos δ n₀_z); Δp = p∞ P(v/a∞); weighted panel forces
+    + δ̇ arm + ż (−sin δ n₀ₓ + cos δ n₀_z); Δp = p∞ P(v/a∞) with the exact cubic
+    P(s) = c1 s + c2 s² + c3 s³ (coefficients of :func:`hsv_gym.aero.piston.
+    piston_coefficients`), clipped at vacuum (P ≥ −1); weighted panel forces
     w = −Δp A (A is the panel area, or area × sampling weight of a hyper-reduced set).
     Writes f = Ψ_dᵀ w (m), g = Γᵀ w (2), res = Rᵀ w (2); v, w are scratch (Pa)."""
     pan = fm(W, offs, L.SEG_W, L.W_PAN, 4, Pa)
@@ -220,11 +213,9 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
     if k0 < m:
         axpy3(v, Uca * d[k0], QxT[k0], Usa * d[k0], QzT[k0], vel[k0], PdT[k0], Pa)
     inv_a = 1.0 / a_inf
-    c2 = gamma * (gamma + 1.0) / 4.0
-    c3 = gamma * (gamma + 1.0) / 12.0
-    for p in range(Pa):  # piston_pressure_weight, written out so the loop vectorises
+    for p in range(Pa):
         s = v[p] * inv_a
-        w[p] = -(p_inf * max(s * (gamma + s * (c2 + s * c3)), -1.0)) * area[p]
+        w[p] = -(p_inf * max(s * (c1 + s * (c2 + s * c3)), -1.0)) * area[p]
     k0 = 0
     while k0 + 1 < m:  # two projections per pass over w
         f[k0], f[k0 + 1] = dot2(PdT[k0], PdT[k0 + 1], w, Pa)
@@ -520,7 +511,8 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
         gA = scr[6]
         rs = scr[7]
         piston_loads(W, offs, m, dims[L.D_PA], fs[0], an, nd, nv, zdot, d_n, vel, fs[1],
-                     fs[2], sc[L.S_GAMMA], scr_v, scr_w, fA, gA, rs)
+                     fs[2], sc[L.S_GAMMA], sc[L.S_PC2], sc[L.S_PC3], scr_v, scr_w, fA, gA,
+                     rs)
         for k in range(m):
             fA[k] += ftau[k]
         gA0 = gA[0] + gtau[0]

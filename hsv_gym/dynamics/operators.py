@@ -125,6 +125,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     hyper-reduced sample of the aerodynamic panels (None = all); structure_ops: reduced
     operators to use instead of the bundle's reference ones (E2).
     """
+    from hsv_gym.aero.piston import piston_coefficients
     from hsv_gym.rom.bundle import _packed_symmetric_index
     from hsv_gym.thermal.heating import SIGMA_SB
 
@@ -184,9 +185,9 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     for j in range(1, J):
         G_pow[j] = G_th @ G_pow[j - 1]
         S_pow[j] = S_pow[j - 1] + G_pow[j - 1]
-    scal = np.zeros(20)
+    scal = np.zeros(22)
     scal[L.S_DT] = dt
-    scal[L.S_GAMMA] = A.gamma
+    scal[L.S_GAMMA], scal[L.S_PC2], scal[L.S_PC3] = piston_coefficients(A.gamma)
     scal[L.S_GRAVITY] = cfg.fuselage.gravity
     scal[L.S_TOL] = cfg.coupling.tol if coupling_tol is None else coupling_tol
     scal[L.S_ZETA] = cfg.rom.structural_damping
