@@ -375,24 +375,30 @@ def _ppo_rate(env: gym.Env, total_timesteps: int, seed: int, warmup: int
     return steps / wall, timed.elapsed_s / wall
 
 
-def _ppo_compare(config: Any, total_timesteps: int, seed: int, warmup: int
-                 ) -> dict[str, Any]:
+def _ppo_compare(config: Any, total_timesteps: int, seed: int, warmup: int,
+                 rounds: int = 1) -> dict[str, Any]:
+    """PPO on Pendulum-v1 and on our env, ``rounds`` interleaved pairs, medians."""
     import torch
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as agents.train does; the same for both envs
+    pend, ours = [], []
     try:
-        pend_fps, pend_share = _ppo_rate(gym.make(PENDULUM_ID), total_timesteps, seed,
-                                         warmup)
-        env = _quiet_make(VECTOR_ID, config=config)
-        _warm_single(env, 5, seed)
-        ours_fps, ours_share = _ppo_rate(env, total_timesteps, seed, warmup)
+        for _ in range(max(int(rounds), 1)):
+            pend.append(_ppo_rate(gym.make(PENDULUM_ID), total_timesteps, seed, warmup))
+            env = _quiet_make(VECTOR_ID, config=config)
+            _warm_single(env, 5, seed)
+            ours.append(_ppo_rate(env, total_timesteps, seed, warmup))
     finally:
         torch.set_num_threads(threads)
+    pend_fps, pend_share = (float(np.median([r[k] for r in pend])) for k in (0, 1))
+    ours_fps, ours_share = (float(np.median([r[k] for r in ours])) for k in (0, 1))
     return {"ppo_pendulum_steps_per_s": pend_fps, "ppo_hsv_steps_per_s": ours_fps,
             "ppo_ratio_vs_pendulum": _ratio(ours_fps, pend_fps),
+            "ppo_ratio_samples": [_ratio(o[0], p[0]) for o, p in zip(ours, pend)],
             "env_share_of_ppo_time": ours_share,
-            "pendulum_env_share_of_ppo_time": pend_share, "ppo_torch_threads": 1}
+            "pendulum_env_share_of_ppo_time": pend_share, "ppo_torch_threads": 1,
+            "ppo_rounds": len(ours)}
 
 
 # ---------------------------------------------------------------------------- main entry
@@ -422,8 +428,9 @@ def run_benchmark(config: str | Path | Any | None = None, *,
         (:data:`QUICK_VECTOR_SIZES` when ``quick``).
     steps : timed control steps of each single hsv_gym env per round (default 5000; quick
         40); single envs and peers run in interleaved rounds (3; quick 1), medians kept.
-    ppo_steps : timed PPO timesteps per env (default 4096; quick 512), after a warm-up
-        ``learn`` of one rollout (``n_steps`` = 256) per env.
+    ppo_steps : timed PPO timesteps per env and round (default 4096; quick 512), after a
+        warm-up ``learn`` of one rollout (``n_steps`` = 256) per env; Pendulum and our env
+        alternate for the same rounds as the single envs, medians kept.
     threads : numba thread count to set first (default: leave it).
     quick : CI smoke mode (see the module doc); explicit arguments still win.
     peer_steps : timed steps of each peer env (default 20000; quick 300).
@@ -530,7 +537,7 @@ def run_benchmark(config: str | Path | Any | None = None, *,
 
     # ------------------------------------------------------------------ PPO
     say(f"PPO {PPO_KWARGS}: {PENDULUM_ID} and {VECTOR_ID}, {ppo_steps} timesteps each")
-    ppo = _ppo_compare(config, ppo_steps, seed, ppo_warmup)
+    ppo = _ppo_compare(config, ppo_steps, seed, ppo_warmup, rounds)
 
     # ------------------------------------------------------------------ the rest
     nrmse, why = hyperreduced_my_nrmse(bundle)
