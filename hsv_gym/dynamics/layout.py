@@ -14,7 +14,8 @@ Field shapes are written in the dimension symbols ``m`` (Ritz coordinates), ``r`
 the aerodynamic pressure sum: all of them, or a hyper-reduced sample), ``G`` (planar
 facets), ``nk``/``dk``/``K`` (kriging training points, inputs, outputs), ``nt``
 (temperature-maxima nodes), ``F`` (maxima fields), ``Wc`` (maxima candidate capacity),
-``Kr`` (reference-schedule switch capacity), ``J`` (thermal steps per Δt_AT + 1).
+``Kr`` (reference-schedule switch capacity), ``J`` (thermal steps per Δt_AT + 1),
+``ns`` (the scalar block, :data:`N_SCALARS`).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ STATUS_OK, STATUS_SECANT, STATUS_NONFINITE, STATUS_REFRESH, STATUS_SINGULAR = ra
 
 #: immutable float operators
 OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
-    ("scalars", (22,)),
+    ("scalars", ("ns",)),
     # aerodynamic pressure panels (all, or the hyper-reduced sample with weighted area)
     ("pan", (4, "Pa")), ("QxT", ("m", "Pa")), ("QzT", ("m", "Pa")), ("PdT", ("m", "Pa")),
     ("GamT", (2, "Pa")), ("RigT", (2, "Pa")),
@@ -101,7 +102,8 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
 #: positions in the ``scalars`` block
 (S_DT, S_GAMMA, S_GRAVITY, S_TOL, S_ZETA, S_DLIM, S_RLIM, S_AD00, S_AD01, S_AD10, S_AD11,
  S_BD0, S_BD1, S_EPS_SIGMA, S_TR_RE, S_TR_RATIO, S_KR_AMP, S_MAX_MARGIN, S_MAX_RHO,
- S_SPARE, S_PC2, S_PC3) = range(22)
+ S_PC2, S_PC3) = range(21)
+N_SCALARS = S_PC3 + 1
 #: S_GAMMA, S_PC2, S_PC3: the piston coefficients c1 = γ, c2, c3 (aero.piston_coefficients)
 
 #: immutable int operators (after the DIM_NAMES block)

@@ -173,7 +173,8 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
             "fus_mode": FUSELAGE_MODES[fuselage], "static": int(cs_model == "static"),
             "aero_on": int(bool(aero)), "thermal_on": int(bool(thermal)),
             "refresh_mode": REFRESH_MODES[refresh] if thermal else 0,
-            "damped": int(cfg.rom.structural_damping > 0), "J": n_at // n_ht + 1}
+            "damped": int(cfg.rom.structural_damping > 0), "J": n_at // n_ht + 1,
+            "ns": L.N_SCALARS}
     act = Actuator.from_config(cfg.actuator, dt)
     G_th, H_th = th.step_operators(dt * n_ht, 1.0)
     # powers of the thermal step for the lazy march between refreshes (kernels.
@@ -185,7 +186,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     for j in range(1, J):
         G_pow[j] = G_th @ G_pow[j - 1]
         S_pow[j] = S_pow[j - 1] + G_pow[j - 1]
-    scal = np.zeros(22)
+    scal = np.zeros(L.N_SCALARS)
     scal[L.S_DT] = dt
     scal[L.S_GAMMA], scal[L.S_PC2], scal[L.S_PC3] = piston_coefficients(A.gamma)
     scal[L.S_GRAVITY] = cfg.fuselage.gravity
