@@ -908,3 +908,82 @@ def report(bundle) -> dict:
     when ``accepted`` is False and the full set is kept),
     ``accepted``, ``reason``, ``n_panels``, ``n_panels_full``, ``area_coverage``, …"""
     return dict(load_or_build(bundle).report)
+
+
+# ---------------------------------------------------------------------------- heat flux
+#: version of the DEIM flux-sample build (part of its cache key)
+FLUX_VERSION = "deim-1"
+#: accepted when the held-out pre-heat temperature error (max over nodes and time,
+#: relative to the temperature rise) against the all-panel ROM stays below this
+FLUX_GUARD = 0.01
+
+
+def build_flux_sample(bundle, *, energy: float = 1 - 1e-10, n_train: int = 24,
+                      n_heldout: int = 12) -> tuple[Any, dict]:
+    """The DEIM sample of the thermal ROM's surface flux (:mod:`hsv_gym.thermal.deim`):
+    trained on full-flux ROM pre-heats (``cfg.time.preheat`` s at ``preheat_dt``) of a
+    Latin hypercube of ``n_train`` Table 3 cases (seed 11, not the POD snapshot design),
+    checked on ``n_heldout`` other cases (seed 99) and the paper's case. Returns
+    (sample or None, report); the sample is None when the held-out error exceeds
+    :data:`FLUX_GUARD`."""
+    from hsv_gym.thermal.deim import build_flux_sample as build
+    from hsv_gym.thermal.pod import paper_case, sample_envelope
+
+    cfg = bundle.cfg
+    th = bundle.thermal
+    dur, dt = float(cfg.time.preheat), float(cfg.time.preheat_dt)
+    t0 = time.perf_counter()
+    sample = build(th, sample_envelope(cfg, n_train, seed=11), dur, dt, energy=energy,
+                   every=2)
+    errs = []
+    rec = dt * max(1, int(round(dur / 40.0 / dt)))  # about 40 records, a multiple of dt
+    for M, al, h, T0 in [*sample_envelope(cfg, n_heldout, seed=99), paper_case(cfg)]:
+        kw = dict(reconstruct=False, record_every=rec)
+        full = th.march(float(T0), dur, dt, (M, h, al), **kw)
+        red = th.march(float(T0), dur, dt, (M, h, al), flux_sample=sample, **kw)
+        Tf, Tr = th.reconstruct(full.a), th.reconstruct(red.a)
+        errs.append(float(np.max(np.abs(Tr - Tf)) / max(np.max(np.abs(Tf - T0)), 1e-9)))
+    worst = max(errs)
+    rep = {**sample.info, "heldout_max_rel_T_error": worst,
+           "heldout_median_rel_T_error": float(np.median(errs)), "guard": FLUX_GUARD,
+           "accepted": bool(worst <= FLUX_GUARD), "n_panels_full": int(th.P_r.shape[0]),
+           "build_s": time.perf_counter() - t0}
+    return (sample if rep["accepted"] else None), rep
+
+
+def _flux_cache_path(bundle):
+    from hsv_gym.cache import cache_dir
+
+    name = getattr(bundle.cfg, "name", "cfg")
+    return cache_dir() / f"fluxdeim_{name}_{bundle.config_hash}_{FLUX_VERSION}.npz"
+
+
+def load_or_build_flux_sample(bundle, *, rebuild: bool = False):
+    """The cached DEIM flux sample of a bundle (built and saved on a miss), or None when
+    it did not pass its guard; returns (sample or None, report)."""
+    from hsv_gym.cache import load_artifact, save_artifact
+    from hsv_gym.jsonutil import to_jsonable
+    from hsv_gym.thermal.deim import FluxSample
+
+    path = _flux_cache_path(bundle)
+    if path.is_file() and not rebuild:
+        try:
+            arrays, meta = load_artifact(path)
+            if meta.get("config_hash") == bundle.config_hash \
+                    and meta.get("version") == FLUX_VERSION:
+                rep = meta["report"]
+                if not arrays["index"].size:
+                    return None, rep
+                return FluxSample(arrays["index"].astype(np.int64),
+                                  arrays["interp"].astype(float), rep), rep
+        except (OSError, KeyError, ValueError):
+            pass
+    sample, rep = build_flux_sample(bundle)
+    rep = to_jsonable(rep)
+    arrays = {"index": np.zeros(0, np.int64) if sample is None else sample.index,
+              "interp": np.zeros((0, 0)) if sample is None else sample.interp}
+    save_artifact(path, arrays, {"config_hash": bundle.config_hash,
+                                 "version": FLUX_VERSION, "report": rep})
+    if sample is not None:
+        sample = FluxSample(sample.index, sample.interp, rep)
+    return sample, rep

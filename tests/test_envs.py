@@ -201,7 +201,8 @@ def test_open_loop_step_matches_direct_simulation(aero_panels):
         obs, r, term, trunc, info = env.step(np.array([a_step if k >= 1 else 0.0]))
         env_delta.append(info["delta_rad"])
         env_moment.append(info["moment_y_nm"])
-    sim = Simulation(u.bundle, n=1, cs_model="rom", fuselage="rigid", panels=panels)
+    sim = Simulation(u.bundle, n=1, cs_model="rom", fuselage="rigid", panels=panels,
+                     flux_sample=u._core.flux_sample)
     sim.reset(FlightCondition(6.5, 35000.0, math.radians(0.1)), preheat=20.0,
               fuselage_mass="balance", fuselage_frequency_hz=10.0)
     cmd = 20.0 * math.radians(3.9)

@@ -5,7 +5,10 @@ marches the full-order model (or the cached POD ROM) from a uniform T0 and print
 final min/max temperatures, the skin and shield maxima and the wall time.
 ``hsv-gym thermal-rom check`` builds (or loads) the ROM artifact and compares ROM and
 full-order model on a held-out flight condition (the paper's condition is not one of the
-Latin-hypercube snapshot cases): ``n_modes``, ``linf_error``, ``speedup``.
+Latin-hypercube snapshot cases): ``n_modes``, ``linf_error``, ``speedup`` (flux on all
+panels), and for the production ROM, whose refresh evaluates the flux at the DEIM panels
+only (:func:`hsv_gym.hyperreduction.load_or_build_flux_sample`, cached):
+``linf_error_deim``, ``speedup_deim``, ``deim_points``, ``deim_accepted``.
 """
 
 from __future__ import annotations
@@ -92,12 +95,16 @@ def run(args: argparse.Namespace) -> int:
 
 def run_rom(args: argparse.Namespace) -> int:
     from hsv_gym.config import load_config
+    from hsv_gym.hyperreduction import load_or_build_flux_sample
     from hsv_gym.rom.bundle import load_or_build
     from hsv_gym.thermal.pod import rom_check
 
     cfg = load_config(args.config)
     b = load_or_build(cfg)
-    res = rom_check(cfg, b.thermal)
+    sample, rep = load_or_build_flux_sample(b)
+    res = rom_check(cfg, b.thermal, flux_sample=sample)
+    res["deim_accepted"] = bool(rep.get("accepted"))
+    res["deim_heldout_max_rel_T_error"] = rep.get("heldout_max_rel_T_error")
     out = {"n_modes": b.thermal.n_modes,
            "n_snapshots": b.info.get("thermal", {}).get("n_snapshots"),
            **{k: v for k, v in res.items() if np.isscalar(v) or isinstance(v, list | tuple)}}

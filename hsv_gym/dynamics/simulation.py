@@ -102,6 +102,10 @@ class Simulation:
     aero : include aerodynamic loads (False for the Sec. VI.A validation).
     freeze_thermal : hold the thermal state (and stiffness) at the reset state.
     panels : a hyper-reduced sample of the aerodynamic panels (None: all panels).
+    flux_sample : a DEIM sample of the surface heat flux
+        (:class:`~hsv_gym.thermal.deim.FluxSample`) for the pre-heat march of
+        :meth:`reset` (None: the flux on all panels). The Δt_AT refreshes during the run
+        evaluate the flux (and the skin friction) on all panels.
 
     Δt_AT refresh: heating, friction and stiffness of a member are re-evaluated from its
     state at t_n = j Δt_AT (j ≥ 1; the reset does j = 0), at the start of the step
@@ -125,6 +129,7 @@ class Simulation:
     freeze_thermal: bool = False
     base_motion: Callable[[float], float] | None = None
     panels: PanelSample | None = None
+    flux_sample: object | None = None
     state: SimState = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -321,7 +326,8 @@ class Simulation:
         if preheat > 0:
             hist = th.march(float(flight.T0), preheat, cfg.time.preheat_dt,
                             (flight.mach, flight.altitude, flight.alpha + flight.delta0),
-                            reconstruct=False, record_every=preheat)
+                            reconstruct=False, record_every=preheat,
+                            flux_sample=self.flux_sample)
             return hist.a[-1]
         return th.project(float(flight.T0))
 

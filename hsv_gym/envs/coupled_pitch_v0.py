@@ -150,6 +150,7 @@ class CoupledPitchEnv(PitchEnv):
     | `moment_limit_nm`, `tip_displacement_limit_m` | float | 1e6, 0.5 | structural limits |
     | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states and equilibrated start states |
     | `aero_panels` | `"hyperreduced"`, `"all"` | `"hyperreduced"` | piston-theory pressure loads from the ECSW panel sample of the ROM (built once and cached; used only if its marched M_y error passed the 0.5 % guard, else all panels with a warning) or from every panel |
+    | `thermal_flux` | `"deim"`, `"full"` | `"deim"` | pre-heat of the POD thermal ROM with the surface flux evaluated at the DEIM panels of the ROM (114 of 480 on the paper config; built once and cached; used only if its held-out temperature error passed the 1 % guard) or on every panel |
     | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
 
     ## Version History
@@ -157,7 +158,9 @@ class CoupledPitchEnv(PitchEnv):
       (same physics to round-off), and the pressure loads use the hyper-reduced panel
       sample by default (``aero_panels="hyperreduced"``: M_y within 0.2 % NRMSE of all
       panels on the Sec. VI.B/VI.C scenarios on the paper config; ``"all"`` restores the
-      all-panel loads).
+      all-panel loads), and the pre-heat evaluates the surface flux at the DEIM panels
+      (``thermal_flux="deim"``: held-out pre-heat temperatures within 0.3 % of the
+      all-panel ROM; ``"full"`` restores it).
     """
 
     _variant: ClassVar[dict[str, Any]] = {

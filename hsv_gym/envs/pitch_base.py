@@ -98,6 +98,7 @@ class PitchSettings:
     tip_displacement_limit_m: float
     thermal_reset_cache: bool
     aero_panels: str
+    thermal_flux: str
 
     @property
     def dt(self) -> float:
@@ -142,7 +143,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
                      termination_penalty: float, moment_ref_nm: float, force_ref_n: float,
                      obs_noise_std: float, delta_limit_deg: float, moment_limit_nm: float,
                      tip_displacement_limit_m: float, thermal_reset_cache: bool,
-                     aero_panels: str = "hyperreduced") -> PitchSettings:
+                     aero_panels: str = "hyperreduced", thermal_flux: str = "deim"
+                     ) -> PitchSettings:
     """Validate the env kwargs (``None``/``"default"`` → the variant's default)."""
     cfg = config if isinstance(config, HsvConfig) else load_config(config)
     cs_model = _choice("cs_model", cs_model, ("rom", "static"))
@@ -200,7 +202,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
         tip_displacement_limit_m=_positive("tip_displacement_limit_m",
                                            tip_displacement_limit_m),
         thermal_reset_cache=bool(thermal_reset_cache),
-        aero_panels=_choice("aero_panels", aero_panels, ("hyperreduced", "all")))
+        aero_panels=_choice("aero_panels", aero_panels, ("hyperreduced", "all")),
+        thermal_flux=_choice("thermal_flux", thermal_flux, ("deim", "full")))
 
 
 # ---------------------------------------------------------------------------- layout
@@ -250,8 +253,10 @@ class PitchCore:
         self.n = int(n)
         self.bundle = load_or_build(settings.cfg, progress=True)
         self.panels = self._panel_sample() if settings.aero_panels == "hyperreduced" else None
+        self.flux_sample = self._flux_sample() if settings.thermal_flux == "deim" else None
         self.sim = Simulation(self.bundle, n=self.n, cs_model=settings.cs_model,
-                              fuselage=settings.fuselage, panels=self.panels)
+                              fuselage=settings.fuselage, panels=self.panels,
+                              flux_sample=self.flux_sample)
         self.m = self.bundle.n_modes
         cfg = settings.cfg
         self.omega = cfg.actuator.omega
@@ -312,6 +317,19 @@ class PitchCore:
                             "all panels")
             return None
         return hr.sample
+
+    def _flux_sample(self):
+        """The DEIM sample of the thermal ROM's surface flux for the pre-heat
+        (:func:`hsv_gym.hyperreduction.load_or_build_flux_sample`, built once per ROM and
+        cached), or None (all panels) when it did not pass its guard."""
+        from hsv_gym.hyperreduction import load_or_build_flux_sample
+
+        sample, rep = load_or_build_flux_sample(self.bundle)
+        if sample is None:
+            gym.logger.warn(f"thermal_flux='deim': the flux sample of this ROM did not pass "
+                            f"its guard (held-out error {rep.get('heldout_max_rel_T_error')})"
+                            "; using all panels")
+        return sample
 
     # ------------------------------------------------------------------ arenas
     def _alloc_env(self, kr: int) -> None:
@@ -694,6 +712,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         tip_displacement_limit_m: float = 0.5,
         thermal_reset_cache: bool = True,
         aero_panels: Literal["hyperreduced", "all"] = "hyperreduced",
+        thermal_flux: Literal["deim", "full"] = "deim",
         render_mode: str | None = None,
     ) -> None:
         kwargs = dict(locals())

@@ -106,8 +106,8 @@ class SurfacePitchEnv(PitchEnv):
     ``fuselage_frequency_hz`` have no effect on the rigid mount.
 
     ## Version History
-    * v0: initial release. Second round: one compiled call per step and hyper-reduced
-      pressure loads by default, as ``CoupledPitch-v0``.
+    * v0: initial release. Second round: one compiled call per step, hyper-reduced
+      pressure loads and the DEIM pre-heat flux by default, as ``CoupledPitch-v0``.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

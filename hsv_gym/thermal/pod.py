@@ -311,10 +311,13 @@ class ThermalROM:
         record_every: float | None = None,
         scheme: str = "backward_euler",
         reconstruct: bool = True,
+        flux_sample=None,
     ) -> ThermalHistory:
         """Same as :meth:`ThermalModel.march`; ``T0`` is a full field, a scalar (uniform) or
         — if of length n_modes — POD coordinates. ``history.a`` holds the coordinates;
-        ``history.T`` the reconstructed fields (empty (0, n_dof) if ``reconstruct=False``)."""
+        ``history.T`` the reconstructed fields (empty (0, n_dof) if ``reconstruct=False``).
+        ``flux_sample``: a :class:`~hsv_gym.thermal.deim.FluxSample` to evaluate the
+        flux at its sampled panels only (DEIM), None for all panels."""
         w0 = time.perf_counter()
         theta = {"backward_euler": 1.0, "crank_nicolson": 0.5}.get(scheme)
         if theta is None:
@@ -340,18 +343,21 @@ class ThermalROM:
             if not preps or prep is not preps[-1]:
                 preps.append(prep)
             eidx[j] = len(preps) - 1
-        consts = np.ascontiguousarray(np.stack([p.constants for p in preps]))
+        consts = np.stack([p.constants for p in preps])
         srf = self.surface
+        P_r, Tw_mean, area = self.P_r, self.Tw_mean, np.asarray(srf.area, dtype=float)
+        if flux_sample is not None:  # DEIM: the flux at the sampled panels only
+            idx, Q = flux_sample.index, flux_sample.interp
+            consts, P_r, Tw_mean = consts[:, idx], P_r[idx], Tw_mean[idx]
+            HB, area = HB @ Q, area @ Q
+        c = np.ascontiguousarray
         n_out = 1 + sum(1 for j in range(1, n + 1) if j % n_rec == 0 or j == n)
         A = np.empty((n_out, a.size))
         A[0] = a
         ts = np.array([0.0] + [j * dt for j in range(1, n + 1) if j % n_rec == 0 or j == n])
         info = np.zeros(4)
-        _march_kernel(np.ascontiguousarray(G), HB, Hf, np.ascontiguousarray(self.P_r),
-                      np.ascontiguousarray(self.Tw_mean), np.ascontiguousarray(srf.x_run,
-                                                                               dtype=float),
-                      consts, eidx, float(srf.emissivity * SIGMA_SB),
-                      np.ascontiguousarray(srf.area, dtype=float), a.copy(), n, n_ref, n_rec,
+        _march_kernel(c(G), c(HB), Hf, c(P_r), c(Tw_mean), c(consts), eidx,
+                      float(srf.emissivity * SIGMA_SB), c(area), a.copy(), n, n_ref, n_rec,
                       dt, T_SANITY_MIN, T_SANITY_MAX, A, info)
         if info[0] >= 0:
             raise ThermalDivergenceError(
@@ -367,16 +373,18 @@ class ThermalROM:
 
 
 @njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"})
-def _march_kernel(G, HB, Hf, P_r, Tw_mean, x_run, consts, eidx, eps_sigma, area, a, n,
-                  n_ref, n_rec, dt, T_lo, T_hi, A, info):
+def _march_kernel(G, HB, Hf, P_r, Tw_mean, consts, eidx, eps_sigma, area, a, n, n_ref,
+                  n_rec, dt, T_lo, T_hi, A, info):
     """The POD ROM march of :meth:`ThermalROM.march` in compiled code: every ``n_ref``
     steps the wall temperature T_w = T̄_w + P_r a, the Eckert flux q(T_w) from the
     refresh's panel constants (:func:`hsv_gym.flow_kernels.flux_from_constants`) and the
     held increment g = H (B q + f₀); every step a ← G a + g; records every ``n_rec`` steps
     and at the end into A[1:]. info = (step of a sanity failure or −1, its min/max wall T,
-    heat input)."""
+    heat input). The panel operators (P_r, T̄_w, constants; HB and the areas as row
+    vectors against q) are those of all panels or of a DEIM sample (the flux at the
+    sampled panels, HB and the areas multiplied by the interpolation matrix)."""
     r = a.shape[0]
-    P = x_run.shape[0]
+    P = Tw_mean.shape[0]
     Tw = np.empty(P)
     q = np.empty(P)
     tau = np.empty(P)
@@ -479,8 +487,11 @@ def rom_check(
     duration: float | None = None,
     dt: float | None = None,
     record_every: float | None = None,
+    flux_sample=None,
 ) -> dict:
-    """Compare the ROM with the FOM for a held-out case ``(M, α_net, h, T0)``.
+    """Compare the ROM with the FOM for a held-out case ``(M, α_net, h, T0)``; with a
+    DEIM ``flux_sample`` also the ROM that evaluates the flux at its panels only
+    (``linf_error_deim``, ``speedup_deim``).
 
     Default case: the paper's condition (M 6.5, α_net 2°, h 35 km, T0 293 K) — not a
     member of the LHS snapshot set. Both models run ``duration`` (default
@@ -506,7 +517,7 @@ def rom_check(
     T_rom = rom.reconstruct(red.a)
     scale = float(np.max(np.abs(full.T - T0)))
     err = np.abs(T_rom - full.T)
-    return {
+    out = {
         "n_modes": rom.n_modes,
         "linf_error": float(err.max() / max(scale, 1e-12)),
         "linf_error_K": float(err.max()),
@@ -515,3 +526,14 @@ def rom_check(
         "rom_wall_s": red.wall_time_s,
         "case": case,
     }
+    if flux_sample is not None:  # the production ROM: DEIM flux at the sampled panels
+        rom.march(T0, dt, dt, flight, reconstruct=False, flux_sample=flux_sample)
+        dm = rom.march(T0, duration, dt, flight, record_every=record_every,
+                       reconstruct=False, flux_sample=flux_sample)
+        err_d = np.abs(rom.reconstruct(dm.a) - full.T)
+        out.update({"linf_error_deim": float(err_d.max() / max(scale, 1e-12)),
+                    "speedup_deim": full.wall_time_s / max(dm.wall_time_s, 1e-12),
+                    "rom_deim_wall_s": dm.wall_time_s,
+                    "deim_points": flux_sample.n_points,
+                    "n_panels": int(rom.P_r.shape[0])})
+    return out
