@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from hsv_gym.atmosphere import freestream
+from hsv_gym.dynamics.simulation import Simulation
 
 SimState = SimpleNamespace
 
@@ -148,14 +149,8 @@ class NumpyStep:
             q, s.tau[i] = prep.flux_and_shear(Tw)
             s.g_th[i] = self._HB @ q + self._Hf
 
-    def _aero(self, s: SimState, delta, delta_dot, alpha_net, d, ddot, zdot):
-        A = self.bundle.aero
-        if not self.aero:
-            n = d.shape[0]
-            return np.zeros((n, self.m)), np.zeros((n, 2)), np.zeros((n, 2))
-        v = A.normal_velocity(s.fs[:, 0], alpha_net, delta, delta_dot, zdot, d, ddot)
-        dp = A.pressure_jump(v, s.fs[:, 1], s.fs[:, 2])
-        return A.loads(dp, s.tau)
+    # the reference numpy piston-theory loads (BatchedPiston maps) are the simulator's own
+    _aero = Simulation._aero
 
     def _step(self, cmd: np.ndarray) -> None:
         s = self.state
