@@ -18,7 +18,9 @@ import math
 
 import numpy as np
 
-from hsv_gym._jit import njit
+from hsv_gym._jit import guard_cache, njit
+
+guard_cache()  # stale numba caches of the compiled set are dropped first
 
 __all__ = ["facet_states", "edge_states", "intermittency", "panel_constants",
            "flux_from_constants", "panel_fluxes", "N_HEAT_CONST"]

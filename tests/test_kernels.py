@@ -182,3 +182,25 @@ def test_running_temperature_maxima_equal_full_reconstruction():
             assert info["shield_max_k"] == pytest.approx(float(T["shield_max"][0]), abs=1e-9)
         _, _, term, trunc, info = u.step(rng.uniform(-1, 1, 1))  # no TimeLimit wrapper
         assert not term and (not trunc or k == 299)
+
+
+def test_numba_cache_guard_drops_stale_kernels(tmp_path):
+    """A change in any compiled source (e.g. the arena layout, whose constants the
+    kernels fold in) removes the cached machine code of the whole compiled set."""
+    from hsv_gym._jit import guard_cache
+
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "a.py").write_text("X = 1\n")
+    (tmp_path / "sub" / "b.py").write_text("Y = 2\n")
+    srcs = ("a.py", "sub/b.py")
+    cache = tmp_path / "sub" / "__pycache__"
+    cache.mkdir()
+    kept = cache / "other.f-1.py311.nbi"
+    kept.write_text("")
+    stale = cache / "b.f-3.py311.nbi"
+    stale.write_text("")
+    assert guard_cache(tmp_path, srcs) and not stale.exists() and kept.exists()
+    stale.write_text("")  # recompiled against the same sources: kept
+    assert not guard_cache(tmp_path, srcs) and stale.exists()
+    (tmp_path / "a.py").write_text("X = 3\n")  # a dependency changed: dropped
+    assert guard_cache(tmp_path, srcs) and not stale.exists()

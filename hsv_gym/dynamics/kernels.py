@@ -34,9 +34,11 @@ import math
 
 import numpy as np
 
-from hsv_gym._jit import njit
+from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
 from hsv_gym.flow_kernels import edge_states, facet_states, panel_fluxes
+
+guard_cache()  # stale numba caches of the compiled set are dropped first
 
 __all__ = ["dot", "actuator_zoh", "piston_loads", "factor_member", "refresh_member",
            "heating_member", "kriging_member", "maxima_member", "invert", "substep_member",

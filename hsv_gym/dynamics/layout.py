@@ -30,10 +30,10 @@ __all__ = ["Layout", "STATE_FIELDS", "STATE_INT_FIELDS", "OPS_FIELDS", "OPS_INT_
 Shape = tuple[str | int, ...]
 
 #: integer dimensions, first entries of the int operator buffer (index = position)
-DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc", "Kr",
+DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc",
              "n_at", "n_ht", "max_iter", "fus_mode", "static", "aero_on", "thermal_on",
              "refresh_mode", "damped", "J")
-(D_M, D_R, D_P, D_PA, D_G, D_NK, D_DK, D_K, D_NT, D_F, D_WC, D_KR, D_NAT, D_NHT, D_MAXIT,
+(D_M, D_R, D_P, D_PA, D_G, D_NK, D_DK, D_K, D_NT, D_F, D_WC, D_NAT, D_NHT, D_MAXIT,
  D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED, D_J) = range(len(DIM_NAMES))
 
 #: float state of one member. The first block (``act`` … ``aero_res``) is what a substep

@@ -167,7 +167,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     Pa = int(block["pan"].shape[1])
     dims = {"m": m, "r": r, "P": P, "Pa": Pa, "G": int(rep.size), "nk": int(gp.X.shape[0]),
             "dk": int(gp.X.shape[1]), "K": K, "nt": int(max_mean.size), "F": 3,
-            "Wc": MAX_CANDIDATES, "Kr": 0, "n_at": n_at, "n_ht": n_ht,
+            "Wc": MAX_CANDIDATES, "n_at": n_at, "n_ht": n_ht,
             "max_iter": int(cfg.coupling.max_iter if coupling_max_iter is None
                             else coupling_max_iter),
             "fus_mode": FUSELAGE_MODES[fuselage], "static": int(cs_model == "static"),

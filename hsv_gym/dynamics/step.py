@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from hsv_gym._jit import njit
+from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.kernels import (
     FM,
@@ -48,6 +48,8 @@ try:  # prange is numba's; without numba the kernels run as Python loops
     from numba import prange
 except ImportError:  # pragma: no cover
     prange = range
+
+guard_cache()  # stale numba caches of the compiled set are dropped first
 
 __all__ = ["advance_batch", "advance_batch_serial", "control_step", "control_step_serial",
            "env_observe", "refresh_batch", "REC_COLUMNS", "REASON_NAMES"]

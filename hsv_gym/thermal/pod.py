@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import qmc
 
-from hsv_gym._jit import njit
+from hsv_gym._jit import guard_cache, njit
 from hsv_gym.config import HsvConfig
 from hsv_gym.flow_kernels import flux_from_constants
 from hsv_gym.thermal.heating import SIGMA_SB, SurfaceFlow
@@ -52,6 +52,8 @@ from hsv_gym.thermal.model import (
     _steps,
     build_thermal_model,
 )
+
+guard_cache()  # stale numba caches of the compiled set are dropped first
 
 __all__ = [
     "PODBasis",
