@@ -18,10 +18,12 @@ Pieces (paper equations):
 * :func:`actuator_zoh` — Eq. (36), exact zero-order hold, position/rate limits;
 * :func:`piston_loads` — third-order piston theory (DESIGN §3.3) on the panels of the
   operator set, generalised forces f, driver loads g and rigid resultants;
-* :func:`driven_surface` — the driven control surface, Eqs. (21)-(24) (or the CS-static
-  Eqs. (34)-(35)), as its response at z⁽ⁿ⁺¹⁾ = 0 plus the response per unit z;
-* :func:`secant_fuselage` — Table 2 secant iterations on the mass-spring fuselage,
-  Eqs. (26)-(29);
+* :func:`substep_member` — one Δt_AE: the driven control surface, Eqs. (21)-(24) (or
+  the CS-static Eqs. (34)-(35)), as its response at z⁽ⁿ⁺¹⁾ = 0 plus the response per
+  unit z, coupled through :func:`secant_fuselage` — the Table 2 secant iterations on
+  the mass-spring fuselage, Eqs. (26)-(29) — or the rigid / prescribed attachment;
+* :func:`thermal_catch_up` — the POD thermal ROM steps between refreshes, applied
+  lazily (a ← Gʲ a + Sⱼ g);
 * :func:`refresh_member` — the Δt_AT refresh: shock-expansion edge states, Eckert
   heating and skin friction at the current wall temperature, thermal increment, kriged
   k*(T) and thermal loads, then :func:`factor_member`;
