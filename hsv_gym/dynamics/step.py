@@ -14,8 +14,9 @@ The batch is split over threads (numba ``prange``); members are independent and 
 runs the same scalar code, so results do not depend on the batch size or the thread
 count (bitwise). Each entry point has a serial twin (``*_serial``) over the same member
 routine, for N = 1 and one-thread runs: a thread-pool round trip costs microseconds on
-an idle machine and can cost milliseconds on a busy one. Arguments are the flat arenas of :mod:`hsv_gym.dynamics.layout`, so
-a call costs a few microseconds of dispatch, not one per field.
+an idle machine and can cost milliseconds on a busy one. Arguments are the flat arenas
+of :mod:`hsv_gym.dynamics.layout`, so a call costs a few microseconds of dispatch, not
+one per field.
 
 A member whose step fails (non-finite state, secant without convergence, singular
 stiffness, failed edge-state solution) is restored to the state it had before the call
