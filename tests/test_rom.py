@@ -210,6 +210,27 @@ def test_rom_check_cli_on_the_test_config(test_bundle, capsys):
     # measured 13.6 % / 14.6 % over 0.2 s (coarse 6 + 3 basis)
     assert out["e2_vs_e1_nrmse"] < 0.3 and out["e3_vs_e1_nrmse"] < 0.3
     assert set(out["e3_vs_e1_nrmse_per_probe"]) == {"node37", "node247", "node475"}
+    # E3 with the envs' hyper-reduced pressure loads: as accurate as E3 (test config: the
+    # ECSW sample keeps most of the 64 panels), and faster per step
+    assert out["e3hr_panels"] < test_bundle.aero.n_panels
+    assert out["e3hr_vs_e1_nrmse"] == pytest.approx(out["e3_vs_e1_nrmse"], rel=0.05, abs=5e-3)
+    assert math.isfinite(out["speedup_e3hr_vs_e1"]) and out["speedup_e3hr_vs_e1"] > 0
+
+
+def test_thermal_rom_check_cli_reports_the_deim_rom(test_bundle, capsys):
+    """``hsv-gym thermal-rom check --json``: the all-panel and the DEIM-flux ROM against
+    the full-order model on the held-out paper case; DEIM adds < 1 % to the L∞ error (the
+    coarse 8-mode test ROM itself is at ~17 %; the paper ROM at 2.1 %)."""
+    import json
+
+    from hsv_gym.cli import main
+
+    assert main(["thermal-rom", "check", "--config", "test", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["deim_accepted"] is True
+    assert out["deim_points"] <= out["n_panels"]
+    assert abs(out["linf_error_deim"] - out["linf_error"]) < 0.01
+    assert out["speedup"] > 0 and out["speedup_deim"] > 0
 
 
 def test_validate_coupling_cli_partitioned_equals_monolithic(test_bundle, capsys):
