@@ -159,9 +159,11 @@ N_HEAT_CONST = 8
 
 
 @njit(cache=True, fastmath=FM)
-def panel_constants(edge, x_run, R, g, tr_re, tr_ratio, C):
-    """The wall-temperature-independent part of the Eckert heating of every panel, from
-    its edge state (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e: C (P, 8) = (a, p_e U_e x/R, γ_tr,
+def panel_constants(edge, eidx, x_run, R, g, tr_re, tr_ratio, C):
+    """The wall-temperature-independent part of the Eckert heating of every panel p, from
+    its edge state ``edge[eidx[p]]`` (rows M_e, p_e, T_e, ρ_e, U_e, μ_e: one per panel with
+    eidx = 0…P−1, or one per planar facet with eidx the facet of each panel, which is
+    the same numbers at a fraction of the cost): C (P, 8) = (a, p_e U_e x/R, γ_tr,
     T_aw,lam, T_aw,turb, h_lam factor, h_turb factor, τ factor) with T* = a + 0.58 T_w;
     the formulas of :func:`hsv_gym.flow.eckert_heating` (Pr = 0.71, laminar 0.664 Re*^-1/2
     with recovery Pr^1/2, turbulent 0.0592 Re*^-1/5 with recovery Pr^1/3, blended by the
@@ -169,13 +171,14 @@ def panel_constants(edge, x_run, R, g, tr_re, tr_ratio, C):
     PR = 0.71
     cp = g * R / (g - 1.0)
     for p in range(x_run.shape[0]):
-        M_e = edge[p, 0]
-        p_e = edge[p, 1]
-        T_e = edge[p, 2]
-        U_e = edge[p, 4]
+        e = eidx[p]
+        M_e = edge[e, 0]
+        p_e = edge[e, 1]
+        T_e = edge[e, 2]
+        U_e = edge[e, 4]
         x = max(x_run[p], 1.0e-3)
         Me2 = M_e * M_e
-        Re_x = edge[p, 3] * U_e * x / edge[p, 5]
+        Re_x = edge[e, 3] * U_e * x / edge[e, 5]
         gt = intermittency(Re_x, tr_re, tr_ratio)
         rec = 0.5 * (g - 1.0) * Me2
         hfac = (p_e / R) * U_e * cp * 0.5 * PR ** (-2.0 / 3.0)
@@ -212,8 +215,9 @@ def flux_from_constants(C, T_wall, eps_sigma, q, tau):
 
 @njit(cache=True, fastmath=FM)
 def edge_states(red, inv, fs_T, fs_p, fs_rho, g, R, out):
-    """Panel edge states (P, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e from the facet ratios
-    ``red`` (G, 4) of :func:`hsv_gym.flow_kernels.facet_states` (Sutherland μ)."""
+    """Edge states (n, 6) = M_e, p_e, T_e, ρ_e, U_e, μ_e of rows ``red[inv[i]]`` of the
+    facet ratios (G, 4) of :func:`facet_states` (Sutherland μ); inv = 0…G−1 gives one
+    row per facet."""
     for p in range(inv.shape[0]):
         j = inv[p]
         M = red[j, 0]
@@ -227,9 +231,10 @@ def edge_states(red, inv, fs_T, fs_p, fs_rho, g, R, out):
 
 
 @njit(cache=True, fastmath=FM)
-def panel_fluxes(edge, x_run, T_wall, R, g, tr_re, tr_ratio, eps_sigma, q, tau):
-    """:func:`panel_constants` then :func:`flux_from_constants`: edge (P, 6), wall
-    temperatures T_wall (P,) [K] → q (P,) [W/m²], τ (P,) [Pa]."""
+def panel_fluxes(edge, eidx, x_run, T_wall, R, g, tr_re, tr_ratio, eps_sigma, q, tau):
+    """:func:`panel_constants` then :func:`flux_from_constants`: edge states (rows
+    ``eidx[p]`` for panel p), wall temperatures T_wall (P,) [K] → q (P,) [W/m²],
+    τ (P,) [Pa]."""
     C = np.empty((x_run.shape[0], N_HEAT_CONST))
-    panel_constants(edge, x_run, R, g, tr_re, tr_ratio, C)
+    panel_constants(edge, eidx, x_run, R, g, tr_re, tr_ratio, C)
     flux_from_constants(C, T_wall, eps_sigma, q, tau)

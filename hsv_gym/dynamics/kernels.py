@@ -257,9 +257,9 @@ def heating_member(W, WI, offs, x, step):
         for c in range(4):
             if not math.isfinite(red[j, c]):
                 return False
-    edge = np.empty((P, 6))
-    edge_states(red, fv(WI, offs, L.SEG_WI, L.J_FINV), fst[0], fs[1], fst[1], fst[3],
-                fst[4], edge)
+    # one edge state per planar facet, the panels index their facet
+    edge = np.empty((G, 6))
+    edge_states(red, np.arange(G), fst[0], fs[1], fst[1], fst[3], fst[4], edge)
     a = fv(x, offs, L.SEG_S, L.F_A)
     P_r = fm(W, offs, L.SEG_W, L.W_PR, P, r)
     Twm = fv(W, offs, L.SEG_W, L.W_TWM)
@@ -269,8 +269,8 @@ def heating_member(W, WI, offs, x, step):
     for p in range(P):
         Tw[p] = Twm[p] + dot(P_r[p], a, r)
     q = np.empty(P)
-    panel_fluxes(edge, xr, Tw, fst[4], fst[3], sc[L.S_TR_RE], sc[L.S_TR_RATIO],
-                 sc[L.S_EPS_SIGMA], q, tau)
+    panel_fluxes(edge, fv(WI, offs, L.SEG_WI, L.J_FINV), xr, Tw, fst[4], fst[3],
+                 sc[L.S_TR_RE], sc[L.S_TR_RATIO], sc[L.S_EPS_SIGMA], q, tau)
     HB = fm(W, offs, L.SEG_W, L.W_HB, r, P)
     Hf = fv(W, offs, L.SEG_W, L.W_HF)
     gth = fv(x, offs, L.SEG_S, L.F_GTH)

@@ -366,7 +366,8 @@ class PreparedHeating:
 
         #: per-panel constants of the compiled flux (flow_kernels.panel_constants)
         self.constants = np.empty((n, N_HEAT_CONST))
-        panel_constants(self.edge6, np.ascontiguousarray(surface.x_run, dtype=float),
+        panel_constants(self.edge6, np.arange(n), np.ascontiguousarray(surface.x_run,
+                                                                        dtype=float),
                         float(edge.R), float(g), float(surface.transition_reynolds),
                         float(surface.transition_ratio), self.constants)
 
