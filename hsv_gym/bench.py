@@ -548,7 +548,12 @@ def run_benchmark(config: str | Path | Any | None = None, *,
     if quick:
         notes.append("quick mode: smoke-test sizes, the timings are not meaningful")
 
-    ratio_by_id = {k: _ratio(v, halfcheetah) for k, v in single.items()}
+    # paired ratios: each round's hsv rate over the same round's HalfCheetah rate (the two
+    # measured seconds apart), then the median over the rounds
+    hc = samples.get(HALFCHEETAH_ID)
+    ratio_by_id = {k: (None if hc is None else
+                       float(np.median([x / y for x, y in zip(samples[k], hc)])))
+                   for k in single}
     return {
         "config": str(config),
         "quick": bool(quick),
@@ -570,6 +575,8 @@ def run_benchmark(config: str | Path | Any | None = None, *,
         "hsv_control_dt_s": control_dt,
         "threads": n_threads,
         "single_rounds": rounds,
+        "ratio_single_vs_halfcheetah_rounds": (
+            None if hc is None else [x / y for x, y in zip(samples[VECTOR_ID], hc)]),
         "single_samples_steps_per_s": samples,
         "steps": {"single": steps, "peer": peer_steps, "ppo": ppo_steps,
                   "vector_env_steps": vec_steps, "vector_min_batches": vec_min,
