@@ -144,11 +144,6 @@ OUT_NAMES = ("reward", "reward_moment", "reward_tracking", "reward_effort",
  O_DRATE, O_DREF, O_DTARGET, O_MY, O_MQS, O_FZ, O_FUSZ, O_FUSZD, O_TIP, O_SKIN, O_SHIELD,
  O_TMAX, O_MACH, O_ALT, O_ALPHA, O_AN, O_AN_IN, O_SECANT, O_EXTRAP) = range(len(OUT_NAMES))
 
-#: observation blocks (name, size symbol, bound); see envs.pitch_base.observation_layout
-OBS_BLOCKS = (("force_z", 1), ("moment_y", 1), ("moment_qs", 1), ("modal_d", "m"),
-              ("modal_ddot", "m"), ("fuselage", 2), ("actuator", 2), ("reference", 2),
-              ("last_action", 1), ("flight", 3), ("thermal", 2), ("time", 1))
-
 #: segments of the one int64 offsets array the kernels get (field j of a layout starts at
 #: offs[SEG + j] and ends at offs[SEG + j + 1])
 SEG_W = 0
@@ -156,7 +151,6 @@ SEG_WI = SEG_W + len(OPS_FIELDS) + 1
 SEG_S = SEG_WI + len(OPS_INT_FIELDS) + 1
 SEG_SI = SEG_S + len(STATE_FIELDS) + 1
 SEG_E = SEG_SI + len(STATE_INT_FIELDS) + 1
-SEG_END = SEG_E + len(ENV_FIELDS) + 1
 
 
 class Layout:

@@ -90,18 +90,6 @@ class Operators:
             W[self.w_layout.slice(name)] = np.asarray(getattr(ops, name), float).reshape(-1)
         return Operators(W, self.WI.copy(), self.w_layout, self.wi_layout, dict(self.dims))
 
-    def with_settings(self, **settings: int) -> Operators:
-        """A copy with other integer settings (``fus_mode``, ``static``, ``aero_on``,
-        ``thermal_on``, ``refresh_mode``)."""
-        dims = dict(self.dims)
-        for k, v in settings.items():
-            if k not in ("fus_mode", "static", "aero_on", "thermal_on", "refresh_mode"):
-                raise KeyError(f"not a setting: {k!r}")
-            dims[k] = int(v)
-        WI = self.WI.copy()
-        WI[self.wi_layout.slice("dims")] = [dims[n] for n in L.DIM_NAMES]
-        return Operators(self.W.copy(), WI, self.w_layout, self.wi_layout, dims)
-
 
 def _panel_block(aero, sample: PanelSample | None) -> dict[str, np.ndarray]:
     a = aero

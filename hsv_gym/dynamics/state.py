@@ -123,11 +123,7 @@ class SimState:
                         np.array(self.XI[idx], copy=True, ndmin=2), self.layout,
                         self.int_layout)
 
-    def put(self, idx, other: SimState) -> None:
-        """Write the members of ``other`` into rows ``idx`` of this state."""
-        self.X[idx] = other.X
-        self.XI[idx] = other.XI
-
     @property
     def nbytes(self) -> int:
+        """Bytes of the two arenas."""
         return int(self.X.nbytes + self.XI.nbytes)

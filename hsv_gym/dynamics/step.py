@@ -34,6 +34,7 @@ from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.kernels import (
     FM,
+    alpha_net_at,
     dot,
     factor_member,
     fm,
@@ -224,10 +225,7 @@ def info_member(W, WI, offs, x, xi, e, ep, o):
     o[L.O_MACH] = x[offs[S + L.F_MACH]]
     o[L.O_ALT] = x[offs[S + L.F_ALT]]
     o[L.O_ALPHA] = x[offs[S + L.F_ALPHA]]
-    pulse = fv(x, offs, S, L.F_PULSE)
-    an = x[offs[S + L.F_ALPHA]] + act[0]
-    if t >= pulse[0] - 1e-12 and t < pulse[0] + pulse[1] - 1e-12:
-        an += pulse[2]
+    an = alpha_net_at(x, offs, xi[L.I_STEP], dt)
     o[L.O_AN] = an
     o[L.O_AN_IN] = 1.0 if (an >= ep[L.P_AN_LO] - 1e-12 and an <= ep[L.P_AN_HI] + 1e-12) \
         else 0.0

@@ -291,6 +291,7 @@ class PitchCore:
         self._zp = np.zeros(settings.control_period)
         self.d0 = np.zeros((N, self.m))
         self.trace: list[tuple[float, float, float, float]] | None = None  # member 0
+        self._trace_pending = False  # member 0 was reset: record its first trace point
         self._thermal_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
         # whole start states (simulator arena rows) by flight and α_net(0): a reset at a
         # flight seen before copies the row instead of re-equilibrating (bounded, 512)
@@ -392,9 +393,8 @@ class PitchCore:
 
     def bytes_per_member(self) -> int:
         """Memory of one member's state: simulator arenas + env arena + outputs [B]."""
-        st = self.sim.state
-        total = st.X.nbytes + st.XI.nbytes + self._E.nbytes + self._O.nbytes \
-            + self._raw.nbytes + self.obs.nbytes
+        total = (self.sim.state.nbytes + self._E.nbytes + self._O.nbytes
+                 + self._raw.nbytes + self.obs.nbytes)
         return int(total // self.n)
 
     def _fuselage_kw(self) -> dict[str, Any]:
@@ -562,9 +562,6 @@ class PitchCore:
             self._trace_pending = True
 
     # ------------------------------------------------------------------ observation
-    def _time(self) -> np.ndarray:
-        return self.sim.state.step * self.s.dt
-
     def _set_reference_arrays(self, i: int, ref: ReferenceSchedule) -> None:
         """Write member i's schedule into the env arena: switch times (+inf padded) and
         levels (padded with the last), the layout the compiled step evaluates."""
@@ -586,7 +583,7 @@ class PitchCore:
             return
         env_observe(*self._kargs(), idx, self._O, self._raw, self.obs)
         self._add_noise(idx, rngs)
-        if getattr(self, "_trace_pending", False) and 0 in idx:
+        if self._trace_pending and 0 in idx:
             self._trace_pending = False
             self._record_trace()
 
