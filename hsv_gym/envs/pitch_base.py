@@ -42,6 +42,9 @@ from hsv_gym.dynamics.step import (
     control_step_serial,
     env_observe,
 )
+from hsv_gym.envs.env_state import PitchState
+from hsv_gym.envs.env_state import capture as capture_state
+from hsv_gym.envs.env_state import restore as restore_state
 from hsv_gym.envs.rewards import REWARD_KEYS, RewardWeights
 from hsv_gym.envs.scenarios import (
     FlightSpec,
@@ -243,7 +246,20 @@ class PitchCore:
     Per-member scenario and bookkeeping live in arrays/lists indexed by member. Nothing
     here draws random numbers except through the generators the caller passes in, so a
     member fed the same generator as a single env reproduces it.
+
+    Per-member state is the simulator arenas (``sim.state``), the env arena ``_E``, the
+    rows named in :attr:`MEMBER_ROWS` and the lists named in :attr:`MEMBER_ITEMS`
+    (:mod:`hsv_gym.envs.env_state` snapshots exactly these); every other per-member
+    buffer is scratch, named in :attr:`SCRATCH` (tests/test_env_state.py fails on a
+    per-member attribute that is in none of the three).
     """
+
+    #: per-member arrays (N, ...) that are state besides the arenas
+    MEMBER_ROWS: ClassVar[tuple[str, ...]] = ("_O", "_raw", "obs", "d0")
+    #: per-member lists of episode objects (flight, reference schedule, disturbance)
+    MEMBER_ITEMS: ClassVar[tuple[str, ...]] = ("flight", "reference", "pulse")
+    #: per-member buffers rewritten before they are read (not state)
+    SCRATCH: ClassVar[tuple[str, ...]] = ("_a1", "_all")
 
     def __init__(self, settings: PitchSettings, n: int) -> None:
         from hsv_gym.materials import load_materials
@@ -729,6 +745,8 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.observation_structure: dict[str, slice] = dict(self._core.structure)
         self._renderer = None
+        self._elapsed = 0  # control steps of the current episode
+        self._ended = False  # the last step terminated or truncated
         if render_mode is not None:
             self._core.trace = []
 
@@ -751,10 +769,33 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         ``flights`` computed now, so resets at them skip the pre-heat march)."""
         return self._core.prime_thermal_cache(flights, progress=progress)
 
+    def get_state(self) -> PitchState:
+        """The complete, exact state of this env (simulator, env layer, random generator,
+        episode counters) as a picklable :class:`~hsv_gym.envs.env_state.PitchState`;
+        :meth:`set_state` with it makes the following steps reproduce this env's
+        trajectory bitwise (see :mod:`hsv_gym.envs.env_state`)."""
+        return capture_state(self._core, 0, env_class=type(self),
+                             env_id=None if self.spec is None else self.spec.id,
+                             rng=self._np_random, rng_seed=self._np_random_seed,
+                             elapsed_steps=self._elapsed, needs_reset=self._ended)
+
+    def set_state(self, state: PitchState) -> None:
+        """Restore a state from :meth:`get_state` of an env of the same class, config, ROM
+        and settings (or a member of the matching native vector env); anything else
+        raises :class:`~hsv_gym.envs.env_state.StateMismatchError` naming what differs."""
+        rng = restore_state(self._core, 0, state, type(self))
+        self._np_random = rng
+        self._np_random_seed = (None if rng is None else -1 if state.rng_seed is None
+                                else state.rng_seed)
+        self._elapsed = state.elapsed_steps
+        self._ended = state.needs_reset
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._core.start_member(0, self.np_random, options)
         self._core.observe([0], [self.np_random])
+        self._elapsed = 0
+        self._ended = False
         if self.render_mode == "human":
             self.render()
         return self._core.obs[0].copy(), self._info()
@@ -770,10 +811,12 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         core._a1[0] = v
         core.advance(core._a1, core._all, [self.np_random])
         row = core._O[0].tolist()
+        self._elapsed += 1
+        term, trunc = row[L.O_TERM] != 0.0, row[L.O_TRUNC] != 0.0
+        self._ended = term or trunc
         if self.render_mode == "human":
             self.render()
-        return (core.obs[0].copy(), row[L.O_REWARD], row[L.O_TERM] != 0.0,
-                row[L.O_TRUNC] != 0.0, core.info_row(0, row))
+        return core.obs[0].copy(), row[L.O_REWARD], term, trunc, core.info_row(0, row)
 
     def render(self):
         if self.render_mode is None:
