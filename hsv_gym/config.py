@@ -90,7 +90,13 @@ class GeometryConfig(_Frozen):
     te_sweep: float = Field(math.radians(18.0), ge=-math.radians(60.0), lt=math.radians(80.0))
     thickness_ratio: float = Field(0.04, gt=0.0, le=0.2,
                                    description="max skin-to-skin depth / chord")
-    section: Literal["double_wedge"] = "double_wedge"
+    section: Literal["double_wedge", "hexagonal", "biconvex"] = Field(
+        "double_wedge", description="section shape: double wedge (ridge at mid-chord), "
+        "hexagonal (flat mid part between ramps of section_ramp_fraction) or biconvex "
+        "(parabolic arcs)")
+    section_ramp_fraction: float = Field(
+        0.25, gt=0.0, lt=0.5, description="hexagonal section: chord fraction of each of "
+        "the leading- and trailing-edge ramps")
     hinge_chord_fraction: float = Field(0.5, gt=0.0, lt=1.0, description="hinge line position")
     spar_chord_fractions: tuple[float, ...] = Field(
         (0.25, 0.5, 0.75), description="chordwise stations of spanwise stiffeners (spars)"
@@ -116,8 +122,9 @@ class GeometryConfig(_Frozen):
             if any(v < 0.0 or v > 1.0 for v in vals) or list(vals) != sorted(set(vals)):
                 raise ValueError(f"{name} = {vals} must be strictly increasing values in [0, 1]")
         if any(v in (0.0, 1.0) for v in self.spar_chord_fractions):
-            raise ValueError("spar_chord_fractions must lie strictly inside (0, 1): the double "
-                             "wedge has zero depth at the leading and trailing edges")
+            raise ValueError(f"spar_chord_fractions = {self.spar_chord_fractions} must lie "
+                             "strictly inside (0, 1): every section has zero depth at the "
+                             "leading and trailing edges")
         return self
 
     @property
@@ -136,18 +143,19 @@ class GeometryConfig(_Frozen):
 
 
 class MeshConfig(_Frozen):
-    """Structured mesh density (elements). ``n_chord`` counts skin elements along the chord."""
+    """Structured mesh density (elements).
 
-    n_chord: int = Field(16, ge=4, le=200)
-    n_span: int = Field(10, ge=2, le=200)
+    Grid lines always run through the stiffener stations and the section kinks; between
+    them the spacing is uniform with about ``1/n_chord`` (``1/n_span``). With every
+    station on the uniform grid ``k/n_chord`` the mesh is exactly uniform.
+    """
+
+    n_chord: int = Field(16, ge=4, le=200, description="skin elements along the chord "
+                         "(approximately: each interval between stiffener stations and "
+                         "section kinks gets round(length * n_chord) >= 1 elements)")
+    n_span: int = Field(10, ge=2, le=200, description="skin elements along the span (same "
+                        "rule between rib stations)")
     n_web: int = Field(2, ge=1, le=20, description="elements through the stiffener web height")
-
-    @model_validator(mode="after")
-    def _even(self) -> MeshConfig:
-        if self.n_chord % 2:
-            raise ValueError(f"n_chord = {self.n_chord} must be even "
-                             "(ridge line of the double wedge)")
-        return self
 
 
 class LayupConfig(_Frozen):

@@ -117,10 +117,11 @@ def facet_states(theta, partner, front, mach, gamma):
     """Edge states of facets by the shock-expansion method.
 
     ``theta`` (G,) turning angles [rad] (> 0 compression); a front facet turns the free
-    stream (Mach ``mach``), an aft facet (``front`` False) turns the state of its front
-    facet ``partner[g]`` by ``theta[g] − theta[partner[g]]``. Returns (G, 4): M_e and the
-    ratios p_e/p∞, T_e/T∞, ρ_e/ρ∞ (NaN where a shock detaches or the flow expands to
-    vacuum).
+    stream (Mach ``mach``), an aft facet (``front`` False) turns the state of its
+    upstream facet ``partner[g] < g`` by ``theta[g] − theta[partner[g]]`` (facets in
+    chord order, :attr:`hsv_gym.thermal.heating.SurfaceFlow.facets`). Returns (G, 4):
+    M_e and the ratios p_e/p∞, T_e/T∞, ρ_e/ρ∞ (NaN where a shock detaches or the flow
+    expands to vacuum).
     """
     G = theta.shape[0]
     out = np.empty((G, 4))
@@ -131,8 +132,7 @@ def facet_states(theta, partner, front, mach, gamma):
             out[i, 1] = pr
             out[i, 2] = Tr
             out[i, 3] = rr
-    for i in range(G):
-        if not front[i]:
+        else:
             j = partner[i]
             M2, pr, Tr, rr = _turn(out[j, 0], theta[i] - theta[j], gamma)
             out[i, 0] = M2

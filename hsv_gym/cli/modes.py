@@ -21,13 +21,11 @@ comparison, with the ratio f / f_Table7 per mode index (mode order may differ).
 from __future__ import annotations
 
 import argparse
-import time
 from typing import Any
-
-import numpy as np
 
 from hsv_gym.cli import CliError, add_command, add_config_option, add_json_option, print_json
 from hsv_gym.paper_data import TABLE7_HZ
+from hsv_gym.structure.survey import compute_modes
 
 
 def register(subparsers: Any) -> None:
@@ -50,106 +48,17 @@ def register(subparsers: Any) -> None:
     add_json_option(p)
 
 
-def _heated_layers(cfg: Any, mesh: Any, preheat_s: float | None) -> tuple[dict, dict]:
-    """Layer temperatures after the pre-heat march, and a description of the state."""
-    try:
-        from hsv_gym.thermal.model import build_thermal_model
-    except ModuleNotFoundError as err:
-        if err.name in ("hsv_gym.thermal.model", "hsv_gym.thermal"):
-            raise CliError("--thermal-state heated needs the thermal model "
-                           "(hsv_gym/thermal/model.py), which is not available in this "
-                           "installation; use --temperature-k T instead", exit_code=1) from None
-        raise
-    duration = cfg.time.preheat if preheat_s is None else float(preheat_s)
-    if duration <= 0:
-        raise ValueError(f"--preheat-s = {duration} must be > 0 s")
-    dt = cfg.time.preheat_dt
-    n_steps = duration / dt
-    if abs(n_steps - round(n_steps)) > 1e-6 * max(n_steps, 1.0):
-        raise ValueError(f"pre-heat duration {duration} s must be a multiple of "
-                         f"time.preheat_dt = {dt} s")
-    fl = cfg.flight
-    flight = (fl.mach, fl.altitude, fl.alpha + fl.delta0)
-    t0 = time.perf_counter()
-    th = build_thermal_model(cfg, mesh=mesh)
-    hist = th.march(th.uniform(fl.initial_temperature), duration, dt, flight=flight,
-                    refresh_dt=dt, record_every=duration)
-    T_end = hist.T[-1]
-    layers = th.layer_temperatures(T_end)
-    desc = {
-        "kind": "heated",
-        "preheat_s": duration,
-        "preheat_dt_s": dt,
-        "initial_temperature_k": fl.initial_temperature,
-        "mach": fl.mach,
-        "altitude_m": fl.altitude,
-        "alpha_net_deg": float(np.degrees(flight[2])),
-        "shield_k": [float(layers["shield"].min()), float(layers["shield"].max())],
-        "skin_k": [float(layers["skin"].min()), float(layers["skin"].max())],
-        "thermal_dofs": int(th.n_dof),
-        "thermal_time_s": time.perf_counter() - t0,
-    }
-    return layers, desc
-
-
-def compute_modes(cfg: Any, n: int = 10, temperature_k: float | None = None,
-                  thermal_state: str | None = None,
-                  preheat_s: float | None = None) -> dict[str, Any]:
-    """Modes report (the JSON of ``hsv-gym modes``) for a loaded config."""
-    from hsv_gym.structure.mesh import build_mesh
-    from hsv_gym.structure.model import build_structure, uniform_layers
-
-    if n < 1:
-        raise ValueError(f"--n = {n} must be >= 1")
-    if temperature_k is not None and not (np.isfinite(temperature_k) and temperature_k > 0):
-        raise ValueError(f"--temperature-k = {temperature_k} must be a temperature > 0 K")
-    mesh = build_mesh(cfg.geometry, cfg.mesh)
-    layers = None
-    if thermal_state == "heated":
-        layers, state = _heated_layers(cfg, mesh, preheat_s)
-    elif temperature_k is not None:
-        state = {"kind": "uniform", "temperature_k": float(temperature_k)}
-    else:
-        state = {"kind": "stress_free",
-                 "temperature_k": cfg.layup.stress_free_temperature}
-    t0 = time.perf_counter()
-    model = build_structure(cfg, mesh=mesh)
-    if layers is None and temperature_k is not None:
-        layers = uniform_layers(mesh.n_nodes, temperature_k)
-    ts = model.thermal_state(layers)
-    try:
-        modes = model.modes(ts.Kstar, n)
-    except FloatingPointError as err:
-        raise CliError(str(err), exit_code=1) from None
-    elapsed = time.perf_counter() - t0
-    f = np.asarray(modes.frequencies_hz)
-    k = min(len(f), len(TABLE7_HZ))
-    return {
-        "config": cfg.name,
-        "n_nodes": mesh.n_nodes,
-        "n_elements": mesh.n_elem,
-        "n_dof": model.n_dof,
-        "n_restrained": model.n_r,
-        "n_unrestrained": model.n_u,
-        "mass_kg": model.mass_kg,
-        "temperature_state": state,
-        "n_modes": int(len(f)),
-        "frequencies_hz": f,
-        "torsion_fraction": np.asarray(modes.torsion_fraction),
-        "table7_hz": list(TABLE7_HZ),
-        "ratio_to_table7": f[:k] / np.asarray(TABLE7_HZ[:k]),
-        "assembly_eigen_time_s": elapsed,
-    }
-
-
 def run(args: argparse.Namespace) -> int:
     from hsv_gym.config import load_config
 
     if args.preheat_s is not None and args.thermal_state != "heated":
         raise CliError("--preheat-s only applies with --thermal-state heated")
     cfg = load_config(args.config)
-    rep = compute_modes(cfg, n=args.n, temperature_k=args.temperature_k,
-                        thermal_state=args.thermal_state, preheat_s=args.preheat_s)
+    try:
+        rep = compute_modes(cfg, n=args.n, temperature_k=args.temperature_k,
+                            thermal_state=args.thermal_state, preheat_s=args.preheat_s)
+    except FloatingPointError as err:
+        raise CliError(str(err), exit_code=1) from None
     if args.json:
         print_json(rep)
         return 0

@@ -7,12 +7,24 @@ Planform (Fig. 5)::
 
     x_LE(y) = y tan Λ_LE,      c(y) = c_r − y (tan Λ_LE − tan Λ_TE)
 
-Section (our choice, the paper gives only "4 % chord between skins"): a symmetric
-**double wedge** whose skin mid-surfaces sit at ``z = ±½ τ c(y) (1 − |2ξ − 1|)`` with
-ξ the chord fraction and τ the thickness ratio. On a straight-tapered planform each of
-the four wedge facets is exactly planar (the leading-edge line and the ridge line meet
-at the planform apex), so flat shell quads represent the geometry exactly. Leading-
-and trailing-edge nodes are shared by the top and bottom skins.
+Section (the paper gives only "4 % chord between skins"; ``geometry.section``): the
+skin mid-surfaces sit at ``z = ±h(ξ) τ c(y) / 2`` with ξ the chord fraction, τ the
+thickness ratio and the depth profile h (max 1)
+
+* ``double_wedge``: ``h = 1 − |2ξ − 1|`` (ridge at mid-chord);
+* ``hexagonal``: ``h = min(ξ/a, 1, (1 − ξ)/a)`` with ramps of chord fraction
+  ``a = section_ramp_fraction`` and a flat middle part;
+* ``biconvex``: ``h = 4 ξ (1 − ξ)`` (parabolic arcs).
+
+On a straight-tapered planform every line of constant ξ passes through the planform
+apex, so each chordwise column of skin quads (and each facet of the wedge and hexagon)
+is exactly planar: flat shell quads represent the section exactly at its grid lines.
+Leading- and trailing-edge nodes are shared by the top and bottom skins.
+
+Grid: the chordwise grid lines are the section kinks (and mid-chord), the spar stations
+and, between them, uniform subdivisions of about ``1/n_chord``; the spanwise lines the rib
+stations with subdivisions of about ``1/n_span`` (:func:`grid_lines`). Stations on the
+uniform grid ``k/n`` give exactly the uniform grid.
 
 Stiffeners (Fig. 8): spanwise spars at ``spar_chord_fractions`` and chordwise ribs at
 ``rib_span_fractions``, modelled as shell webs joining the skins; rib webs stop one
@@ -37,7 +49,7 @@ import numpy as np
 
 from hsv_gym.config import GeometryConfig, MeshConfig
 
-__all__ = ["SurfaceMesh", "build_mesh", "PART_TOP", "PART_BOTTOM", "PART_SPAR", "PART_RIB"]
+__all__ = ["SurfaceMesh", "build_mesh", "grid_lines", "depth_profile", "section_kinks", "PART_TOP", "PART_BOTTOM", "PART_SPAR", "PART_RIB"]
 
 PART_TOP, PART_BOTTOM, PART_SPAR, PART_RIB = 0, 1, 2, 3
 PART_NAMES = {PART_TOP: "top_skin", PART_BOTTOM: "bottom_skin", PART_SPAR: "spar", PART_RIB: "rib"}
@@ -107,19 +119,54 @@ class SurfaceMesh:
         return self.nodes[self.quads].mean(axis=1)
 
 
+def section_kinks(geom: GeometryConfig) -> tuple[float, ...]:
+    """Chord fractions where the section's depth profile has a kink (plus mid-chord)."""
+    if geom.section == "hexagonal":
+        a = geom.section_ramp_fraction
+        return (a, 0.5, 1.0 - a)
+    return (0.5,)
+
+
+def depth_profile(geom: GeometryConfig, xi: np.ndarray) -> np.ndarray:
+    """Depth profile h(ξ) of the section, max 1 (skin-to-skin depth = h τ c)."""
+    xi = np.asarray(xi, dtype=float)
+    if geom.section == "double_wedge":
+        return 1.0 - np.abs(2.0 * xi - 1.0)
+    if geom.section == "hexagonal":
+        a = geom.section_ramp_fraction
+        return np.minimum(np.minimum(xi / a, 1.0), (1.0 - xi) / a)
+    if geom.section == "biconvex":
+        return 4.0 * xi * (1.0 - xi)
+    raise ValueError(f"geometry.section = {geom.section!r} is not one of "
+                     "'double_wedge', 'hexagonal', 'biconvex'")
+
+
+def grid_lines(stations: tuple[float, ...] | list[float], n: int) -> np.ndarray:
+    """Grid lines on [0, 1] through all ``stations``, each interval between consecutive
+    stations split uniformly into ``max(1, round(length · n))`` elements."""
+    b = np.unique(np.concatenate([[0.0, 1.0], np.asarray(stations, dtype=float)]))
+    b = b[np.concatenate([[True], np.diff(b) > 1e-9])]  # stations closer than 1e-9 merge
+    lines = [np.zeros(1)]
+    for lo, hi in zip(b[:-1], b[1:]):
+        k = max(1, int(np.rint((hi - lo) * n)))
+        lines.append(np.linspace(lo, hi, k + 1)[1:])
+    return np.concatenate(lines)
+
+
 def build_mesh(geom: GeometryConfig, mesh: MeshConfig) -> SurfaceMesh:
     """Build the structured shell mesh (vectorised; no loops over nodes or elements)."""
-    nc, ns, nw = mesh.n_chord, mesh.n_span, mesh.n_web
-    spar_i = _grid_index(geom.spar_chord_fractions, nc, "geometry.spar_chord_fractions")
-    rib_j = _grid_index(geom.rib_span_fractions, ns, "geometry.rib_span_fractions")
+    nw = mesh.n_web
+    xi = grid_lines(tuple(geom.spar_chord_fractions) + section_kinks(geom), mesh.n_chord)
+    eta = grid_lines(geom.rib_span_fractions, mesh.n_span)
+    nc, ns = xi.size - 1, eta.size - 1
+    spar_i = _grid_index(geom.spar_chord_fractions, xi)
+    rib_j = _grid_index(geom.rib_span_fractions, eta)
 
-    xi = np.linspace(0.0, 1.0, nc + 1)
-    eta = np.linspace(0.0, 1.0, ns + 1)
     XI, ETA = np.meshgrid(xi, eta, indexing="ij")  # (nc+1, ns+1)
     y = ETA * geom.span
     c = geom.root_chord - y * (np.tan(geom.le_sweep) - np.tan(geom.te_sweep))
     x = y * np.tan(geom.le_sweep) + XI * c
-    half_depth = 0.5 * geom.thickness_ratio * c * (1.0 - np.abs(2.0 * XI - 1.0))
+    half_depth = 0.5 * geom.thickness_ratio * c * depth_profile(geom, XI)
 
     # --- node numbering -------------------------------------------------------------
     n_grid = (nc + 1) * (ns + 1)
@@ -210,16 +257,18 @@ def build_mesh(geom: GeometryConfig, mesh: MeshConfig) -> SurfaceMesh:
         "root": np.flatnonzero(np.isclose(node_eta, 0.0)),
         "attachment": attach,
     }
-    probes = {"node37": int(bot_id[0, ns]), "node247": int(bot_id[nc // 2, ns]),
+    mid = int(np.argmin(np.abs(xi - 0.5)))
+    probes = {"node37": int(bot_id[0, ns]), "node247": int(bot_id[mid, ns]),
               "node475": int(bot_id[nc, ns])}
     return SurfaceMesh(nodes=nodes, quads=quads, part=part, xi=node_xi, eta=node_eta,
                        node_sets=sets, probes=probes, hinge_point=hinge, geometry=geom,
                        grid_shape=(nc, ns))
 
 
-def _grid_index(fractions: tuple[float, ...], n: int, name: str) -> np.ndarray:
-    idx = np.rint(np.asarray(fractions) * n).astype(int)
-    if not np.allclose(idx / n, fractions, atol=1e-9):
-        raise ValueError(f"{name} = {fractions} must be multiples of 1/{n} on this mesh "
-                         f"(mesh density {n}); choose fractions on grid lines")
-    return idx
+def _grid_index(fractions: tuple[float, ...], lines: np.ndarray) -> np.ndarray:
+    """Indices of ``fractions`` in the grid ``lines`` (they are grid lines by
+    construction, :func:`grid_lines`)."""
+    idx = np.argmin(np.abs(lines[:, None] - np.asarray(fractions, dtype=float)[None, :]), axis=0)
+    if not np.allclose(lines[idx], fractions, atol=1e-9):
+        raise RuntimeError("stiffener station not on a grid line (internal error)")
+    return idx.astype(int)

@@ -283,7 +283,7 @@ class StructuralModel:
         full = self.full_vector(shapes_u.T)  # (n_modes, n_dof)
         skin = self.mesh.node_sets["skin"]
         w = full[:, skin * DOF_PER_NODE + 2]  # (k, n_skin)
-        station = np.rint(self.mesh.eta[skin] * self.mesh.grid_shape[1]).astype(int)
+        station = np.unique(np.round(self.mesh.eta[skin], 9), return_inverse=True)[1].ravel()
         dx = self.mesh.nodes[skin, 0] - self.mesh.hinge_point[0]
         ns = station.max() + 1
         cnt = np.bincount(station, minlength=ns).astype(float)

@@ -14,11 +14,13 @@ body. A panel with outward unit normal n̂ turns the flow by ``θ = asin(−V̂�
 (θ > 0 compression, e.g. the bottom front facet ``θ = α_net + φ`` with φ the wedge
 half-angle).
 
-* front facets (chord fraction ξ < ½): weak oblique shock (θ > 0) or Prandtl–Meyer
-  expansion (θ < 0) from the free stream;
-* aft facets: Prandtl–Meyer expansion (or, for a concave ridge, a shock) from the state
-  of the front facet of the *same* surface and spanwise strip, through the ridge turning
-  ``θ_aft − θ_front`` (= −2φ for the double wedge).
+* front facets (the planar facet at the leading edge of each surface and strip): weak
+  oblique shock (θ > 0) or Prandtl–Meyer expansion (θ < 0) from the free stream;
+* every further facet: Prandtl–Meyer expansion (or, for a concave kink, a shock) from
+  the state of the facet just upstream on the *same* surface and spanwise strip, through
+  the kink turning ``θ − θ_upstream`` (= −2φ at the ridge of the double wedge; one
+  turning per chordwise column on the biconvex section, the classical shock-expansion
+  solution of a biconvex airfoil).
 
 Strip assumption: leading-edge sweep is neglected — the flow is treated as two-
 dimensional in the x–z plane (no spanwise flow, no swept-edge normal-Mach reduction, no
@@ -118,9 +120,10 @@ class SurfaceFlow:
     centroid : (n_panels, 3) [m].
     x_run : (n_panels,) running length of the centroid from the leading edge [m].
     surface : (n_panels,) PART_TOP or PART_BOTTOM.
-    front : (n_panels,) bool, centroid chord fraction < ½.
-    partner : (n_panels,) index of the front panel of the same surface/spanwise strip
-        (itself for front panels) from whose state an aft panel expands.
+    front : (n_panels,) bool, panel on the leading-edge facet of its surface and strip.
+    partner : (n_panels,) the last panel of the upstream facet of the same surface and
+        spanwise strip, from whose state an aft panel turns (itself for front panels).
+    chord_fraction : (n_panels,) chord fraction ξ of the panel centroid.
     emissivity : heat-shield emissivity [-].
     transition_reynolds : edge Re_x at the onset of transition.
     transition_ratio : Re_x at the end of transition / onset (≥ 1; 1 = abrupt).
@@ -135,6 +138,7 @@ class SurfaceFlow:
     surface: NDArray[np.int64]
     front: NDArray[np.bool_]
     partner: NDArray[np.int64]
+    chord_fraction: Array
     emissivity: float = 0.85
     transition_reynolds: float = 1.0e6
     transition_ratio: float = 2.0
@@ -157,13 +161,21 @@ class SurfaceFlow:
                               NDArray[np.int64]]:
         """Planar facets: panels with the same normal (to 1e-12), front/aft flag and
         partner normal. Returns (rep (G,) a panel of each facet, inv (n_panels,) facet of
-        each panel, front (G,), partner (G,) the front facet an aft facet expands from)."""
+        each panel, front (G,), partner (G,) the upstream facet an aft facet turns from).
+        Facets are ordered by their chord position, so every facet's partner precedes it
+        (the order :func:`hsv_gym.flow_kernels.facet_states` marches in)."""
         nkey = np.unique(np.round(self.normal, 12), axis=0, return_inverse=True)[1].ravel()
         key = np.column_stack([nkey, nkey[self.partner], self.front.astype(np.int64)])
         _, rep, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
         inv = inv.ravel()
+        order = np.lexsort((rep, self.chord_fraction[rep]))
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        rep, inv = rep[order], rank[inv]
         front = self.front[rep].copy()
         partner = inv[self.partner[rep]]
+        if np.any(partner[~front] >= np.flatnonzero(~front)):
+            raise RuntimeError("facet partners not upstream of their facets (internal error)")
         return rep.astype(np.int64), inv.astype(np.int64), front, partner.astype(np.int64)
 
     def turning_angles(self, alpha_net: float) -> Array:
@@ -193,16 +205,30 @@ def build_surface_flow(
     surface = mesh.part[el].astype(np.int64)
     xi_c = mesh.xi[quads].mean(axis=1)
     eta_c = mesh.eta[quads].mean(axis=1)
-    front = xi_c < 0.5
+    # strips (same surface and spanwise station), each sorted from the leading edge
+    strip = np.unique(np.column_stack([surface, np.round(eta_c, 9)]), axis=0,
+                      return_inverse=True)[1].ravel()
+    order = np.lexsort((xi_c, strip))
+    same_facet = np.zeros(el.size, dtype=bool)  # panel continues the facet of the previous
+    same_facet[1:] = (strip[order[1:]] == strip[order[:-1]]) & np.all(
+        np.abs(normal[order[1:]] - normal[order[:-1]]) < 1e-12, axis=1)
+    first = np.concatenate([[True], strip[order[1:]] != strip[order[:-1]]])
+    front = np.zeros(el.size, dtype=bool)
     partner = np.arange(el.size)
-    for s in (PART_TOP, PART_BOTTOM):
-        fr = np.flatnonzero(front & (surface == s))
-        af = np.flatnonzero(~front & (surface == s))
-        if af.size and not fr.size:
-            raise ValueError("mesh has aft skin panels without front panels on the same surface")
-        # front panel of the same spanwise strip, adjacent to the ridge (largest xi)
-        d = np.abs(eta_c[af][:, None] - eta_c[fr][None, :]) * 1e3 - xi_c[fr][None, :]
-        partner[af] = fr[np.argmin(d, axis=1)]
+    upstream = -1
+    for pos, k in enumerate(order):  # one pass over the panels (a few thousand at most)
+        if first[pos]:
+            front[k], upstream, last = True, -1, k
+        elif same_facet[pos]:
+            front[k] = upstream < 0
+        else:
+            upstream = last
+        if not front[k]:
+            partner[k] = upstream
+        last = k
+    if np.any(partner[~front] == np.flatnonzero(~front)):
+        raise ValueError("mesh has aft skin panels without an upstream facet on the same "
+                         "surface and strip")
     return SurfaceFlow(
         elements=el,
         nodes=quads.astype(np.int64),
@@ -213,6 +239,7 @@ def build_surface_flow(
         surface=surface,
         front=front,
         partner=partner,
+        chord_fraction=xi_c,
         emissivity=float(emissivity),
         transition_reynolds=float(transition_reynolds),
         transition_ratio=float(transition_ratio),
@@ -255,11 +282,15 @@ def panel_edge_states_reference(surface: SurfaceFlow, fs: FreeStream, alpha_net:
     p = front_edge.p_e.copy()
     T = front_edge.T_e.copy()
     rho = front_edge.rho_e.copy()
-    aft = np.flatnonzero(~surface.front)
-    if aft.size:
+    # aft panels turn the state of their upstream panel: march the chains level by level
+    done = surface.front.copy()
+    while not np.all(done):
+        aft = np.flatnonzero(~done & done[surface.partner])
+        if not aft.size:
+            raise RuntimeError("panel partner chain without a front panel (internal error)")
         src = surface.partner[aft]
         turn = theta[aft] - theta[src]
-        M1 = front_edge.M_e[src]
+        M1 = M[src]
         M2 = M1.copy()
         pr = np.ones_like(M1)
         Tr = np.ones_like(M1)
@@ -270,9 +301,10 @@ def panel_edge_states_reference(surface: SurfaceFlow, fs: FreeStream, alpha_net:
         if np.any(co):
             _, M2[co], pr[co], Tr[co], rr[co] = oblique_shock(M1[co], turn[co], g)
         M[aft] = M2
-        p[aft] = front_edge.p_e[src] * pr
-        T[aft] = front_edge.T_e[src] * Tr
-        rho[aft] = front_edge.rho_e[src] * rr
+        p[aft] = p[src] * pr
+        T[aft] = T[src] * Tr
+        rho[aft] = rho[src] * rr
+        done[aft] = True
     return EdgeState(
         M_e=M,
         p_e=p,
