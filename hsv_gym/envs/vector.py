@@ -13,9 +13,26 @@ Semantics are those of ``gymnasium.vector.SyncVectorEnv`` over N single envs:
 * ``reset(seed=s)`` seeds member i with ``s + i`` (a list seeds member by member), each
   member draws its scenario from its own generator; ``options`` go to every member
   (plus ``options["reset_mask"]``, a bool (N,) array, to reset only some members);
-* autoreset mode ``AutoresetMode.NEXT_STEP`` (Gymnasium's default): the step after a
-  member terminates or truncates resets it, returning its reset observation and info with
-  reward 0 and ``terminated = truncated = False``; its action on that step is ignored;
+* ``autoreset_mode`` (kwarg, declared in ``metadata["autoreset_mode"]``), as
+  Gymnasium 1.x defines it:
+
+  - ``NEXT_STEP`` (default): the step after a member terminates or truncates resets it,
+    returning its reset observation and info with reward 0 and ``terminated = truncated
+    = False``; its action on that step is ignored;
+  - ``SAME_STEP``: a member that terminates or truncates is reset within that step: the
+    step returns its reward and flags, its reset observation and reset info, and
+    ``info["final_obs"]`` (object array, the last observation of the finished members,
+    None elsewhere) and ``info["final_info"]`` (their last step's info, a dict of arrays
+    with its own ``_key`` masks), each with a ``_final_obs`` / ``_final_info`` mask;
+  - ``DISABLED``: no autoreset; stepping a finished member raises until it is reset with
+    ``reset(options={"reset_mask": ...})``;
+
+  :attr:`PitchVectorEnv.episode_options` (member index → reset options) supplies
+  per-member scenarios to every reset that gets no explicit options (autoresets
+  included): the SB3 adapter draws its training distribution through it;
+* ``get_state(i)`` / ``set_state(i, state)``: the exact state of member i (a
+  :class:`~hsv_gym.envs.env_state.PitchState`, interchangeable with the single env's
+  ``get_state()`` of the same settings);
 * ``info`` is a dict of arrays (N,) with the boolean ``_key`` masks of the Gymnasium
   vector convention (``termination_reason`` is an object array);
 * rollouts equal N single envs seeded ``s + i`` bitwise (observations, rewards, flags
@@ -29,6 +46,7 @@ arrays are copies unless ``copy=False``.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -37,7 +55,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from hsv_gym.dynamics import layout as L
 from hsv_gym.envs.coupled_pitch_v0 import CoupledPitchEnv
+from hsv_gym.envs.env_state import PitchState
+from hsv_gym.envs.env_state import capture as capture_state
+from hsv_gym.envs.env_state import restore as restore_state
 from hsv_gym.envs.pitch_base import PitchCore, PitchEnv, resolve_settings
 from hsv_gym.envs.surface_pitch_v0 import SurfacePitchEnv
 
@@ -53,10 +75,17 @@ class PitchVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None,
                  copy: bool = True, render_mode: str | None = None,
-                 num_threads: int | None = None, **kwargs: Any) -> None:
+                 num_threads: int | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
                 or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode = {autoreset_mode!r}; allowed: "
+                             f"{[m.value for m in AutoresetMode]}") from None
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}; the vector env supports None "
                              "or 'rgb_array' (member 0)")
@@ -77,8 +106,11 @@ class PitchVectorEnv(VectorEnv):
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata,
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode,
                          "render_fps": int(round(1.0 / self.settings.control_dt))}
+        #: reset options of member i's next episode, ``episode_options(i)``, for every
+        #: reset without explicit options (autoresets included); None: the env kwargs
+        self.episode_options: Callable[[int], Mapping[str, Any] | None] | None = None
         self.single_observation_space = spaces.Box(self._core.low, self._core.high,
                                                    dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -108,6 +140,35 @@ class PitchVectorEnv(VectorEnv):
         """See :meth:`hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`."""
         return self._core.prime_thermal_cache(flights, progress=progress)
 
+    def get_state(self, i: int) -> PitchState:
+        """The complete, exact state of member ``i`` (simulator, env layer, its random
+        generator, elapsed steps, a pending autoreset); see
+        :mod:`hsv_gym.envs.env_state`. It restores into any member of a vector env, or a
+        single env, of the same class, config, ROM and settings."""
+        if isinstance(i, bool) or not isinstance(i, int | np.integer) \
+                or not 0 <= i < self.num_envs:
+            raise IndexError(f"member index {i!r} out of range [0, {self.num_envs})")
+        return capture_state(self._core, int(i), env_class=self.env_class,
+                             env_id=None if self.spec is None else self.spec.id,
+                             rng=self._rngs[i], rng_seed=None,
+                             elapsed_steps=int(self._elapsed[i]),
+                             needs_reset=bool(self._autoreset[i]))
+
+    def set_state(self, i: int, state: PitchState) -> None:
+        """Restore member ``i`` from a :meth:`get_state` (or a single env's
+        ``get_state()``) state; a state of another env class, config, ROM or settings
+        raises :class:`~hsv_gym.envs.env_state.StateMismatchError` naming what differs.
+        Under ``SAME_STEP`` a state that ended (pending reset) is reset at the next step
+        instead of being stepped past its end."""
+        rng = restore_state(self._core, i, state, self.env_class)
+        i = int(i)
+        self._rngs[i] = rng if rng is not None else seeding.np_random()[0]
+        self._elapsed[i] = state.elapsed_steps
+        self._autoreset[i] = state.needs_reset
+        self._rewards[i] = state.member["_O"][L.O_REWARD]
+        self._terminations[i] = state.member["_O"][L.O_TERM] != 0.0
+        self._truncations[i] = state.needs_reset and not self._terminations[i]
+
     def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
         N = self.num_envs
         if seed is None:
@@ -131,25 +192,34 @@ class PitchVectorEnv(VectorEnv):
         if isinstance(seed, int | np.integer):
             self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         idx = np.flatnonzero(mask)
-        self._reset_members(idx, options)
+        self._reset_members(idx, options or None)
         self._autoreset[idx] = False
         self._elapsed[idx] = 0
         return self._out(self._core.obs), self._infos()
 
     def _reset_members(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
-        core = self._core
+        """Start a new episode of the members idx: ``options`` for all of them, or (None)
+        each member's :attr:`episode_options`."""
+        core, fn = self._core, self.episode_options
         for i in idx:
-            core.start_member(int(i), self._rngs[i], options)
-            core.observe([int(i)], [self._rngs[i]])
+            i = int(i)
+            opts = options if options is not None or fn is None else fn(i)
+            core.start_member(i, self._rngs[i], opts)
+            core.observe([i], [self._rngs[i]])
 
     def step(self, actions):
         if self.num_threads is not None:
             _use_threads(self.num_threads)
         core, N = self._core, self.num_envs
         a = np.asarray(actions, dtype=float).reshape(N)
+        mode = self.autoreset_mode
         reset_idx = np.flatnonzero(self._autoreset)
         active = ~self._autoreset
-        if reset_idx.size:
+        if reset_idx.size and mode is AutoresetMode.DISABLED:
+            raise ValueError(f"members {reset_idx.tolist()} ended and were not reset "
+                             "(autoreset_mode=DISABLED): call reset(options={'reset_mask':"
+                             " mask}) first")
+        if reset_idx.size:  # NEXT_STEP (or a restored state that ended, under SAME_STEP)
             self._reset_members(reset_idx, None)
             a = np.where(active, a, 0.0)  # ignored; any finite value
             res = core.step(a, active, self._rngs)  # the reset members are not stepped
@@ -160,10 +230,43 @@ class PitchVectorEnv(VectorEnv):
         self._rewards[:] = np.where(active, res.reward, 0.0)
         self._terminations[:] = active & res.terminated
         self._truncations[:] = active & trunc & ~res.terminated
-        self._autoreset[:] = self._terminations | self._truncations
+        done = self._terminations | self._truncations
         self._elapsed[reset_idx] = 0
+        final: dict[str, Any] | None = None
+        if mode is AutoresetMode.SAME_STEP:
+            self._autoreset[:] = False
+            if done.any():
+                final = self._final(done)
+                self._reset_members(np.flatnonzero(done), None)
+                self._elapsed[done] = 0
+        else:
+            self._autoreset[:] = done
+        infos = self._infos()
+        if final is not None:
+            infos.update(final)
         return (self._out(core.obs), self._out(self._rewards), self._out(self._terminations),
-                self._out(self._truncations), self._infos())
+                self._out(self._truncations), infos)
+
+    def _final(self, done: np.ndarray) -> dict[str, Any]:
+        """``final_obs`` / ``final_info`` of the members ``done`` (before their reset), in
+        Gymnasium's SAME_STEP layout (values of the other members zero / None, masks)."""
+        obs = self._core.obs
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(done):
+            final_obs[i] = obs[i].copy()
+        final_info: dict[str, Any] = {}
+        for k, v in self._core.info_arrays().items():
+            if isinstance(v, list):
+                arr = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(done):
+                    arr[i] = v[i]
+            else:
+                arr = np.zeros_like(v)
+                arr[done] = v[done]
+            final_info[k] = arr
+            final_info["_" + k] = done.copy()
+        return {"final_obs": final_obs, "_final_obs": done.copy(),
+                "final_info": final_info, "_final_info": done.copy()}
 
     def _out(self, x: np.ndarray) -> np.ndarray:
         return x.copy() if self.copy else x
