@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -862,44 +863,57 @@ def build_hyperreduction(bundle, *, target_nrmse: float = 0.005, margin: float =
 
 
 # ============================================================================ cache (I/O)
-def _cache_path(bundle):
-    from hsv_gym.cache import cache_dir
+def _cache_path(bundle: Any, stem: str, version: str) -> Path:
+    from hsv_gym.cache import CACHE_FORMAT, cache_dir
 
     name = getattr(bundle.cfg, "name", "cfg")
-    return cache_dir() / f"hyperreduction_{name}_{bundle.config_hash}_{VERSION}.npz"
+    return cache_dir() / f"{stem}_{name}_{bundle.config_hash}_{version}_c{CACHE_FORMAT}.npz"
 
 
-def cached(bundle) -> bool:
-    """Whether :func:`load_or_build` would find this bundle's result on disk."""
-    return _cache_path(bundle).is_file()
+def _cache_key(bundle: Any, version: str) -> dict[str, str]:
+    return {"config_hash": str(bundle.config_hash), "version": version}
 
 
-def load_or_build(bundle, *, rebuild: bool = False, **kw) -> HyperReduction:
+def cached(bundle: Any) -> bool:
+    """Whether :func:`load_or_build` would load this bundle's result from disk (a valid,
+    checksummed artifact with this config hash and :data:`VERSION`)."""
+    from hsv_gym.cache import ArtifactError, load_artifact
+
+    try:
+        load_artifact(_cache_path(bundle, "hyperreduction", VERSION), kind="ecsw",
+                      key=_cache_key(bundle, VERSION))
+    except ArtifactError:
+        return False
+    return True
+
+
+def load_or_build(bundle: Any, *, rebuild: bool = False, **kw: Any) -> HyperReduction:
     """The cached :class:`HyperReduction` of a bundle (built by
-    :func:`build_hyperreduction` with ``kw`` and saved on a miss). The cache key is the
+    :func:`build_hyperreduction` with ``kw`` and saved on a miss; :mod:`hsv_gym.cache`:
+    checksummed npz + manifest, built once across processes). The cache key is the
     bundle's config hash and :data:`VERSION`; pass ``rebuild=True`` after changing
     ``kw``."""
-    from hsv_gym.cache import load_artifact, save_artifact
+    from hsv_gym.cache import cached_build
     from hsv_gym.jsonutil import to_jsonable
 
-    path = _cache_path(bundle)
-    if path.is_file() and not rebuild:
-        try:
-            arrays, meta = load_artifact(path)
-            if meta.get("config_hash") == bundle.config_hash and meta.get("version") == VERSION:
-                idx, w = arrays["index"], arrays["weight"]
-                sample = PanelSample(idx.astype(np.int64), w.astype(float)) if idx.size \
-                    else None
-                return HyperReduction(sample, meta["report"])
-        except (OSError, KeyError, ValueError):
-            pass
-    hr = build_hyperreduction(bundle, **kw)
-    s = hr.sample
-    arrays = {"index": np.zeros(0, np.int64) if s is None else s.index,
-              "weight": np.zeros(0) if s is None else s.weight}
-    save_artifact(path, arrays, {"config_hash": bundle.config_hash, "version": VERSION,
-                                 "report": to_jsonable(hr.report)})
-    return HyperReduction(s, to_jsonable(hr.report))
+    def build() -> HyperReduction:
+        hr = build_hyperreduction(bundle, **kw)
+        return HyperReduction(hr.sample, to_jsonable(hr.report))
+
+    def encode(hr: HyperReduction) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        s = hr.sample
+        arrays = {"index": np.zeros(0, np.int64) if s is None else s.index,
+                  "weight": np.zeros(0) if s is None else s.weight}
+        return arrays, {"report": hr.report}
+
+    def decode(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> HyperReduction:
+        idx, w = arrays["index"], arrays["weight"]
+        sample = PanelSample(idx.astype(np.int64), w.astype(float)) if idx.size else None
+        return HyperReduction(sample, meta["report"])
+
+    return cached_build(_cache_path(bundle, "hyperreduction", VERSION), kind="ecsw",
+                        key=_cache_key(bundle, VERSION), build=build, encode=encode,
+                        decode=decode, rebuild=rebuild)
 
 
 def report(bundle) -> dict:
@@ -951,39 +965,35 @@ def build_flux_sample(bundle, *, energy: float = 1 - 1e-10, n_train: int = 24,
     return (sample if rep["accepted"] else None), rep
 
 
-def _flux_cache_path(bundle):
-    from hsv_gym.cache import cache_dir
-
-    name = getattr(bundle.cfg, "name", "cfg")
-    return cache_dir() / f"fluxdeim_{name}_{bundle.config_hash}_{FLUX_VERSION}.npz"
-
-
-def load_or_build_flux_sample(bundle, *, rebuild: bool = False):
-    """The cached DEIM flux sample of a bundle (built and saved on a miss), or None when
-    it did not pass its guard; returns (sample or None, report)."""
-    from hsv_gym.cache import load_artifact, save_artifact
+def load_or_build_flux_sample(bundle: Any, *, rebuild: bool = False
+                              ) -> tuple[Any, dict[str, Any]]:
+    """The cached DEIM flux sample of a bundle (built and saved on a miss, as
+    :func:`load_or_build`), or None when it did not pass its guard; returns (sample or
+    None, report)."""
+    from hsv_gym.cache import cached_build
     from hsv_gym.jsonutil import to_jsonable
     from hsv_gym.thermal.deim import FluxSample
 
-    path = _flux_cache_path(bundle)
-    if path.is_file() and not rebuild:
-        try:
-            arrays, meta = load_artifact(path)
-            if meta.get("config_hash") == bundle.config_hash \
-                    and meta.get("version") == FLUX_VERSION:
-                rep = meta["report"]
-                if not arrays["index"].size:
-                    return None, rep
-                return FluxSample(arrays["index"].astype(np.int64),
-                                  arrays["interp"].astype(float), rep), rep
-        except (OSError, KeyError, ValueError):
-            pass
-    sample, rep = build_flux_sample(bundle)
-    rep = to_jsonable(rep)
-    arrays = {"index": np.zeros(0, np.int64) if sample is None else sample.index,
-              "interp": np.zeros((0, 0)) if sample is None else sample.interp}
-    save_artifact(path, arrays, {"config_hash": bundle.config_hash,
-                                 "version": FLUX_VERSION, "report": rep})
-    if sample is not None:
-        sample = FluxSample(sample.index, sample.interp, rep)
-    return sample, rep
+    def build() -> tuple[Any, dict[str, Any]]:
+        sample, rep = build_flux_sample(bundle)
+        rep = to_jsonable(rep)
+        return (None if sample is None else FluxSample(sample.index, sample.interp, rep)), rep
+
+    def encode(res: tuple[Any, dict[str, Any]]
+               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        sample, rep = res
+        arrays = {"index": np.zeros(0, np.int64) if sample is None else sample.index,
+                  "interp": np.zeros((0, 0)) if sample is None else sample.interp}
+        return arrays, {"report": rep}
+
+    def decode(arrays: dict[str, np.ndarray], meta: dict[str, Any]
+               ) -> tuple[Any, dict[str, Any]]:
+        rep = meta["report"]
+        if not arrays["index"].size:
+            return None, rep
+        return FluxSample(arrays["index"].astype(np.int64), arrays["interp"].astype(float),
+                          rep), rep
+
+    return cached_build(_cache_path(bundle, "fluxdeim", FLUX_VERSION), kind="fluxdeim",
+                        key=_cache_key(bundle, FLUX_VERSION), build=build, encode=encode,
+                        decode=decode, rebuild=rebuild)

@@ -118,8 +118,9 @@ def test_info_json(capsys, tmp_cache):
     assert {"paper", "test"} <= set(names) and names["paper"]["valid"]
     assert info["cache"]["dir"] == str(tmp_cache)
     arts = info["cache"]["artifacts"]
-    assert [a["name"] for a in arts] == [os.path.join("rom", "basis.npz")]
-    assert arts[0]["size_bytes"] == (tmp_cache / "rom" / "basis.npz").stat().st_size > 0
+    assert [a["name"] for a in arts] == [os.path.join("rom", "basis.json"),
+                                         os.path.join("rom", "basis.npz")]  # manifest, data
+    assert arts[1]["size_bytes"] == (tmp_cache / "rom" / "basis.npz").stat().st_size > 0
     assert "modes" in info["commands"]
 
 
@@ -258,11 +259,12 @@ def test_artifact_roundtrip_without_pickle(tmp_cache):
     with pytest.raises(TypeError, match="JSON"):
         save_artifact(tmp_cache / "y.npz", {"a": np.zeros(2)}, {"bad": object()})
     assert not (tmp_cache / "y.npz").exists()
-    assert [a.name for a in list_artifacts()] == ["x.npz"]
+    assert [a.name for a in list_artifacts()] == ["x.json", "x.npz"]  # data + manifest
     (tmp_cache / "rom_a.pkl").write_bytes(b"0123")          # other formats are listed too
     (tmp_cache / "rom_b.pkl.abc.tmp").write_bytes(b"partial")  # in-progress writes are not
+    (tmp_cache / ".x.npz.lock").write_bytes(b"")               # nor lock files
     arts = {a.name: a.size_bytes for a in list_artifacts()}
-    assert set(arts) == {"x.npz", "rom_a.pkl"} and arts["rom_a.pkl"] == 4
+    assert set(arts) == {"x.npz", "x.json", "rom_a.pkl"} and arts["rom_a.pkl"] == 4
 
 
 def test_atomic_write_leaves_no_temp_files_and_replaces(tmp_path):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import pickle
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ import scipy.sparse.linalg as spla
 
 from hsv_gym.dynamics.control_surface import FullOrderCS
 from hsv_gym.dynamics.integrator import three_level_coefficients
-from hsv_gym.rom.bundle import artifact_path, load_or_build
+from hsv_gym.rom.bundle import RomBundle, artifact_path, load_or_build
 from hsv_gym.rom.structural import build_ritz_basis, pooled_vibration_basis, reduce_operators
 from hsv_gym.structure.model import build_structure
 
@@ -145,23 +144,28 @@ def test_surrogate_interpolates_training_points_and_generalises(test_bundle):
 
 
 def test_artifact_roundtrip_and_invalidation(test_cfg, test_bundle, capsys):
+    from hsv_gym.cache import CacheWarning, load_artifact
+
     path = artifact_path(test_cfg)
     assert path.exists() and str(path).startswith(os.environ["HSV_GYM_CACHE"])
-    with open(path, "rb") as fh:
-        blob = pickle.load(fh)
-    assert blob["bundle"].config_hash == test_bundle.config_hash
-    np.testing.assert_array_equal(blob["bundle"].basis.Phi, test_bundle.basis.Phi)
+    arrays, _ = load_artifact(path, kind="rom")
+    stored = RomBundle.from_arrays(arrays)
+    assert stored.config_hash == test_bundle.config_hash
+    np.testing.assert_array_equal(stored.basis.Phi, test_bundle.basis.Phi)
     # a changed config gets its own artifact
     other = test_cfg.replace(rom={"n_kriging_samples": 13})
     assert artifact_path(other) != path
-    # a corrupt file is rebuilt with a message, not used
+    # a corrupt file is rebuilt with a one-line warning, not used
     bad = test_cfg.replace(name="corrupt_check")
     p2 = artifact_path(bad)
     p2.parent.mkdir(parents=True, exist_ok=True)
-    p2.write_bytes(b"not a pickle")
-    b2 = load_or_build(bad, progress=True)
-    assert "unreadable" in capsys.readouterr().err
+    p2.write_bytes(b"not an npz")
+    p2.with_suffix(".json").write_text("{}")
+    with pytest.warns(CacheWarning, match="cache format None"):
+        b2 = load_or_build(bad, progress=True)
+    assert "building ROM" in capsys.readouterr().err
     assert b2.config_hash != test_bundle.config_hash
+    load_artifact(p2, kind="rom")
 
 
 def test_rom_interface_carries_the_whole_surface_mass(test_bundle):

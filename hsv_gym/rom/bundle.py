@@ -22,20 +22,19 @@ Order (each step depends on the ones before):
 6. Universal kriging (linear trend + GP residual) of k*_uu, Φᵀ F^H_u and Gᵀ F^H_r over
    the POD coordinates; held-out error on states from the snapshot trajectories.
 
-:func:`load_or_build` keeps one file per config hash in the cache directory
-(``$HSV_GYM_CACHE`` or ``~/.cache/hsv_gym``), written atomically; a changed config, a
-different package/format version or an unreadable file triggers a rebuild (with a
-one-line message). The artifact is a pickle of arrays and small dataclasses produced by
-this package (no third-party objects), protocol 5.
+:func:`load_or_build` keeps one artifact per config hash in the cache directory
+(``$HSV_GYM_CACHE`` or ``~/.cache/hsv_gym``): ``rom_<name>_<config hash>_v<FORMAT_VERSION>
+.npz`` plus its JSON manifest (:mod:`hsv_gym.cache`: no pickle, SHA-256 checked, built
+once across processes under a file lock). The bundle becomes arrays through
+:meth:`RomBundle.to_arrays` (:mod:`hsv_gym.serialize`, generic over the dataclass fields,
+bitwise lossless). A changed config, a different package/format version or an unusable
+file triggers a rebuild (a corrupt or foreign file with a one-line warning).
 """
 
 from __future__ import annotations
 
 import functools
-import os
-import pickle
 import sys
-import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from scipy.stats import qmc
 
 from hsv_gym import __version__
 from hsv_gym.aero.reduced import BatchedPiston, build_batched_piston
+from hsv_gym.cache import cache_dir, cached_build, stderr_line
 from hsv_gym.config import HsvConfig, config_hash, load_config
 from hsv_gym.materials import MaterialRangeWarning
 from hsv_gym.rom.structural import (
@@ -57,13 +57,14 @@ from hsv_gym.rom.structural import (
     reduce_operators,
 )
 from hsv_gym.rom.surrogate import TrendKriging, fit_kriging
+from hsv_gym.serialize import SKIP, from_arrays, to_arrays
 from hsv_gym.structure.mesh import PART_BOTTOM, PART_TOP
 from hsv_gym.structure.model import StructuralModel, build_structure
 
 __all__ = ["RomBundle", "build_bundle", "load_or_build", "artifact_path", "FORMAT_VERSION",
            "StiffnessSample"]
 
-FORMAT_VERSION = 4  # bump whenever the artifact layout or the build changes
+FORMAT_VERSION = 5  # bump whenever the artifact layout or the build changes (5: npz, no pickle)
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,7 +78,8 @@ class StiffnessSample:
 
 @dataclass(eq=False)
 class RomBundle:
-    """Everything the simulator needs. ``structure`` is rebuilt lazily (not pickled)."""
+    """Everything the simulator needs. ``structure`` (the full-order model) is rebuilt
+    lazily from ``cfg`` and is not part of the serialised artifact (:meth:`to_arrays`)."""
 
     cfg: HsvConfig
     config_hash: str
@@ -89,14 +91,28 @@ class RomBundle:
     aero: BatchedPiston
     surrogate: TrendKriging
     kriging_dims: int
-    rigid_probe: dict[str, np.ndarray]
     info: dict = field(default_factory=dict)
-    _structure: StructuralModel | None = field(default=None, repr=False)
+    _structure: StructuralModel | None = field(default=None, repr=False,
+                                               metadata={SKIP: True})
 
     def __getstate__(self) -> dict:
         d = dict(self.__dict__)
         d["_structure"] = None
         return d
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The bundle as ``{name: array}`` without pickle (:func:`hsv_gym.serialize.
+        to_arrays`): every dataclass field, recursively, except ``_structure``; the arrays
+        are the bundle's own (not copies). :meth:`from_arrays` restores it bitwise."""
+        return to_arrays(self, root="bundle")
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> RomBundle:
+        """Inverse of :meth:`to_arrays` (``ValueError`` when ``arrays`` is not a bundle)."""
+        obj = from_arrays(arrays)
+        if not isinstance(obj, cls):
+            raise ValueError(f"the arrays hold a {type(obj).__name__}, not a {cls.__name__}")
+        return obj
 
     @property
     def n_modes(self) -> int:
@@ -298,8 +314,6 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     aero = build_batched_piston(mesh.nodes, mesh.quads[mesh.skin_elements], u, r, sm.G, Phi,
                                 sm.rigid_field(), mesh.hinge_point)
     probes = probe_rows(sm, Phi, UG_ref)
-    R = sm.rigid_field()
-    rigid_probe = {name: R[node * 6 + 2].copy() for name, node in mesh.probes.items()}
     info["basis"] = {"n_modes": basis.n_modes, "n_ldrv": basis.n_ldrv,
                      "frequencies_ref_hz": basis.frequencies_ref_hz.tolist(),
                      "torsion_fraction_ref": basis.torsion_fraction_ref.tolist(),
@@ -312,52 +326,21 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     info["build_time_s"] = time.perf_counter() - t0
     return RomBundle(cfg=cfg, config_hash=config_hash(cfg), version=__version__,
                      thermal=thermal, basis=basis, ops_ref=ops_ref, UG_ref_probe=probes,
-                     aero=aero, surrogate=sur, kriging_dims=nd, rigid_probe=rigid_probe,
-                     info=info, _structure=sm)
-
-
-def _cache_dir() -> Path:
-    try:
-        from hsv_gym.cache import cache_dir
-
-        return Path(cache_dir())
-    except ImportError:  # pragma: no cover - cache helper absent
-        return Path(os.environ.get("HSV_GYM_CACHE", Path.home() / ".cache" / "hsv_gym"))
+                     aero=aero, surrogate=sur, kriging_dims=nd, info=info,
+                     _structure=sm)
 
 
 def artifact_path(cfg: HsvConfig) -> Path:
-    """Cache file of the ROM artifact for this configuration."""
-    return _cache_dir() / f"rom_{cfg.name}_{config_hash(cfg)}_v{FORMAT_VERSION}.pkl"
+    """Cache data file of the ROM artifact for this configuration (its manifest is the
+    same name with ``.json``)."""
+    return cache_dir() / f"rom_{cfg.name}_{config_hash(cfg)}_v{FORMAT_VERSION}.npz"
 
 
-def _atomic_pickle(obj: Any, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump({"format": FORMAT_VERSION, "version": __version__, "bundle": obj}, fh,
-                        protocol=5)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _try_load(path: Path, cfg: HsvConfig) -> tuple[RomBundle | None, str]:
-    if not path.exists():
-        return None, "no cached ROM"
-    try:
-        with open(path, "rb") as fh:
-            blob = pickle.load(fh)
-        b = blob["bundle"]
-        if blob.get("format") != FORMAT_VERSION or blob.get("version") != __version__:
-            return None, "cached ROM was built by another hsv_gym version"
-        if b.config_hash != config_hash(cfg):
-            return None, "configuration changed since the cached ROM was built"
-        return b, "loaded"
-    except Exception as err:  # unreadable/corrupt file: rebuild
-        return None, f"cached ROM unreadable ({type(err).__name__})"
+def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any], key: str) -> RomBundle:
+    b = RomBundle.from_arrays(arrays)
+    if b.config_hash != key or config_hash(b.cfg) != key:
+        raise ValueError(f"bundle config hash {b.config_hash} differs from {key}")
+    return b
 
 
 _MEMORY: dict[str, RomBundle] = {}
@@ -365,20 +348,37 @@ _MEMORY: dict[str, RomBundle] = {}
 
 def load_or_build(cfg: HsvConfig | str | Path | None = None, *, force: bool = False,
                   progress: bool = True, cache: bool = True) -> RomBundle:
-    """Return the ROM for ``cfg`` from memory, the disk cache, or a fresh build."""
+    """Return the ROM for ``cfg`` from memory, the disk cache, or a fresh build.
+
+    ``force``: rebuild (and overwrite the cached artifact); ``cache=False``: neither read
+    nor write the disk cache. Concurrent callers in several processes build a missing ROM
+    once (the others wait for the lock and load it); see :mod:`hsv_gym.cache`."""
     if not isinstance(cfg, HsvConfig):
         cfg = load_config(cfg)
     key = config_hash(cfg)
     if not force and key in _MEMORY:
         return _MEMORY[key]
     path = artifact_path(cfg)
-    bundle, why = (None, "rebuild forced") if force or not cache else _try_load(path, cfg)
-    if bundle is None:
+    conf = cfg
+
+    def build() -> RomBundle:
         if progress:
-            print(f"hsv_gym: building ROM for config '{cfg.name}' ({why}); cache: {path}",
+            why = "rebuild forced" if force or not cache else "not cached or unusable"
+            print(f"hsv_gym: building ROM for config '{conf.name}' ({why}); cache: {path}",
                   file=sys.stderr)
-        bundle = build_bundle(cfg, progress=progress)
-        if cache:
-            _atomic_pickle(bundle, path)
+        return build_bundle(conf, progress=progress)
+
+    if cache:
+        bundle = cached_build(
+            path, kind="rom",
+            key={"config_hash": key, "format_version": FORMAT_VERSION,
+                 "package_version": __version__},
+            build=build,
+            encode=lambda b: (b.to_arrays(), {"config_name": b.cfg.name,
+                                              "build_time_s": b.info.get("build_time_s")}),
+            decode=lambda arrays, meta: _decode(arrays, meta, key),
+            rebuild=force, announce=stderr_line if progress else None)
+    else:
+        bundle = build()
     _MEMORY[key] = bundle
     return bundle
