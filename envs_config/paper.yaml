@@ -95,7 +95,6 @@ rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as th
 coupling:                     # Table 2
   tol: 1.0e-9
   max_iter: 20
-  on_failure: raise
 
 # Documentation-only values quoted from the paper (ignored by the loader).
 paper_reference:

@@ -269,7 +269,6 @@ class CouplingConfig(_Frozen):
 
     tol: float = Field(1e-6, gt=0.0, le=1.0, description="|R| tolerance relative to M_f g")
     max_iter: int = Field(20, ge=1, le=1000)
-    on_failure: Literal["raise", "flag"] = "raise"
 
 
 class HsvConfig(_Frozen):
