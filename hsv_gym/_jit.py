@@ -1,5 +1,4 @@
-"""Optional numba JIT: ``njit`` is numba's when installed, else a no-op decorator (the
-decorated functions then run as plain Python/numpy, only slower).
+"""numba JIT of the compiled kernels (numba is a hard dependency): ``njit`` is numba's.
 
 numba's on-disk cache (``cache=True``) keys a compiled function on its own source file
 only: a change in a module it imports constants or functions from (the arena layout, the
@@ -15,20 +14,9 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-try:
-    from numba import njit
+from numba import njit
 
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    HAVE_NUMBA = False
-
-    def njit(*args, **kwargs):  # type: ignore[no-redef]
-        def wrap(f):
-            return f
-
-        return wrap if not (args and callable(args[0])) else args[0]
-
-__all__ = ["HAVE_NUMBA", "njit", "guard_cache", "COMPILED_SOURCES"]
+__all__ = ["njit", "guard_cache", "COMPILED_SOURCES"]
 
 _ROOT = Path(__file__).resolve().parent
 #: every source file whose code or constants end up in a cached kernel (package-relative)
@@ -45,7 +33,7 @@ def guard_cache(root: Path | None = None, sources: tuple[str, ...] = COMPILED_SO
     name another tree (tests). Returns True when cache files were dropped."""
     global _checked
     if root is None:
-        if _checked or not HAVE_NUMBA:
+        if _checked:
             return False
         _checked = True
     base = _ROOT if root is None else Path(root)

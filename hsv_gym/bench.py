@@ -193,13 +193,10 @@ def machine_info() -> dict[str, Any]:
             "python_implementation": platform.python_implementation()}
 
 
-def numba_threads(threads: int | None = None) -> int | None:
-    """Set (when ``threads`` is given) and return numba's thread count; None without
-    numba."""
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency
-        return None
+def numba_threads(threads: int | None = None) -> int:
+    """Set (when ``threads`` is given) and return numba's thread count."""
+    import numba
+
     if threads is not None:
         numba.set_num_threads(int(threads))  # ValueError beyond NUMBA_NUM_THREADS
     return int(numba.get_num_threads())

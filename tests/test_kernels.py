@@ -67,7 +67,8 @@ def test_batch_rows_are_batch_size_independent(test_bundle):
 
 
 def test_results_do_not_depend_on_the_thread_count(test_bundle):
-    numba = pytest.importorskip("numba")
+    import numba
+
     out = {}
     before = numba.get_num_threads()
     try:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import prange
 
 from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
@@ -47,11 +48,6 @@ from hsv_gym.dynamics.kernels import (
     substep_member,
     thermal_catch_up,
 )
-
-try:  # prange is numba's; without numba the kernels run as Python loops
-    from numba import prange
-except ImportError:  # pragma: no cover
-    prange = range
 
 guard_cache()  # stale numba caches of the compiled set are dropped first
 
