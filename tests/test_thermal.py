@@ -16,8 +16,8 @@ from hsv_gym.materials import load_materials
 from hsv_gym.structure.mesh import PART_BOTTOM, PART_TOP
 from hsv_gym.thermal.heating import surface_heating
 from hsv_gym.thermal.model import (
-    Layer,
     ThermalDivergenceError,
+    ThermalLayer,
     build_slab,
     build_thermal_model,
     table1_layers,
@@ -96,7 +96,7 @@ def test_slab_step_flux_vs_carslaw_jaeger():
     L, k, rho, c, q0 = 0.01, 10.0, 8000.0, 500.0, 1.0e5
     a = k / (rho * c)
     tau = L * L / a
-    slab = build_slab([Layer("slab", L, k, rho, c, 20)])
+    slab = build_slab([ThermalLayer("slab", L, k, rho, c, 20)])
     hist = slab.march(300.0, 2.0 * tau, 0.05, lambda t, Ts: q0)
     errs = []
     for t, T in zip(hist.t, hist.T):
@@ -114,8 +114,8 @@ def test_slab_step_flux_vs_carslaw_jaeger():
 def _two_layer(n_shield, n_ins):
     mats = load_materials()
     r, m = mats["rene41"], mats["min_k"]
-    return build_slab([Layer("shield", 0.0038, r.kappa, r.rho, r.cp, n_shield),
-                       Layer("ins", 0.0038, m.kappa, m.rho, m.cp, n_ins)])
+    return build_slab([ThermalLayer("shield", 0.0038, r.kappa, r.rho, r.cp, n_shield),
+                       ThermalLayer("ins", 0.0038, m.kappa, m.rho, m.cp, n_ins)])
 
 
 def test_two_layer_slab_mesh_convergence():

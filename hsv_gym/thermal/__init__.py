@@ -9,9 +9,9 @@ from hsv_gym.thermal.heating import (
     surface_heating,
 )
 from hsv_gym.thermal.model import (
-    Layer,
     ThermalDivergenceError,
     ThermalHistory,
+    ThermalLayer,
     ThermalModel,
     build_slab,
     build_thermal_model,
@@ -28,7 +28,7 @@ from hsv_gym.thermal.pod import (
 
 __all__ = [
     "PreparedHeating", "SurfaceFlow", "SurfaceHeating", "build_surface_flow",
-    "panel_edge_states", "surface_heating", "Layer", "ThermalDivergenceError",
+    "panel_edge_states", "surface_heating", "ThermalLayer", "ThermalDivergenceError",
     "ThermalHistory", "ThermalModel", "build_slab", "build_thermal_model", "PODBasis",
     "ThermalROM", "build_pod", "build_thermal_rom", "collect_snapshots", "rom_check",
     "sample_envelope",

@@ -57,7 +57,7 @@ from hsv_gym.thermal.heating import PreparedHeating, SurfaceFlow, build_surface_
 
 __all__ = [
     "ThermalDivergenceError",
-    "Layer",
+    "ThermalLayer",
     "ThermalHistory",
     "ThermalModel",
     "Slab1D",
@@ -83,8 +83,9 @@ class ThermalDivergenceError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class Layer:
-    """One material layer of a through-thickness stack (SI)."""
+class ThermalLayer:
+    """One material layer of a through-thickness thermal stack (SI); the structural
+    section's layer is :class:`hsv_gym.structure.laminate.Layer`."""
 
     name: str
     thickness: float
@@ -94,7 +95,8 @@ class Layer:
     n_elem: int
 
 
-def table1_layers(cfg: HsvConfig) -> tuple[Layer, Layer, Layer, Layer]:
+def table1_layers(cfg: HsvConfig
+                  ) -> tuple[ThermalLayer, ThermalLayer, ThermalLayer, ThermalLayer]:
     """(shield, insulation, skin, web) layers with Table 1 properties and cfg thicknesses."""
     from hsv_gym.materials import load_materials
 
@@ -102,14 +104,15 @@ def table1_layers(cfg: HsvConfig) -> tuple[Layer, Layer, Layer, Layer]:
     lay, th = cfg.layup, cfg.thermal
     r41, mk, ti = mats["rene41"], mats["min_k"], mats["timetal834"]
     return (
-        Layer("shield", lay.shield_thickness, r41.kappa, r41.rho, r41.cp, th.n_shield),
-        Layer("insulation", lay.insulation_thickness, mk.kappa, mk.rho, mk.cp, th.n_insulation),
-        Layer("skin", lay.skin_thickness, ti.kappa, ti.rho, ti.cp, th.n_skin),
-        Layer("web", lay.stiffener_thickness, ti.kappa, ti.rho, ti.cp, 1),
+        ThermalLayer("shield", lay.shield_thickness, r41.kappa, r41.rho, r41.cp, th.n_shield),
+        ThermalLayer("insulation", lay.insulation_thickness, mk.kappa, mk.rho, mk.cp,
+                     th.n_insulation),
+        ThermalLayer("skin", lay.skin_thickness, ti.kappa, ti.rho, ti.cp, th.n_skin),
+        ThermalLayer("web", lay.stiffener_thickness, ti.kappa, ti.rho, ti.cp, 1),
     )
 
 
-def stack_weights(layers: Sequence[Layer]) -> tuple[Array, list[Array], Array]:
+def stack_weights(layers: Sequence[ThermalLayer]) -> tuple[Array, list[Array], Array]:
     """Node layout of a 1-D stack.
 
     Returns
@@ -134,7 +137,7 @@ def stack_weights(layers: Sequence[Layer]) -> tuple[Array, list[Array], Array]:
     return z, w, np.array(elem, dtype=float)
 
 
-def _stack_1d(layers: Sequence[Layer]) -> tuple[Array, Array]:
+def _stack_1d(layers: Sequence[ThermalLayer]) -> tuple[Array, Array]:
     """Per-unit-area lumped capacity (N,) and conductance (N, N) of a stack."""
     z, w, elem = stack_weights(layers)
     N = z.size
@@ -255,7 +258,7 @@ class ThermalModel:
     Attributes
     ----------
     mesh, surface : structural mesh and outer panel geometry
-    layers : (shield, insulation, skin, web) :class:`Layer`
+    layers : (shield, insulation, skin, web) :class:`ThermalLayer`
     C : (n_dof,) lumped capacity [J/K];  K : (n_dof, n_dof) CSR conductance [W/K]
     B : (n_dof, n_panels) CSR flux input [W per W/m²]
     P_wall : (n_panels, n_dof) CSR panel wall temperature (mean of outer nodes)
@@ -268,7 +271,7 @@ class ThermalModel:
 
     mesh: SurfaceMesh
     surface: SurfaceFlow
-    layers: tuple[Layer, ...]
+    layers: tuple[ThermalLayer, ...]
     C: Array
     K: sp.csr_matrix
     B: sp.csr_matrix
@@ -529,7 +532,7 @@ class Slab1D:
     Node 0 is the heated outer face, node N−1 the (adiabatic) back face.
     """
 
-    layers: tuple[Layer, ...]
+    layers: tuple[ThermalLayer, ...]
     z: Array
     C: Array
     K: Array
@@ -563,7 +566,7 @@ class Slab1D:
         return ThermalHistory(t=np.array(ts), T=np.array(Ts), heat_input=q_in)
 
 
-def build_slab(layers: Sequence[Layer]) -> Slab1D:
+def build_slab(layers: Sequence[ThermalLayer]) -> Slab1D:
     """Unit-area 1-D stack (lumped capacity, linear elements) for verification."""
     z, _, _ = stack_weights(layers)
     c, K = _stack_1d(layers)
