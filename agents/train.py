@@ -13,11 +13,12 @@ Vectorisation choice
 The env package ships a native batched vector env (one batched ``Simulation`` of N
 members, ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``). SB3 has
 no adapter from Gymnasium's ``VectorEnv`` to its own ``VecEnv`` API, so
-:class:`Sb3VectorAdapter` is one: it converts the dict-of-arrays ``info`` into SB3's list
-of dicts (``terminal_observation``, ``TimeLimit.truncated``), and replaces Gymnasium's
-next-step autoreset by SB3's same-step autoreset (a finished member is reset at once via
-``reset(options={"reset_mask": ...})`` with its own per-episode scenario from the
-training distribution). Measured on the paper config (2-core CPU), one batched step of
+:class:`Sb3VectorAdapter` is one, a thin translation: the native env runs in
+``autoreset_mode=SAME_STEP`` (SB3's own convention: a finished member is reset within the
+step), drawing each member's next scenario from the training distribution through its
+``episode_options`` hook; the adapter only turns the dict-of-arrays ``info`` into SB3's
+list of dicts (``final_obs`` → ``terminal_observation``, ``final_info`` for the finished
+members, ``TimeLimit.truncated``). Measured on the paper config (2-core CPU), one batched step of
 N = 8 members costs ~1.05 ms per member against ~3.1 ms for a single env, so the native
 env is ~3× faster per sample than ``DummyVecEnv`` over single envs; ``SubprocVecEnv`` on
 2 cores only reaches ~2× and its pipes add latency. ``vectorization="dummy"`` or
@@ -188,13 +189,18 @@ class ResidualActionWrapper(gym.Wrapper):
 
 # ---------------------------------------------------------------------------- adapters
 class Sb3VectorAdapter(VecEnv):
-    """SB3 ``VecEnv`` over a Gymnasium ``VectorEnv`` that supports
-    ``reset(options={"reset_mask": mask, ...})`` (the hsv_gym native vector env).
+    """SB3 ``VecEnv`` over the hsv_gym native vector env in
+    ``autoreset_mode=AutoresetMode.SAME_STEP`` (refused otherwise): the env resets
+    finished members within the step, as SB3 expects, and the adapter translates
+    ``info["final_obs"]`` into ``terminal_observation``, the finished members'
+    ``info["final_info"]`` into their info dicts and the flags into
+    ``TimeLimit.truncated``; it never resets a member itself.
 
     ``options_fn(i, rng) -> dict`` supplies the reset options of member i's next episode
-    (the training scenario distribution); ``None`` uses the env kwargs. Only the
-    ``info_keys`` listed are copied into SB3's per-env info dicts (converting every
-    physical value each step would cost more than the learning needs).
+    (the training scenario distribution), installed as the env's ``episode_options``;
+    ``None`` uses the env kwargs. Only the ``info_keys`` listed are copied into SB3's
+    per-env info dicts (converting every physical value each step would cost more than
+    the learning needs).
     """
 
     def __init__(self, venv, options_fn: Callable[[int, np.random.Generator], dict] | None
@@ -202,6 +208,17 @@ class Sb3VectorAdapter(VecEnv):
                  info_keys: Sequence[str] = ("termination_reason",),
                  action_transform: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
                  ) -> None:
+        from gymnasium.vector import AutoresetMode
+
+        mode = getattr(venv, "metadata", {}).get("autoreset_mode")
+        if mode is not AutoresetMode.SAME_STEP:
+            raise ValueError(f"Sb3VectorAdapter needs a vector env with autoreset_mode="
+                             f"SAME_STEP (SB3 resets within the step), got {mode!r}; make "
+                             "it with gymnasium.make_vec(..., autoreset_mode='SameStep')")
+        base = getattr(venv, "unwrapped", venv)
+        if not hasattr(base, "episode_options"):
+            raise TypeError(f"Sb3VectorAdapter needs the hsv_gym native vector env (per-"
+                            f"member episode_options), got {type(base).__name__}")
         self.venv = venv
         self.action_transform = action_transform
         self._last_obs: np.ndarray | None = None
@@ -215,22 +232,15 @@ class Sb3VectorAdapter(VecEnv):
                       for i in range(n)]
         self.metadata = getattr(venv, "metadata", {})
         self.render_mode = None
+        base.episode_options = (None if options_fn is None else self._member_options)
 
     @property
     def unwrapped_vector_env(self):
         return self.venv
 
     def _member_options(self, i: int) -> dict:
+        """Reset options of member i's next episode (the env's ``episode_options``)."""
         return {} if self.options_fn is None else dict(self.options_fn(i, self._rngs[i]))
-
-    def _reset_member(self, i: int, seed: int | None = None):
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[i] = True
-        opts = self._member_options(i)
-        opts["reset_mask"] = mask
-        seeds = None if seed is None else [seed if j == i else None
-                                           for j in range(self.num_envs)]
-        return self.venv.reset(seed=seeds, options=opts)
 
     def reset(self):
         seeds = [s if s is not None else (None if self._base_seed is None
@@ -239,9 +249,7 @@ class Sb3VectorAdapter(VecEnv):
         if any(s is not None for s in self._seeds):  # SB3's env.seed(): re-seed samplers
             self._rngs = [np.random.default_rng(None if s is None else s + 1000)
                           for s in seeds]
-        obs = None
-        for i in range(self.num_envs):
-            obs, _ = self._reset_member(i, seeds[i])
+        obs, _ = self.venv.reset(seed=seeds)  # scenarios from episode_options
         self._base_seed = None  # seeds are used once, like SB3's VecEnvs
         self._reset_seeds()
         self._reset_options()
@@ -258,16 +266,16 @@ class Sb3VectorAdapter(VecEnv):
         obs, rew, term, trunc, info = self.venv.step(self._actions)
         obs = np.array(obs, copy=True)
         done = np.logical_or(term, trunc)
+        final = info.get("final_info", {})
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for k in self.info_keys:
-            if k in info:
+            if k in info:  # a finished member reports its last step, not its reset
+                v, fv = info[k], final.get(k)
                 for i in range(self.num_envs):
-                    infos[i][k] = info[k][i]
+                    infos[i][k] = fv[i] if done[i] and fv is not None else v[i]
         for i in np.flatnonzero(done):
             infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-            infos[i]["terminal_observation"] = obs[i].copy()
-            new_obs, _ = self._reset_member(int(i))
-            obs[i] = new_obs[i]
+            infos[i]["terminal_observation"] = info["final_obs"][i]
         self._last_obs = obs.copy()
         return obs, np.asarray(rew, dtype=np.float32), done, infos
 
@@ -385,7 +393,7 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     dist = TrainingDistribution(env_id) if sample_scenarios else None
     if vectorization == "native":
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                            **kw)
+                            autoreset_mode="SameStep", **kw)
         if dist is not None and _should_prime(prime, prime_budget,
                                               venv.settings.episode_steps, dist):
             venv.prime_thermal_cache(dist.flights(), progress=progress)
