@@ -43,17 +43,12 @@ from hsv_gym.aero.panels import (
 from hsv_gym.aero.piston import (
     LinearizedPiston,
     PistonFlow,
-    evaluate_full,
     friction_forces,
     integrate_loads,
-    inverse_prandtl_meyer,
-    nodal_loads,
     panel_forces,
     piston_pressure,
-    prandtl_meyer,
-    rigid_surface_velocity,
-    shock_expansion_edge_state,
 )
+from tests.piston_oracle import evaluate_full, local_edge, rigid_surface_velocity
 
 GAMMA = 1.4
 
@@ -216,14 +211,15 @@ def test_wedge_third_order_vs_oblique_shock(M, theta_deg):
 
 
 def test_reference_solvers_against_pygasflow():
-    """Cross-check the in-test and in-module shock / expansion solvers with pygasflow."""
+    """Cross-check the in-test wedge solver and the local-piston edge state (the package's
+    gas dynamics, hsv_gym.flow) with pygasflow."""
     pgf = pytest.importorskip("pygasflow.solvers")
     pgi = pytest.importorskip("pygasflow.isentropic")
     for M in (5.0, 8.0):
         f = _flow(M)
         th = np.radians(np.array([2.0, 7.0, -4.0, -12.0]))
         normals = np.column_stack([-np.sin(th), np.zeros(4), np.cos(th)])
-        edge = shock_expansion_edge_state(f, normals)
+        edge = local_edge(f, normals)
         for k, t in enumerate(th):
             if t > 0:
                 r = pgf.oblique_shockwave_solver("mu", M, "theta", np.degrees(t),
@@ -232,10 +228,9 @@ def test_reference_solvers_against_pygasflow():
                 assert exact_wedge_pressure_ratio(M, t) == pytest.approx(r["pr"], rel=1e-9)
                 assert edge.mach[k] == pytest.approx(r["md"], rel=1e-8)
             else:
-                nu = prandtl_meyer(M, GAMMA) - t
-                M2 = float(pgi.m_from_prandtl_meyer_angle(np.degrees(nu), gamma=GAMMA))
+                nu = float(pgi.prandtl_meyer_angle(M, gamma=GAMMA)) - np.degrees(t)
+                M2 = float(pgi.m_from_prandtl_meyer_angle(nu, gamma=GAMMA))
                 assert edge.mach[k] == pytest.approx(M2, rel=1e-8)
-                assert inverse_prandtl_meyer(nu, GAMMA) == pytest.approx(M2, rel=1e-8)
 
 
 def test_local_piston_theory():
@@ -246,7 +241,7 @@ def test_local_piston_theory():
     f = _flow(M)
     th = np.radians(np.array([0.0, 4.0, -3.0]))
     normals = np.column_stack([-np.sin(th), np.zeros(3), np.cos(th)])
-    edge = shock_expansion_edge_state(f, normals)
+    edge = local_edge(f, normals)
     assert np.allclose(np.sum(edge.velocity * normals, 1), 0.0, atol=1e-9)
     p0 = piston_pressure(f, normals, model="local", edge=edge)
     assert np.allclose(p0, edge.p, rtol=1e-13)
@@ -322,7 +317,7 @@ def test_nodal_loads_sum_to_resultants():
     ps = panel_set(nodes, quads)
     F = rng.normal(size=(ps.n_panels, 3))
     r0 = np.array([0.3, -0.2, 0.1])
-    fg = nodal_loads(ps, F, ps.n_nodes)
+    fg = ps.nodal_loads(F)
     assert fg.shape == (ps.n_dof,)
     assert np.all(fg[3::6] == 0) and np.all(fg[4::6] == 0) and np.all(fg[5::6] == 0)
     fn = fg.reshape(-1, 6)[:, :3]
@@ -333,7 +328,7 @@ def test_nodal_loads_sum_to_resultants():
     # pressure loads: Cᵀ F equals −W_dispᵀ (Δp A)
     dp = rng.normal(size=ps.n_panels)
     Fp = panel_forces(dp, ps.normals, ps.areas)
-    assert np.allclose(nodal_loads(ps, Fp), -(ps.N_to_panel.T @ (dp * ps.areas)),
+    assert np.allclose(ps.nodal_loads(Fp), -(ps.N_to_panel.T @ (dp * ps.areas)),
                        atol=1e-14 * np.abs(Fp).sum())
 
 
@@ -343,7 +338,7 @@ def _setup_reduced(model="classic", n_modes=15, nx=50, ny=20):
     ps = panel_set(nodes, quads)
     f = _flow(6.0, alpha=np.radians(2.0))
     hinge = np.array([0.5, 0.0, 0.0])
-    edge = shock_expansion_edge_state(f, ps.normals) if model == "local" else None
+    edge = local_edge(f, ps.normals) if model == "local" else None
     lin = LinearizedPiston(ps, f, hinge_point=hinge, model=model, edge=edge,
                            rotation_point=(-3.0, 0.0, 0.2))
     Phi = rng.normal(size=(ps.n_dof, n_modes)) * 1e-3
@@ -367,12 +362,12 @@ def test_reduced_equals_projected_full(model):
     assert np.allclose(Q_red, Q_full, rtol=1e-10, atol=1e-12 * np.abs(Q_full).max())
     # also equals Φᵀ · nodal_loads(panel forces)
     Fp = lin.panel_forces(p_full)
-    assert np.allclose(Q_red, Phi.T @ nodal_loads(ps, Fp), rtol=1e-10,
+    assert np.allclose(Q_red, Phi.T @ ps.nodal_loads(Fp), rtol=1e-10,
                        atol=1e-12 * np.abs(Q_full).max())
     # friction projection
     Ff = friction_forces(np.full(ps.n_panels, 2e-3), np.full(ps.n_panels, 4e4),
                          (1.0, 0.0, 0.0), ps.normals, ps.areas)
-    assert np.allclose(red.project_forces(Ff), Phi.T @ nodal_loads(ps, Ff), rtol=1e-12)
+    assert np.allclose(red.project_forces(Ff), Phi.T @ ps.nodal_loads(Ff), rtol=1e-12)
 
 
 @pytest.mark.parametrize("model", ["classic", "local"])
@@ -437,33 +432,3 @@ def test_reduced_cost():
     assert per_call < 2e-3
     assert build < 2.0
 
-
-def test_edge_state_detached_continuation():
-    """Beyond detachment the edge pressure rises monotonically to the normal-shock static
-    pressure ratio 1 + 2γ/(γ+1)(M² − 1) at a face normal to the wind [NACA1135]."""
-    M = 6.0
-    f = _flow(M)
-    th = np.radians(np.linspace(0.0, 90.0, 181))
-    normals = np.column_stack([-np.sin(th), np.zeros_like(th), np.cos(th)])
-    pr = shock_expansion_edge_state(f, normals).p / f.p_inf
-    assert np.all(np.diff(pr) > 0)
-    assert pr[-1] == pytest.approx(1 + 2 * GAMMA / (GAMMA + 1) * (M * M - 1), rel=1e-9)
-
-
-def test_edge_state_matches_project_flow_module():
-    """The in-module shock-expansion edge state agrees with hsv_gym.flow.local_edge_state
-    (independent implementation) and wraps into the same local-piston reference."""
-    import hsv_gym.flow as flow_mod
-    from hsv_gym.aero.piston import edge_state_from_facets
-    from hsv_gym.atmosphere import freestream
-
-    fs = freestream(6.0, 26000.0)
-    f = PistonFlow(p_inf=fs.p, rho_inf=fs.rho, a_inf=fs.a, U=fs.U, gamma=fs.gamma)
-    th = np.radians(np.array([-8.0, -2.0, 0.0, 3.0, 9.0, 15.0]))
-    normals = np.column_stack([-np.sin(th), np.zeros_like(th), np.cos(th)])
-    mine = shock_expansion_edge_state(f, normals)
-    theirs = edge_state_from_facets(flow_mod.local_edge_state(fs, th), normals, 0.0)
-    assert np.allclose(mine.p, theirs.p, rtol=1e-8)
-    assert np.allclose(mine.rho, theirs.rho, rtol=1e-8)
-    assert np.allclose(mine.a, theirs.a, rtol=1e-8)
-    assert np.allclose(mine.velocity, theirs.velocity, rtol=1e-8, atol=1e-9)

@@ -31,9 +31,10 @@ Two flavours (``model=``):
   w² + γ(γ+1)/12 w³]`` with ``w = v_n/a_e``, ``v_n = (ẋ − V_e)·n``; the first-order term is
   ``ρ_e a_e v_n`` since ``γ p_e / a_e = ρ_e a_e``. ``v_n = 0`` on the base geometry, so the
   steady pressure is the shock-expansion value and piston theory only carries the
-  perturbation. :func:`shock_expansion_edge_state` supplies the edge state
+  perturbation. The edge state comes from :func:`hsv_gym.flow.local_edge_state`
   (tangent-wedge oblique shock on windward panels, Prandtl–Meyer expansion from the
-  freestream on leeward ones).
+  freestream on leeward ones; inclinations ``asin(−d·n)``), wrapped per panel by
+  :func:`edge_state_from_facets`.
 
 The cubic is monotone for γ < 3; when it would give a negative absolute pressure (strong
 expansion, ``v_n/a_r ≲ −1.2``) the pressure is clipped to vacuum (``clip_vacuum``).
@@ -90,7 +91,7 @@ through ``delta``/``delta_dot``, so a rigid δ constraint mode must not also sit
 Caveats: the elastic slope enters linearly (error O(slope²), see the tests); the load
 direction is the base normal; the local flavour keeps the base edge state fixed and
 treats a change of α + δ as a rigid rotation relative to it (rebuild the edge state with
-:func:`shock_expansion_edge_state` when α_net drifts by more than a few degrees).
+:func:`edge_state_from_facets` when α_net drifts by more than a few degrees).
 """
 
 from __future__ import annotations
@@ -103,26 +104,17 @@ from hsv_gym.aero.panels import (
     PanelSet,
     panel_slopes_operator,
 )
-from hsv_gym.flow import oblique_shock as _flow_oblique_shock
-from hsv_gym.flow import prandtl_meyer_mach, prandtl_meyer_nu
 
 __all__ = [
     "PistonFlow",
-    "EdgeState",
+    "PistonEdgeState",
+    "piston_coefficients",
     "piston_polynomial",
     "piston_pressure",
     "panel_forces",
     "friction_forces",
-    "nodal_loads",
     "integrate_loads",
-    "rigid_surface_velocity",
-    "shock_expansion_edge_state",
     "edge_state_from_facets",
-    "oblique_shock_beta",
-    "detachment",
-    "prandtl_meyer",
-    "inverse_prandtl_meyer",
-    "evaluate_full",
     "LinearizedPiston",
     "ReducedPiston",
 ]
@@ -165,10 +157,11 @@ class PistonFlow:
 
 
 @dataclass(frozen=True, eq=False)
-class EdgeState:
+class PistonEdgeState:
     """Steady edge (boundary-layer-edge / inviscid surface) state per panel, used as the
     reference of local piston theory. ``velocity`` (n,3) is tangent to the base panels;
-    ``alpha_net`` (rad) is the wind angle in the surface frame it was computed at."""
+    ``alpha_net`` (rad) is the wind angle in the surface frame it was computed at. Built
+    from the facet state :class:`hsv_gym.flow.EdgeState` by :func:`edge_state_from_facets`."""
 
     p: np.ndarray
     rho: np.ndarray
@@ -211,7 +204,7 @@ def _ratio(v, a):
 
 
 def piston_pressure(flow: PistonFlow, normals, surface_velocity=None, *, order: int | None = None,
-                    model: str = "classic", edge: EdgeState | None = None, wind=None,
+                    model: str = "classic", edge: PistonEdgeState | None = None, wind=None,
                     clip_vacuum: bool = True) -> np.ndarray:
     """Absolute piston-theory pressure (Pa) on panels with outward unit ``normals`` (n,3).
 
@@ -227,7 +220,7 @@ def piston_pressure(flow: PistonFlow, normals, surface_velocity=None, *, order: 
         p_r, a_r = flow.p_inf, flow.a_inf
     elif model == "local":
         if edge is None:
-            raise ValueError("model='local' needs an EdgeState")
+            raise ValueError("model='local' needs a PistonEdgeState")
         V = edge.velocity if wind is None else np.asarray(wind, dtype=float)
         p_r, a_r = edge.p, edge.a
     else:
@@ -264,14 +257,6 @@ def friction_forces(cf, q_edge, flow_dir, normals, areas) -> np.ndarray:
     return scale[:, None] * t
 
 
-def nodal_loads(panelset: PanelSet, forces, n_nodes: int | None = None) -> np.ndarray:
-    """Global load vector (6·n_nodes,): a quarter of each panel force on each corner node
-    (translation DOFs only; rotations get zero). ``= panelset.load_matrix @ F.ravel()``."""
-    if n_nodes is not None and n_nodes != panelset.n_nodes:
-        raise ValueError("n_nodes does not match the panel set")
-    return panelset.nodal_loads(forces)
-
-
 def integrate_loads(panelset: PanelSet, forces, ref_point=(0.0, 0.0, 0.0),
                     alpha: float = 0.0) -> dict:
     """Resultants of panel forces (applied at the centroids).
@@ -298,127 +283,23 @@ def integrate_loads(panelset: PanelSet, forces, ref_point=(0.0, 0.0, 0.0),
     }
 
 
-def rigid_surface_velocity(points, *, omega_y: float = 0.0, pivot=(0.0, 0.0, 0.0),
-                           zdot: float = 0.0) -> np.ndarray:
-    """Velocity (n,3) of points under a rotation rate ``omega_y`` about the y-parallel axis
-    through ``pivot`` (e.g. δ̇ about the hinge, LE-up positive) plus a translation ż:
-    ``ẋ = ω e_y × (r − r_p) + (0, 0, ż)``."""
-    r = np.asarray(points, dtype=float) - np.asarray(pivot, dtype=float)[None, :]
-    v = omega_y * np.cross(E_Y[None, :], r)
-    v[:, 2] += zdot
-    return v
-
-
-# --------------------------------------------------------------------------- gas dynamics
-def prandtl_meyer(M, gamma: float = 1.4):
-    """Prandtl–Meyer function ν(M) (rad); :func:`hsv_gym.flow.prandtl_meyer_nu`."""
-    return prandtl_meyer_nu(np.asarray(M, dtype=float), gamma)
-
-
-def inverse_prandtl_meyer(nu, gamma: float = 1.4):
-    """Mach number with ν(M) = nu; :func:`hsv_gym.flow.prandtl_meyer_mach` (ν clipped to
-    [0, ν_max))."""
-    nu_max = 0.5 * np.pi * (np.sqrt((gamma + 1.0) / (gamma - 1.0)) - 1.0)
-    return prandtl_meyer_mach(np.clip(np.asarray(nu, dtype=float), 0.0,
-                                      nu_max * (1.0 - 1e-9)), gamma)
-
-
-def _theta_from_beta(M, beta, gamma):
-    """θ-β-M relation: deflection for shock angle β."""
-    mn1s = (M * np.sin(beta)) ** 2
-    return np.arctan(2.0 / np.tan(beta) * (mn1s - 1.0) / (M * M * (gamma + np.cos(2.0 * beta))
-                                                         + 2.0))
-
-
-def detachment(M, gamma: float = 1.4):
-    """``(θ_max, β_max)`` (rad): maximum attached deflection and its shock angle."""
-    M2 = M * M
-    s2 = ((gamma + 1.0) * M2 - 4.0 + np.sqrt((gamma + 1.0) * ((gamma + 1.0) * M2 * M2
-                                                             + 8.0 * (gamma - 1.0) * M2 + 16.0))
-          ) / (4.0 * gamma * M2)
-    b = np.arcsin(np.sqrt(s2))
-    return _theta_from_beta(M, b, gamma), b
-
-
-def oblique_shock_beta(M, theta, gamma: float = 1.4):
-    """Weak oblique-shock angle β (rad) for deflection θ ≥ 0.
-
-    Attached: the closed-form solver of :func:`hsv_gym.flow.oblique_shock`. Beyond
-    detachment (θ > θ_max) β is continued linearly from β_max at θ_max to 90° (normal
-    shock) at θ = 90° — a crude local-inclination closure for blunt faces."""
-    M = float(M)
-    theta = np.asarray(theta, dtype=float)
-    th_max, b_max = detachment(M, gamma)
-    mu = np.arcsin(min(1.0 / M, 1.0))
-    th = np.clip(theta, 0.0, th_max * (1.0 - 1e-12))
-    beta = np.where(th > 0, _flow_oblique_shock(np.full_like(th, M), th, gamma)[0], mu)
-    beta = np.clip(beta, mu, b_max)
-    frac = np.clip((theta - th_max) / (0.5 * np.pi - th_max), 0.0, 1.0)
-    return np.where(theta > th_max, b_max + frac * (0.5 * np.pi - b_max), beta)
-
-
-def shock_expansion_edge_state(flow: PistonFlow, normals, *, alpha_net: float | None = None,
-                               wind_dir=None) -> EdgeState:
-    """Local-inclination edge state per panel: tangent-wedge oblique shock where the panel
-    faces the wind (``θ = asin(−d·n) > 0``), Prandtl–Meyer expansion from the freestream
-    where it faces away. ``alpha_net`` (default ``flow.alpha``) sets the wind direction
-    ``d = (cos α_net, 0, sin α_net)`` in the surface frame; ``V_e = M_e a_e t`` with ``t``
-    the wind projected on the panel. Beyond detachment β is continued to the normal shock
-    (see :func:`oblique_shock_beta`; static pressure behind it, subsonic edge Mach ``Mn2``)
-    — a crude closure only meant for small blunt faces (leading/trailing-edge strips)."""
-    g = flow.gamma
-    n = np.asarray(normals, dtype=float)
-    a_net = flow.alpha if alpha_net is None else alpha_net
-    d = (np.array([np.cos(a_net), 0.0, np.sin(a_net)]) if wind_dir is None
-         else np.asarray(wind_dir, dtype=float) / np.linalg.norm(wind_dir))
-    dn = n @ d
-    theta = np.arcsin(np.clip(-dn, -1.0, 1.0))
-    M1 = flow.mach
-    comp = theta > 0
-    # --- compression (tangent wedge)
-    beta = oblique_shock_beta(M1, np.where(comp, theta, 0.0), g)
-    mn1s = (M1 * np.sin(beta)) ** 2
-    pr_s = 1.0 + 2.0 * g / (g + 1.0) * (mn1s - 1.0)
-    rr_s = (g + 1.0) * mn1s / ((g - 1.0) * mn1s + 2.0)
-    mn2 = np.sqrt((1.0 + 0.5 * (g - 1.0) * mn1s) / (g * mn1s - 0.5 * (g - 1.0)))
-    # downstream Mach: attached -> Mn2 / sin(β − θ); detached -> the subsonic Mn2
-    th_max, _ = detachment(M1, g)
-    attached = theta <= th_max
-    M2_s = np.where(attached, mn2 / np.sin(np.maximum(beta - np.where(comp & attached, theta,
-                                                                        0.0), 1e-12)), mn2)
-    # --- expansion (Prandtl-Meyer from the freestream)
-    nu2 = prandtl_meyer(M1, g) + np.maximum(-theta, 0.0)
-    M2_e = inverse_prandtl_meyer(nu2, g)
-    tr_e = (1.0 + 0.5 * (g - 1.0) * M1 * M1) / (1.0 + 0.5 * (g - 1.0) * M2_e * M2_e)
-    pr = np.where(comp, pr_s, tr_e ** (g / (g - 1.0)))
-    rr = np.where(comp, rr_s, tr_e ** (1.0 / (g - 1.0)))
-    Me = np.where(comp, M2_s, M2_e)
-    tr = pr / rr
-    a_e = flow.a_inf * np.sqrt(tr)
-    t = d[None, :] - dn[:, None] * n
-    nt = np.linalg.norm(t, axis=1)
-    t = np.divide(t, nt[:, None], out=np.zeros_like(t), where=nt[:, None] > 1e-12)
-    return EdgeState(p=flow.p_inf * pr, rho=flow.rho_inf * rr, a=a_e,
-                     velocity=(Me * a_e)[:, None] * t, alpha_net=float(a_net), mach=Me,
-                     T_ratio=tr)
-
-
-def edge_state_from_facets(facet_state, normals, alpha_net: float) -> EdgeState:
+def edge_state_from_facets(facet_state, normals, alpha_net: float) -> PistonEdgeState:
     """Wrap an ``hsv_gym.flow.EdgeState``-like object (attributes ``p_e, rho_e, T_e,
     U_e, M_e, gamma, R``; one entry per panel, e.g. from ``hsv_gym.flow.local_edge_state``
-    with the inclinations ``asin(−d·n)``) as a piston-theory :class:`EdgeState`: the edge
-    velocity is ``U_e`` along the wind ``d = (cos α_net, 0, sin α_net)`` projected on each
-    panel, ``a_e = √(γ R T_e)``."""
+    with the inclinations ``asin(−d·n)``) as a piston-theory :class:`PistonEdgeState`: the
+    edge velocity is ``U_e`` along the wind ``d = (cos α_net, 0, sin α_net)`` projected on
+    each panel, ``a_e = √(γ R T_e)``."""
     n = np.asarray(normals, dtype=float)
     d = np.array([np.cos(alpha_net), 0.0, np.sin(alpha_net)])
     t = d[None, :] - (n @ d)[:, None] * n
     nt = np.linalg.norm(t, axis=1)
     t = np.divide(t, nt[:, None], out=np.zeros_like(t), where=nt[:, None] > 1e-12)
     a = np.sqrt(facet_state.gamma * facet_state.R * np.asarray(facet_state.T_e, dtype=float))
-    return EdgeState(p=np.asarray(facet_state.p_e, dtype=float),
-                     rho=np.asarray(facet_state.rho_e, dtype=float), a=a,
-                     velocity=np.asarray(facet_state.U_e, dtype=float)[:, None] * t,
-                     alpha_net=float(alpha_net), mach=np.asarray(facet_state.M_e, dtype=float))
+    return PistonEdgeState(p=np.asarray(facet_state.p_e, dtype=float),
+                           rho=np.asarray(facet_state.rho_e, dtype=float), a=a,
+                           velocity=np.asarray(facet_state.U_e, dtype=float)[:, None] * t,
+                           alpha_net=float(alpha_net),
+                           mach=np.asarray(facet_state.M_e, dtype=float))
 
 
 def _rot_y(phi: float) -> np.ndarray:
@@ -427,7 +308,7 @@ def _rot_y(phi: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def _base_wind(flow: PistonFlow, n_panels: int, model: str, edge: EdgeState | None,
+def _base_wind(flow: PistonFlow, n_panels: int, model: str, edge: PistonEdgeState | None,
                delta0: float):
     """(V_b (n,3), α_net,0, p_r, a_r) of the base state in the surface frame."""
     if model == "classic":
@@ -436,49 +317,10 @@ def _base_wind(flow: PistonFlow, n_panels: int, model: str, edge: EdgeState | No
         return V, a0, np.full(n_panels, flow.p_inf), np.full(n_panels, flow.a_inf)
     if model == "local":
         if edge is None:
-            raise ValueError("model='local' needs an EdgeState")
+            raise ValueError("model='local' needs a PistonEdgeState")
         return (np.asarray(edge.velocity, dtype=float), edge.alpha_net,
                 np.asarray(edge.p, dtype=float), np.asarray(edge.a, dtype=float))
     raise ValueError(f"unknown model {model!r}")
-
-
-def evaluate_full(panels: PanelSet, flow: PistonFlow, x=None, xdot=None, *, delta: float = 0.0,
-                  delta_dot: float = 0.0, zdot: float = 0.0, q: float = 0.0,
-                  hinge_point=(0.0, 0.0, 0.0), rotation_point=None, model: str = "classic",
-                  edge: EdgeState | None = None, order: int | None = None,
-                  clip_vacuum: bool = True):
-    """Exact-geometry piston pressure on the deformed, rotated surface.
-
-    Works in the surface frame (co-rotating with δ about the hinge): the panels are
-    rebuilt on ``nodes + u`` (``x``: elastic DOFs in that frame), the wind is the base
-    wind rotated by ``Δ = α + δ − α_net,0`` (classic: α_net,0 = 0, i.e. the freestream at
-    α + δ; local: the edge velocities rotated), and the centre velocity is
-    ``u̇_c + (δ̇ + q) e_y × (c − r_h) + ż Rᵀe_z + q e_y × Rᵀ(r_h − r_cg)`` (``R`` the
-    rotation by δ about +y; ``q`` body pitch rate about ``rotation_point``).
-
-    Returns ``(p (n,), deformed PanelSet)``; forces ``panel_forces(p, ps.normals, ps.areas,
-    flow.p_inf)`` are in the surface frame (rotate by R for body axes).
-    """
-    ps = panels if x is None else panels.deformed(x)
-    n_p = ps.n_panels
-    V_b, a0, _, _ = _base_wind(flow, n_p, model, edge, 0.0)
-    dA = flow.alpha + delta - a0
-    V = V_b @ _rot_y(-dA).T
-    r_h = np.asarray(hinge_point, dtype=float)
-    Rt = _rot_y(delta).T
-    vel = rigid_surface_velocity(ps.centroids, omega_y=delta_dot + q, pivot=r_h)
-    vel += zdot * (Rt @ np.array([0.0, 0.0, 1.0]))[None, :]
-    if q != 0.0:
-        r_cg = r_h if rotation_point is None else np.asarray(rotation_point, dtype=float)
-        vel += q * np.cross(E_Y, Rt @ (r_h - r_cg))[None, :]
-    if xdot is not None:
-        vel += (panels.C @ np.asarray(xdot, dtype=float)).reshape(n_p, 3)
-    if model == "classic":
-        p = piston_pressure(flow, ps.normals, vel, order=order, wind=V, clip_vacuum=clip_vacuum)
-    else:
-        p = piston_pressure(flow, ps.normals, vel, order=order, model="local", edge=edge,
-                            wind=V, clip_vacuum=clip_vacuum)
-    return p, ps
 
 
 class LinearizedPiston:
@@ -497,7 +339,8 @@ class LinearizedPiston:
     """
 
     def __init__(self, panels: PanelSet, flow: PistonFlow, *, hinge_point=(0.0, 0.0, 0.0),
-                 delta0: float = 0.0, model: str = "classic", edge: EdgeState | None = None,
+                 delta0: float = 0.0, model: str = "classic",
+                 edge: PistonEdgeState | None = None,
                  order: int | None = None, rotation_point=None, clip_vacuum: bool = True):
         self.panels = panels
         self.flow = flow
