@@ -288,7 +288,7 @@ def test_bad_reset_options(options, match):
     ({"obs_noise_std": -1.0}, r"obs_noise_std = -1.0"),
     ({"moment_weight": -1.0}, r"moment_weight = -1.0 must be finite and >= 0"),
     ({"reference": "sine"}, r"reference \(kwarg\)\.type = 'sine'"),
-    ({"fuselage_mass": "heavy"}, r"fuselage_mass = 'heavy'; allowed: \['balance'\]"),
+    ({"fuselage_mass": "heavy"}, r"fuselage_mass = 'heavy'; allowed: \['balance', 'paper_ratio'\]"),
     ({"render_mode": "ansi"}, r"render_mode = 'ansi'"),
 ])
 @pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")

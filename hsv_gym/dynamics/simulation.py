@@ -48,6 +48,7 @@ from hsv_gym.dynamics.step import (
     advance_batch_serial,
     refresh_batch,
 )
+from hsv_gym.paper_data import CS_FUSELAGE_MASS_RATIO
 from hsv_gym.rom.bundle import RomBundle
 
 __all__ = ["Simulation", "SimState", "FlightCondition", "AlphaPulse", "SimulationError"]
@@ -252,8 +253,11 @@ class Simulation:
               idx: np.ndarray | None = None) -> None:
         """Pre-heat, equilibrate and start all (or the ``idx``) batch members.
 
-        fuselage_mass: kg, or "balance" (weight = control-surface lift at the start, as in
-        Sec. VI.B); fuselage_frequency_hz sets K_f = M_f (2π f)² (10 Hz in the paper).
+        fuselage_mass: kg, "balance" (weight = control-surface lift at the start, the
+        literal reading of Sec. VI.B) or "paper_ratio" (M_f = m_CS / 0.235, the surface /
+        fuselage mass ratio implied by the paper's 9.77 → 8.79 Hz,
+        :data:`hsv_gym.paper_data.CS_FUSELAGE_MASS_RATIO`, m_CS the full-order surface
+        mass); fuselage_frequency_hz sets K_f = M_f (2π f)² (10 Hz in the paper).
         thermal_state: POD coordinates (N, r) to start from instead of pre-heating.
         """
         cfg = self.bundle.cfg
@@ -285,9 +289,13 @@ class Simulation:
         # fuselage
         g = cfg.fuselage.gravity
         if isinstance(fuselage_mass, str):
-            if fuselage_mass != "balance":
-                raise ValueError(f"fuselage_mass = {fuselage_mass!r}; use kg or 'balance'")
-            mass = np.maximum(s.F_wb[idx, 0] / g, 1.0)
+            if fuselage_mass == "balance":
+                mass = np.maximum(s.F_wb[idx, 0] / g, 1.0)
+            elif fuselage_mass == "paper_ratio":
+                mass = np.full(idx.size, self.bundle.structure.mass_kg / CS_FUSELAGE_MASS_RATIO)
+            else:
+                raise ValueError(f"fuselage_mass = {fuselage_mass!r}; use kg, 'balance' or "
+                                 "'paper_ratio'")
         else:
             mass = np.full(idx.size, cfg.fuselage.mass if fuselage_mass is None
                            else fuselage_mass, dtype=float)

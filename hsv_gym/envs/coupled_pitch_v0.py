@@ -23,8 +23,13 @@ class CoupledPitchEnv(PitchEnv):
     quasi-static ("CS static") value; the agent commands the deflection so as to keep that
     oscillation small while following a reference deflection.
 
-    By default the fuselage mass balances the surface lift at the start (as in the paper,
-    ``fuselage_mass="balance"``) with a 10 Hz spring (``fuselage_frequency_hz=10``), the
+    By default the fuselage carries the surface at the mass ratio the paper's own result
+    implies (``fuselage_mass="paper_ratio"``: the surface lowers the fuselage frequency
+    9.77 → 8.79 Hz in Sec. VI.B, i.e. m_CS / M_f = (9.77/8.79)² − 1 ≈ 0.235, so M_f ≈
+    4.25 m_CS) on a 10 Hz spring (``fuselage_frequency_hz=10``), starting at its static
+    equilibrium. ``fuselage_mass="balance"`` is the literal reading of Sec. VI.B (weight =
+    the surface lift at the start); with our piston-theory lift of a few kN it gives a
+    fuselage lighter than the surface itself (about 440 kg under a 1.7 t surface). The
     flight condition is M 6.5, h 35 km, α = 2°, the reference is δ_ref = 0 and the episode
     is disturbed by the paper's α_net pulse (+8° for 0.03 s from t = 0.01 s,
     ``disturbance="paper_short"``). Variants are kwargs: ``cs_model="static"`` (no surface
@@ -133,7 +138,7 @@ class CoupledPitchEnv(PitchEnv):
     | `config` | str, path or HsvConfig | `"paper"` | config preset (``"paper"``, ``"test"``) or YAML path |
     | `cs_model` | `"rom"`, `"static"` | `"rom"` | dynamic (E3) or quasi-static control surface |
     | `fuselage` | `"spring"`, `"rigid"` | `"spring"` | fuselage model |
-    | `fuselage_mass` | float kg or `"balance"` | `"balance"` | M_f (balance: weight = start lift) |
+    | `fuselage_mass` | float kg, `"paper_ratio"`, `"balance"` | `"paper_ratio"` | M_f (paper_ratio: m_CS / 0.235; balance: weight = start lift) |
     | `fuselage_frequency_hz` | float or None | `10.0` | K_f = M_f (2πf)²; None → config K_f |
     | `control_period` | int | `10` | Δt_AE steps per action |
     | `episode_duration_s` | float | `2.0` | episode length [s] |
@@ -164,5 +169,5 @@ class CoupledPitchEnv(PitchEnv):
     """
 
     _variant: ClassVar[dict[str, Any]] = {
-        "fuselage": "spring", "mach": 6.5, "altitude_km": 35.0, "alpha_deg": 2.0,
+        "fuselage": "spring", "fuselage_mass": "paper_ratio", "mach": 6.5, "altitude_km": 35.0, "alpha_deg": 2.0,
         "reference": "zero", "disturbance": "paper_short"}

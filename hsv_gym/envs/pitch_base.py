@@ -137,7 +137,7 @@ def _choice(name: str, v: Any, allowed: Sequence[str]) -> str:
 
 
 def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | HsvConfig,
-                     cs_model: str, fuselage: str | None, fuselage_mass: float | str,
+                     cs_model: str, fuselage: str | None, fuselage_mass: float | str | None,
                      fuselage_frequency_hz: float | None, control_period: int,
                      episode_duration_s: float, flight_sampling: str, mach: float | None,
                      altitude_km: float | None, alpha_deg: float | None,
@@ -153,8 +153,10 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
     cs_model = _choice("cs_model", cs_model, ("rom", "static"))
     fuselage = _choice("fuselage", variant["fuselage"] if fuselage is None else fuselage,
                        ("spring", "rigid"))
+    if fuselage_mass is None:
+        fuselage_mass = variant.get("fuselage_mass", "balance")
     if isinstance(fuselage_mass, str):
-        _choice("fuselage_mass", fuselage_mass, ("balance",))
+        _choice("fuselage_mass", fuselage_mass, ("balance", "paper_ratio"))
     else:
         fuselage_mass = _positive("fuselage_mass", fuselage_mass, upper=1e8)
     if fuselage_frequency_hz is not None:
@@ -702,7 +704,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         config: str | os.PathLike | HsvConfig = "paper",
         cs_model: Literal["rom", "static"] = "rom",
         fuselage: Literal["spring", "rigid"] | None = None,
-        fuselage_mass: float | Literal["balance"] = "balance",
+        fuselage_mass: float | Literal["balance", "paper_ratio"] | None = None,
         fuselage_frequency_hz: float | None = 10.0,
         control_period: int = 10,
         episode_duration_s: float = 2.0,

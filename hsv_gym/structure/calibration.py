@@ -1,0 +1,132 @@
+"""Calibration of the unpublished structural layout toward the paper's Table 7 modes.
+
+The paper fixes the planform (root chord, sweeps), the 4 % depth, the Table 1 thermal-
+protection stack and the 25.4 mm stiffeners; it does not give the span, the section shape,
+the number and positions of spars and ribs, the hinge line or the shape of the attachment
+("torque tube", the gray circle of Fig. 8). This module fits those to the ten heated
+frequencies of Table 7 with mode 2 torsion-dominant.
+
+* :class:`Layout` — one point of the design family (the free parameters above);
+* :func:`layout_config` — the config with that layout (everything else unchanged);
+* :func:`score` — the calibration error of a modal survey: RMS of log(f / f_Table7) over
+  modes 1–10, the worst of modes 1–4, f₂/f₁ and whether mode 2 is the most torsional of
+  modes 1–3; :func:`objective` folds them into one number for an optimiser;
+* :func:`evaluate` — heated (or cold) survey of a layout on a given mesh and its score.
+
+The fit itself (screening, then a local optimiser on a coarse mesh with a mesh-bias
+correction measured on the fine mesh) is driven by ``examples/calibrate_structure.py``;
+it is not run by the package at import or in the envs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from hsv_gym.config import HsvConfig
+from hsv_gym.paper_data import TABLE7_HZ
+from hsv_gym.structure.survey import compute_modes
+
+__all__ = ["Layout", "layout_config", "score", "objective", "evaluate", "TABLE7"]
+
+#: the paper's heated frequencies (Table 7) [Hz]
+TABLE7 = np.asarray(TABLE7_HZ, dtype=float)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A structural layout of the design family (lengths in m, stations as fractions).
+
+    Spars: ``n_spars`` spanwise webs evenly spaced from ``front_spar`` to ``rear_spar``
+    chord fraction. Ribs: ``n_ribs`` chordwise webs evenly spaced from root to tip (root
+    and tip included). Attachment: the planform ellipse of semi-axes ``attach_chord``
+    (chordwise) × ``attach_span`` (spanwise) centred on the root hinge point at
+    ``hinge`` × root chord.
+    """
+
+    span: float
+    n_spars: int
+    front_spar: float
+    rear_spar: float
+    n_ribs: int
+    attach_chord: float
+    attach_span: float
+    hinge: float = 0.5
+    section: Literal["double_wedge", "hexagonal", "biconvex"] = "double_wedge"
+    ramp: float = 0.25
+
+    def spars(self) -> tuple[float, ...]:
+        if self.n_spars == 1:
+            return (round(0.5 * (self.front_spar + self.rear_spar), 6),)
+        return tuple(round(float(v), 6)
+                     for v in np.linspace(self.front_spar, self.rear_spar, self.n_spars))
+
+    def ribs(self) -> tuple[float, ...]:
+        return tuple(round(float(v), 6) for v in np.linspace(0.0, 1.0, self.n_ribs))
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def layout_config(cfg: HsvConfig, layout: Layout, n_chord: int | None = None,
+                  n_span: int | None = None, n_web: int | None = None) -> HsvConfig:
+    """``cfg`` with the geometry of ``layout`` (and optionally another mesh density)."""
+    geom = {"span": layout.span, "spar_chord_fractions": layout.spars(),
+            "rib_span_fractions": layout.ribs(), "attachment_radius": layout.attach_chord,
+            "attachment_span": layout.attach_span, "hinge_chord_fraction": layout.hinge,
+            "section": layout.section, "section_ramp_fraction": layout.ramp}
+    mesh = {k: v for k, v in (("n_chord", n_chord), ("n_span", n_span), ("n_web", n_web))
+            if v is not None}
+    return cfg.replace(geometry=geom, mesh=mesh) if mesh else cfg.replace(geometry=geom)
+
+
+def score(frequencies_hz: np.ndarray, torsion_fraction: np.ndarray) -> dict[str, Any]:
+    """Calibration error of the first ten modes against Table 7.
+
+    Returns ``rms_log`` (RMS of log(f_i / f_Table7,i), i = 1..10), ``max_rel_1_4`` (worst
+    |f_i / f_Table7,i − 1| of modes 1–4), ``f2_over_f1`` (paper 1.42), ``mode2_torsion``
+    (mode 2 has the largest torsion fraction of modes 1–3) and ``rel_err`` per mode.
+    """
+    f = np.asarray(frequencies_hz, dtype=float)[:10]
+    tf = np.asarray(torsion_fraction, dtype=float)[:10]
+    if f.size < 10:
+        raise ValueError(f"score needs 10 modes, got {f.size}")
+    logr = np.log(f / TABLE7)
+    return {"rms_log": float(np.sqrt(np.mean(logr**2))),
+            "max_rel_1_4": float(np.max(np.abs(f[:4] / TABLE7[:4] - 1.0))),
+            "f2_over_f1": float(f[1] / f[0]),
+            "mode2_torsion": bool(tf[1] >= max(tf[0], tf[2])),
+            "torsion_margin": float(tf[1] - max(tf[0], tf[2])),
+            "rel_err": (f / TABLE7 - 1.0).tolist()}
+
+
+def objective(s: dict[str, Any]) -> float:
+    """One number for an optimiser: RMS log error, plus penalties for modes 1–4 outside
+    ±10 % and for mode 2 not the most torsional of modes 1–3 (targets of the issue)."""
+    over = max(0.0, s["max_rel_1_4"] - 0.10)
+    return float(s["rms_log"] + 2.0 * over + 0.5 * max(0.0, -s["torsion_margin"]))
+
+
+def evaluate(cfg: HsvConfig, layout: Layout, heated: bool = True,
+             mesh: tuple[int, int, int] | None = None,
+             preheat_dt: float | None = None) -> dict[str, Any]:
+    """Modal survey of ``layout`` (heated by the config's pre-heat, or stress-free) on
+    ``mesh`` = (n_chord, n_span, n_web) and its :func:`score`. A layout whose heated
+    state is buckled (K* not positive definite) or that the config rejects gets
+    ``objective = inf`` and the reason under ``error``."""
+    nc, ns, nw = mesh if mesh is not None else (None, None, None)
+    try:
+        c = layout_config(cfg, layout, nc, ns, nw)
+        rep = compute_modes(c, n=10, thermal_state="heated" if heated else None,
+                            preheat_dt=preheat_dt)
+    except (ValueError, FloatingPointError) as err:
+        return {"layout": layout.as_dict(), "objective": float("inf"),
+                "error": str(err).splitlines()[0]}
+    s = score(rep["frequencies_hz"], rep["torsion_fraction"])
+    return {"layout": layout.as_dict(), "objective": objective(s), **s,
+            "frequencies_hz": np.asarray(rep["frequencies_hz"]).tolist(),
+            "torsion_fraction": np.asarray(rep["torsion_fraction"]).tolist(),
+            "mass_kg": rep["mass_kg"], "n_dof": rep["n_dof"],
+            "n_elements": rep["n_elements"]}
