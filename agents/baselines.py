@@ -110,7 +110,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["Controller", "zv_impulses", "zvd_impulses", "convolve_impulses",
+__all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "POLE_KINDS",
+           "FLEXIBLE_KINDS", "MIN_POLE_ANGLE", "check_baseline", "zv_impulses", "zvd_impulses", "convolve_impulses",
            "residual_vibration", "discrete_shaper", "notch_biquad", "LinearModel",
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
            "NotchCommand", "LQRController", "BASELINES", "make_baseline"]
@@ -191,8 +192,9 @@ def discrete_shaper(poles: Sequence[complex], order: int = 1, max_taps: int = 64
     taps = np.array([1.0])
     for lam in poles:
         lam = complex(lam)
-        if abs(lam.imag) < 1e-9 and lam.real >= 0:
-            raise ValueError(f"pole {lam} is not oscillatory; nothing to shape")
+        if abs(math.atan2(lam.imag, lam.real)) < MIN_POLE_ANGLE:
+            raise ValueError(f"pole {lam} is not oscillatory (|arg λ| < {MIN_POLE_ANGLE:g} "
+                             "rad); nothing to shape")
         best = None
         for n in range(2, max_taps + 1):
             k = np.arange(n)
@@ -232,6 +234,16 @@ def notch_biquad(f0_hz: float, fs_hz: float, q: float = 1.0) -> tuple[np.ndarray
 
 
 # ---------------------------------------------------------------------------- model
+#: kinds of a pole of the identified model (by the state block its eigenvector lives in)
+POLE_KINDS = ("structural", "fuselage", "actuator")
+#: kinds an input shaper / notch may be designed on: the flexible (oscillatory) dynamics
+FLEXIBLE_KINDS = ("structural", "fuselage")
+#: |arg λ| below which a pole counts as real [rad]: a real (e.g. the critically damped
+#: actuator's double) pole of the finite-difference model splits into a complex pair of
+#: O(√ε) ≈ 1e-8 rad; 1e-4 rad is an oscillation period of > 600 control periods (6 s)
+MIN_POLE_ANGLE = 1e-4
+
+
 @dataclass
 class ModeEstimate:
     """One oscillatory mode of the identified control-period model."""
@@ -241,10 +253,17 @@ class ModeEstimate:
     zeta: float
     alias_hz: float  # apparent frequency at the control rate (angle(λ)/(2π T_s))
     weight: float  # share of the M_y − M_qs step-response oscillation amplitude
+    kind: str = "structural"  # "structural" (surface modes) or "fuselage" (spring mode)
 
-    def as_dict(self) -> dict[str, float]:
+    def as_dict(self) -> dict[str, Any]:
         return {"freq_hz": self.freq_hz, "zeta": self.zeta, "alias_hz": self.alias_hz,
-                "weight": self.weight, "pole_re": self.pole.real, "pole_im": self.pole.imag}
+                "weight": self.weight, "pole_re": self.pole.real, "pole_im": self.pole.imag,
+                "kind": self.kind}
+
+
+class BaselineUnsupported(ValueError):
+    """A baseline cannot be designed for an env (raised before any episode is played,
+    or at an episode's design step); the message names the baseline and the reason."""
 
 
 @dataclass
@@ -267,6 +286,10 @@ class LinearModel:
     has_fuselage: bool
     modes: list[ModeEstimate]
     rom_freqs_hz: np.ndarray  # undamped modal frequencies of k*(T) at the start state
+    #: physical scale of each state coordinate (pole classification); None → all 1
+    scales: np.ndarray | None = None
+    #: uncoupled fuselage spring frequency √(K_f/M_f)/2π [Hz] (None: rigid mount)
+    fuselage_freq_hz: float | None = None
 
     def steady_state(self, u: float) -> np.ndarray:
         """x_ss for a constant action u (deviation from x0)."""
@@ -285,7 +308,16 @@ class LinearModel:
         return np.concatenate(m_out), np.concatenate(d_out)
 
     def dominant_modes(self, n: int = 1, min_weight: float = 0.0) -> list[ModeEstimate]:
-        ms = sorted(self.modes, key=lambda m: -m.weight)
+        """The ``n`` flexible modes of largest weight (those of weight >= ``min_weight``;
+        at least the largest one). Raises :class:`BaselineUnsupported` when the model has
+        no oscillatory structural or fuselage mode (nothing to shape)."""
+        ms = sorted((m for m in self.modes if m.kind in FLEXIBLE_KINDS),
+                    key=lambda m: -m.weight)
+        if not ms:
+            raise BaselineUnsupported(
+                "the identified model has no oscillatory structural or fuselage mode "
+                f"(poles with |arg λ| >= {MIN_POLE_ANGLE:g} rad whose eigenvector lives in "
+                "the modal or fuselage states): nothing to shape")
         return [m for m in ms[:n] if m.weight >= min_weight] or ms[:1]
 
 
@@ -367,14 +399,38 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
     Cm, Dm, Cd, Dd = Jm[:, :nx], Jm[:, nx], Jd[:, :nx], Jd[:, nx]
     rom_w2 = np.linalg.eigvalsh(0.5 * (st0.k[0] + st0.k[0].T))
     rom_f = np.sqrt(np.maximum(rom_w2, 0.0)) / (2 * math.pi)
-    model = LinearModel(A, B, Cm, Dm, Cd, Dd, x0, k * dt, m, fus, [], rom_f)
+    f_fus = (math.sqrt(float(st0.fus_stiffness[0]) / float(st0.fus_mass[0])) / (2 * math.pi)
+             if fus else None)
+    model = LinearModel(A, B, Cm, Dm, Cd, Dd, x0, k * dt, m, fus, [], rom_f,
+                        scales=scales, fuselage_freq_hz=f_fus)
     model.modes = _modes(model)
     return model
 
 
+def pole_kind(model: LinearModel, v: np.ndarray) -> str:
+    """Which state block an eigenvector ``v`` of ``model.A`` lives in: ``"structural"``
+    (modal d, ḋ), ``"fuselage"`` (z, ż) or ``"actuator"`` (δ, δ̇) — the block holding
+    the largest share of |v|² with every coordinate divided by its physical scale."""
+    m = model.n_modes
+    sc = np.ones(v.shape[0]) if model.scales is None else np.asarray(model.scales, float)
+    e = np.abs(np.asarray(v) / sc) ** 2
+    shares = {"structural": float(e[:2 * m].sum()), "actuator": float(e[2 * m:2 * m + 2].sum()),
+              "fuselage": float(e[2 * m + 2:].sum())}
+    return max(shares, key=lambda k: shares[k])
+
+
 def _modes(model: LinearModel) -> list[ModeEstimate]:
-    """Oscillatory modes of A, weighted by their share of the M_y − M_qs step response
-    (modal residues |C v_i||w_iᴴ B|/|1 − λ_i| with C the mean sub-step moment map)."""
+    """Oscillatory flexible modes of A, weighted by their share of the M_y − M_qs step
+    response (modal residues |C v_i||w_iᴴ B|/|1 − λ_i| with C the mean sub-step moment
+    map).
+
+    A pole is kept if it is oscillatory (Im λ > 0 and |arg λ| >= :data:`MIN_POLE_ANGLE`),
+    stable, and its eigenvector lives in the modal (``"structural"``) or fuselage
+    (``"fuselage"``) states (:func:`pole_kind`). The actuator's poles are never kept: its
+    critically damped double pole e^{-ω_δ T_s} is real, but the finite-difference model
+    splits it into a pair with Im λ ~ 1e-8 whose near-parallel eigenvectors give it a huge
+    residue, so it would otherwise dominate the weights (and no shaper can cancel it).
+    """
     lam, V = np.linalg.eig(model.A)
     W = np.linalg.inv(V)
     C = model.Cm.mean(axis=0)
@@ -382,20 +438,27 @@ def _modes(model: LinearModel) -> list[ModeEstimate]:
     fs = 1.0 / Ts
     out = []
     for i, li in enumerate(lam):
-        if li.imag <= 1e-9 or abs(li) >= 1.0 + 1e-9 or abs(li) < 1e-12:
+        if li.imag <= 0 or abs(float(np.angle(li))) < MIN_POLE_ANGLE \
+                or abs(li) >= 1.0 + 1e-9 or abs(li) < 1e-12:
+            continue
+        kind = pole_kind(model, V[:, i])
+        if kind not in FLEXIBLE_KINDS:
             continue
         resid = abs(C @ V[:, i]) * abs(W[i] @ model.B) / abs(1 - li)
         f_alias = float(np.angle(li)) / (2 * math.pi * Ts)
         sigma = -math.log(abs(li)) / Ts
-        # un-alias: f = n fs ± f_alias closest to a ROM modal frequency
-        # (relative distance; folds up to 2 fs: the M_y-dominant modes are the low ones)
+        # un-alias: f = n fs ± f_alias closest to a ROM modal frequency (structural) or to
+        # the fuselage spring frequency (relative distance; folds up to 2 fs: the
+        # M_y-dominant modes are the low ones)
+        ref = (model.rom_freqs_hz if kind == "structural" or model.fuselage_freq_hz is None
+               else np.array([model.fuselage_freq_hz]))
         cands = [n * fs + sg * f_alias for n in range(0, 3) for sg in (1, -1)
                  if n * fs + sg * f_alias > 0]
-        f_true = min(cands, key=lambda f: np.min(np.abs(model.rom_freqs_hz - f)) / f)
+        f_true = min(cands, key=lambda f: np.min(np.abs(ref - f)) / f)
         wd = 2 * math.pi * f_true
         zeta = sigma / math.hypot(sigma, wd)
         out.append(ModeEstimate(complex(li), float(f_true), float(zeta), f_alias,
-                                float(2 * resid)))
+                                float(2 * resid), kind))
     tot = sum(m.weight for m in out) or 1.0
     for m in out:
         m.weight /= tot
@@ -415,13 +478,35 @@ class _BaseController(abc.ABC):
         self.structure: dict[str, slice] | None = None
         self._first = True
 
+    def unsupported_reason(self, env) -> str | None:
+        """Why this controller cannot run on ``env`` (``None``: it can). Checked up
+        front by :func:`check_baseline` / the evaluation harness, before any episode."""
+        return None
+
+    def check_env(self, env) -> None:
+        """Raise :class:`BaselineUnsupported` naming this controller and the reason if it
+        cannot run on ``env`` (a wrapped or unwrapped hsv_gym pitch env)."""
+        reason = self.unsupported_reason(env.unwrapped)
+        if reason is not None:
+            env_id = getattr(getattr(env.unwrapped, "spec", None), "id", None) \
+                or type(env.unwrapped).__name__
+            raise BaselineUnsupported(f"baseline {self.name!r} is not available on {env_id}: "
+                                      f"{reason}")
+
     def reset(self, env=None) -> None:
         if env is not None:
+            self.check_env(env)
             self.env = env.unwrapped
             self.structure = dict(self.env.observation_structure)
             if self.needs_model:
                 self.model = identify_linear_model(self.env)
-                self._design()
+                try:
+                    self._design()
+                except ValueError as err:  # a design that has no solution at this state
+                    st = self.env.simulation.state
+                    raise BaselineUnsupported(
+                        f"baseline {self.name!r}: design failed at M {float(st.mach[0]):g}, "
+                        f"h {float(st.altitude[0]) / 1e3:g} km: {err}") from err
         self._first = True
         self._reset_memory()
 
@@ -472,6 +557,13 @@ class _FilteredReference(_BaseController):
     """Reference r_k → FIR/IIR filter → action (history starts at the initial δ)."""
 
     needs_model = True
+
+    def unsupported_reason(self, env) -> str | None:
+        s = env.settings
+        if s.cs_model == "static" and s.fuselage == "rigid":
+            return ("it shapes the command against the flexible modes, and cs_model='static' "
+                    "on a rigid mount has none (no structural or fuselage dynamics)")
+        return None
 
     def _reset_memory(self) -> None:
         self._hist: list[float] = []
@@ -627,6 +719,12 @@ BASELINES = {
     "notch": NotchCommand,
     "lqr": LQRController,
 }
+
+
+def check_baseline(name: str, env) -> None:
+    """Raise :class:`BaselineUnsupported` (naming the baseline and why) if baseline
+    ``name`` cannot run on ``env``; ``ValueError`` if the name is unknown."""
+    make_baseline(name).check_env(env)
 
 
 def make_baseline(name: str) -> _BaseController:

@@ -382,6 +382,9 @@ def evaluate_controllers(controllers: Mapping[str, Any], env_id: str, scenarios:
 
     ``controllers``: name → controller (``predict``/``reset(env)``); a baseline name
     string as value is instantiated with :func:`agents.baselines.make_baseline`.
+    Controllers with a ``check_env(env)`` method (the baselines) are checked against the
+    env before any episode is played: one that cannot run on it raises
+    :class:`agents.baselines.BaselineUnsupported` naming the controller and why.
     """
     from agents.baselines import make_baseline
     from agents.train import resolve_config
@@ -391,6 +394,15 @@ def evaluate_controllers(controllers: Mapping[str, Any], env_id: str, scenarios:
     envs: dict[Any, Any] = {}
     results: list[EpisodeResult] = []
     m_steps: dict[str, float] = {}
+    for sc in scenarios[:1]:  # refuse unsupported controllers up front
+        envs[sc.preheat_s] = _make_env(env_id, config, sc.preheat_s, env_kwargs)
+        try:
+            for c in ctrls.values():
+                if hasattr(c, "check_env"):
+                    c.check_env(envs[sc.preheat_s])
+        except Exception:
+            envs[sc.preheat_s].close()
+            raise
     for sc in scenarios:
         if sc.preheat_s not in envs:
             envs[sc.preheat_s] = _make_env(env_id, config, sc.preheat_s, env_kwargs)

@@ -171,3 +171,127 @@ def test_baselines_share_the_policy_interface_and_beat_open_loop(surface_env):
         assert rms[name] < 0.7 * rms["open_loop"], rms
     with pytest.raises(ValueError, match="unknown"):
         make_baseline("pid")
+
+
+# ---------------------------------------------------------------------------- pole selection
+def _two_pole_model():
+    """Control-period model x = [d, ḋ, δ, δ̇] of one 37 Hz surface mode driven by a
+    critically damped actuator (double pole e^{-20 T_s} = 0.8187, as the env's Eq. 36
+    actuator), exactly discretised, with the actuator block perturbed by 1e-13 the way
+    finite differences do: the real double pole splits into 0.8187 ± 2.7e-8 j."""
+    from scipy.linalg import expm
+
+    from agents.baselines import LinearModel, _modes
+
+    Ts, w, z, wa, g = 0.01, 2 * math.pi * 37.0, 0.01, 20.0, 5e2
+    Ac = np.array([[0, 1, 0, 0], [-w * w, -2 * z * w, g, 0], [0, 0, 0, 1],
+                   [0, 0, -wa * wa, -2 * wa]])
+    Bc = np.array([0, 0, 0, wa * wa * 0.07])
+    Mx = np.zeros((5, 5))
+    Mx[:4, :4], Mx[:4, 4] = Ac * Ts, Bc * Ts
+    E = expm(Mx)
+    A, B = E[:4, :4].copy(), E[:4, 4].copy()
+    A[3, 2] -= 1e-13
+    Cm = np.tile([[1e4, 0.0, 3e5, 0.0]], (10, 1))
+    mdl = LinearModel(A, B, Cm, np.zeros(10), 0 * Cm, np.zeros(10), np.zeros(4), Ts, 1, False,
+                      [], np.array([37.0]))
+    mdl.modes = _modes(mdl)
+    return mdl, np.exp(-wa * Ts), np.exp((-z * w + 1j * w * math.sqrt(1 - z * z)) * Ts)
+
+
+def test_actuator_double_pole_is_never_a_shaping_mode():
+    """Issue 18 (2): the actuator's split double pole (0.8187 + 2.7e-8 j) carried ~100 %
+    of the weight, and the shaper design failed with "no non-negative shaper with <= 64
+    taps for pole (0.8187...+...j)". Only the flexible mode may be designed on."""
+    from agents.baselines import FLEXIBLE_KINDS
+
+    mdl, act_pole, mode_pole = _two_pole_model()
+    poles = np.linalg.eigvals(mdl.A)
+    split = poles[np.argmin(np.abs(poles - act_pole))]
+    assert 1e-9 < abs(split.imag) < 1e-6  # the trap is present in the model
+    assert mdl.modes and all(m.kind in FLEXIBLE_KINDS for m in mdl.modes)
+    assert all(abs(m.pole - act_pole) > 0.1 for m in mdl.modes)
+    (dom,) = mdl.dominant_modes(1, 0.1)
+    assert abs(dom.pole - mode_pole) < 1e-9 and dom.freq_hz == pytest.approx(37.0, rel=1e-3)
+    for order in (1, 2):
+        taps = discrete_shaper([dom.pole], order)
+        assert abs(np.sum(taps * dom.pole ** (-np.arange(taps.size)))) < 1e-9
+
+
+def test_no_flexible_mode_is_a_named_error():
+    from agents.baselines import BaselineUnsupported, LinearModel
+
+    mdl = LinearModel(np.diag([0.8, 0.8]), np.ones(2), np.ones((1, 2)), np.zeros(1),
+                      np.ones((1, 2)), np.zeros(1), np.zeros(2), 0.01, 0, False, [],
+                      np.array([]))
+    with pytest.raises(BaselineUnsupported, match="no oscillatory structural or fuselage"):
+        mdl.dominant_modes(1)
+    with pytest.raises(ValueError, match="not oscillatory"):
+        discrete_shaper([0.8187307530779819 + 7.26e-09j])
+
+
+@pytest.fixture(scope="module")
+def coupled_env(test_bundle):
+    import gymnasium as gym
+
+    import hsv_gym.envs  # noqa: F401
+
+    env = gym.make("hsv_gym/CoupledPitch-v0", config="test", preheat_s=5.0,
+                   episode_duration_s=0.3, reference="step")
+    yield env
+    env.close()
+
+
+def test_coupled_env_modes_are_structural_or_fuselage(coupled_env):
+    env = coupled_env
+    env.reset(seed=0)
+    mdl = identify_linear_model(env)
+    kinds = {m.kind for m in mdl.modes}
+    assert kinds <= {"structural", "fuselage"} and "fuselage" in kinds
+    act_pole = math.exp(-env.unwrapped.settings.cfg.actuator.omega * mdl.dt)
+    assert all(abs(m.pole - act_pole) > 1e-3 for m in mdl.modes)
+    fus = [m for m in mdl.modes if m.kind == "fuselage"]
+    assert mdl.fuselage_freq_hz and 0.2 * mdl.fuselage_freq_hz < fus[0].freq_hz \
+        < 2 * mdl.fuselage_freq_hz
+    for name in BASELINES:
+        c = make_baseline(name)
+        env.reset(seed=0)
+        c.reset(env)
+        assert c.describe()["name"] == name
+
+
+def test_evaluate_all_baselines_on_both_envs(tmp_path, test_bundle):
+    """`hsv-gym evaluate --baseline all` writes every row on both env ids."""
+    import json
+
+    from hsv_gym.cli import main
+
+    for env_id in (SURFACE, "hsv_gym/CoupledPitch-v0"):
+        out = tmp_path / env_id.split("/")[1]
+        rc = main(["evaluate", "--baseline", "all", "--env", env_id, "--episodes", "1",
+                   "--config", "test", "--preheat-s", "5", "--no-replay", "--out", str(out)])
+        assert rc == 0
+        doc = json.loads((out / "metrics.json").read_text())
+        assert set(doc["aggregate"]) == set(BASELINES)
+        report = (out / "report.md").read_text()
+        for name in BASELINES:
+            assert f"| {name} |" in report
+
+
+def test_unsupported_baseline_is_refused_up_front(monkeypatch, test_bundle):
+    """A baseline that cannot run on an env is refused before any episode, naming why."""
+    import agents.evaluate as ev
+    from agents.baselines import BaselineUnsupported
+    from agents.scenarios import Scenario
+
+    def no_episode(*a, **k):
+        raise AssertionError("an episode was played before the refusal")
+
+    monkeypatch.setattr(ev, "run_episode", no_episode)
+    monkeypatch.setattr(ev, "static_moment_step", no_episode)
+    sc = Scenario("t", {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.1}, "step",
+                  preheat_s=5.0)
+    with pytest.raises(BaselineUnsupported, match=r"'zvd'.*SurfacePitch-v0.*cs_model='static'"):
+        ev.evaluate_controllers({"open_loop": "open_loop", "zvd": "zvd"}, SURFACE, [sc],
+                                config="test", env_kwargs={"cs_model": "static",
+                                                           "episode_duration_s": 0.1})
