@@ -156,6 +156,21 @@ def _arena_fields(layout: L.Layout, arena: np.ndarray, i: int) -> dict[str, np.n
     return {name: _frozen(layout.view(row, name)) for name in layout.names}
 
 
+def _env_fields(core: PitchCore, i: int) -> dict[str, np.ndarray]:
+    """The env-arena fields of member i, the schedule fields cut to the member's own
+    schedule (K switch times, K + 1 levels; ``Kr``/``Kr1`` of the layout table), so a
+    state does not depend on the capacity the env's arena has grown to."""
+    lay = core._env_layout
+    k = max(int(np.isfinite(lay.view(core._E[i], "ref_t")).sum()), 1)
+    own = L.Layout(L.ENV_FIELDS, {"Kr": k, "Kr1": k + 1})
+    out = {}
+    for name in lay.names:
+        v = lay.view(core._E[i], name)
+        shape = own.shapes[name]
+        out[name] = _frozen(v[tuple(slice(0, n) for n in shape)] if shape else v)
+    return out
+
+
 def capture(core: PitchCore, i: int, *, env_class: type, env_id: str | None,
             rng: np.random.Generator | None, rng_seed: int | None, elapsed_steps: int,
             needs_reset: bool) -> PitchState:
@@ -170,7 +185,7 @@ def capture(core: PitchCore, i: int, *, env_class: type, env_id: str | None,
         config_name=str(getattr(cfg, "name", "")), config_hash=config_hash(cfg),
         rom_id=rom_identity(core), settings=settings_fingerprint(core),
         sim=_arena_fields(st.layout, st.X, i), sim_int=_arena_fields(st.int_layout, st.XI, i),
-        env=_arena_fields(core._env_layout, core._E, i), member=member, scenario=scenario,
+        env=_env_fields(core, i), member=member, scenario=scenario,
         rng_bit_generator=None if rng is None else type(rng.bit_generator).__name__,
         rng_state=None if rng is None else copy.deepcopy(rng.bit_generator.state),
         rng_seed=None if rng_seed is None else int(rng_seed),

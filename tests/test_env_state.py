@@ -1,0 +1,238 @@
+"""Exact state: get_state / set_state reproduce a trajectory bitwise (single env, vector
+member, across the two, into fresh envs, across episode ends), and foreign states are
+refused naming what differs."""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hsv_gym.dynamics import layout as L
+from hsv_gym.envs import ENV_IDS
+from hsv_gym.envs.env_state import STATE_FORMAT_VERSION, PitchState, StateMismatchError
+from hsv_gym.envs.scenarios import ReferenceSchedule
+
+#: short episodes (15 steps) with every source of randomness on: sampled flights and
+#: references, random disturbance pulses, observation noise; bang-bang at the full
+#: actuator range also ends episodes by termination (structural limit)
+KW = dict(config="test", preheat_s=20.0, episode_duration_s=0.15,
+          reference={"type": "random_steps", "hold_min_s": 0.02, "hold_max_s": 0.05},
+          obs_noise_std=0.01, disturbance="random_pulse", delta_limit_deg=10.0)
+SURFACE, COUPLED = "hsv_gym/SurfacePitch-v0", "hsv_gym/CoupledPitch-v0"
+
+
+def make(env_id, **kw):
+    """The unwrapped single env (no TimeLimit: the env truncates at its own duration)."""
+    return gym.make(env_id, max_episode_steps=10**6, **{**KW, **kw}).unwrapped
+
+
+def make_vec(env_id, n, **kw):
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                        max_episode_steps=10**6, **{**KW, **kw})
+
+
+def actions(n, seed=0):
+    return np.random.default_rng(seed).choice([-1.0, -0.25, 0.5, 1.0], n)  # exact in float32
+
+
+def rollout(env, acts):
+    """Step a single env, resetting (no seed: its own generator) after an episode end, the
+    way a NEXT_STEP vector member does; rows (obs, reward, terminated, truncated, info)."""
+    rows, ended = [], False
+    for a in acts:
+        if ended:
+            obs, info = env.reset()
+            rows.append((obs, 0.0, False, False, info))
+            ended = False
+        else:
+            obs, r, te, tr, info = env.step(np.array([a], np.float32))
+            rows.append((obs, r, te, tr, info))
+            ended = te or tr
+    return rows
+
+
+def member_rows(venv, i, acts_i, n_envs, other_seed=1):
+    """Rollout of a vector env, rows of member i in the single-env form."""
+    other = np.random.default_rng(other_seed)
+    rows = []
+    for a in acts_i:
+        a_all = other.uniform(-1, 1, (n_envs, 1))
+        a_all[i, 0] = a
+        obs, r, te, tr, info = venv.step(a_all)
+        rows.append((obs[i], float(r[i]), bool(te[i]), bool(tr[i]),
+                     {k: info[k][i] for k in info if not k.startswith("_")}))
+    return rows
+
+
+def assert_rows_equal(a, b):
+    assert len(a) == len(b)
+    for j, (ra, rb) in enumerate(zip(a, b)):
+        np.testing.assert_array_equal(ra[0], rb[0], err_msg=f"obs at row {j}")
+        assert ra[0].tobytes() == rb[0].tobytes(), f"obs bits at row {j}"
+        assert ra[1:4] == rb[1:4], f"reward/flags at row {j}: {ra[1:4]} vs {rb[1:4]}"
+        ia, ib = ra[4], rb[4]
+        for k in ib:
+            assert ia[k] == ib[k], f"info[{k!r}] at row {j}: {ia[k]!r} vs {ib[k]!r}"
+
+
+def ends(rows):
+    return sum(bool(r[2] or r[3]) for r in rows)
+
+
+@pytest.mark.parametrize("env_id,sampling", [(SURFACE, "fixed"), (SURFACE, "uniform"),
+                                             (COUPLED, "uniform")])
+def test_single_env_restore_is_bitwise(env_id, sampling):
+    env = make(env_id, flight_sampling=sampling)
+    env.reset(seed=7)
+    acts = actions(60)
+    rollout(env, acts[:9])
+    state = env.get_state()
+    blob = pickle.dumps(state)
+    first = rollout(env, acts[9:])
+    assert ends(first) >= 2, "the rollout must cross episode ends (resets after restore)"
+    # restore into the same env (from the pickle) ...
+    env.set_state(pickle.loads(blob))
+    assert env.get_state().same_as(state)
+    assert_rows_equal(rollout(env, acts[9:]), first)
+    # ... and into a freshly made env: its reset caches are empty, so its next episodes
+    # recompute start states the first env took from its caches
+    fresh = make(env_id, flight_sampling=sampling)
+    fresh.set_state(state)
+    assert_rows_equal(rollout(fresh, acts[9:]), first)
+    # the state holds the generator: the same state with another generator state differs
+    assert state.rng_state is not None and state.rng_bit_generator == "PCG64"
+    fresh.set_state(dataclasses.replace(state, rng_state=np.random.PCG64(99).state))
+    other = rollout(fresh, acts[9:])
+    assert any(a[0].tobytes() != b[0].tobytes() for a, b in zip(other, first))
+
+
+def test_state_fields_come_from_the_layout_tables():
+    env = make(SURFACE)
+    env.reset(seed=0)
+    env.step(np.array([0.5], np.float32))
+    s = env.get_state()
+    assert isinstance(s, PitchState) and s.format_version == STATE_FORMAT_VERSION
+    assert tuple(s.sim) == tuple(n for n, _ in L.STATE_FIELDS)
+    assert tuple(s.sim_int) == tuple(n for n, _ in L.STATE_INT_FIELDS)
+    assert tuple(s.env) == tuple(n for n, _ in L.ENV_FIELDS)
+    st = env.simulation.state
+    np.testing.assert_array_equal(s.sim["act"], st.act[0])
+    assert s.sim_int["step"] == st.step[0] and s.elapsed_steps == 1
+    assert s.env_class.endswith("SurfacePitchEnv") and s.env_id == SURFACE
+    assert s.time_s == pytest.approx(env.settings.control_dt)
+    with pytest.raises(ValueError):  # the state is immutable: read-only private copies
+        s.sim["act"][0] = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.elapsed_steps = 3  # type: ignore[misc]
+
+
+def test_every_per_member_attribute_of_the_core_is_declared():
+    """A per-member attribute added to PitchCore without declaring it (state or scratch)
+    would silently be missing from get_state: fail here instead."""
+    n = 7  # a batch size that no other dimension of the test config has
+    venv = make_vec(SURFACE, n)
+    core = venv.unwrapped._core
+    declared = set(core.MEMBER_ROWS) | set(core.MEMBER_ITEMS) | set(core.SCRATCH) | {"_E"}
+    per_member = {k for k, v in vars(core).items()
+                  if (isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n)
+                  or (isinstance(v, list) and len(v) == n)}
+    assert per_member - declared == set(), per_member - declared
+    assert set(core.MEMBER_ROWS) | set(core.MEMBER_ITEMS) <= per_member
+    # the simulator's only per-member buffers besides its arenas: a constant all-True mask
+    sim_arrays = {k for k, v in vars(core.sim).items()
+                  if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n}
+    assert sim_arrays == {"_active"} and core.sim._active.all()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_vector_member_restore_and_exchange_with_single_env(env_id):
+    n = 3
+    venv = make_vec(env_id, n, flight_sampling="uniform")
+    venv.reset(seed=3)
+    acts = actions(60, seed=1)
+    member_rows(venv, 1, acts[:6], n)
+    state = venv.get_state(1)
+    first = member_rows(venv, 1, acts[6:], n)
+    assert ends(first) >= 2
+    # restore member 1 while the other members carry on elsewhere
+    venv.set_state(1, pickle.loads(pickle.dumps(state)))
+    assert_rows_equal(member_rows(venv, 1, acts[6:], n, other_seed=9), first)
+    # into another member of a fresh vector env
+    other = make_vec(env_id, n, flight_sampling="uniform")
+    other.reset(seed=50)
+    other.set_state(2, state)
+    assert_rows_equal(member_rows(other, 2, acts[6:], n), first)
+    # into a single env (NEXT_STEP member ≡ single env that is reset after each end)
+    single = make(env_id, flight_sampling="uniform")
+    single.set_state(state)
+    assert_rows_equal(rollout(single, acts[6:]), first)
+    # and a single env's state into a vector member
+    single.reset(seed=21)
+    rollout(single, acts[:4])
+    s1 = single.get_state()
+    ref = rollout(single, acts[4:])
+    other.set_state(0, s1)
+    assert_rows_equal(member_rows(other, 0, acts[4:], n), ref)
+
+
+def test_vector_member_index_is_checked():
+    venv = make_vec(SURFACE, 2)
+    venv.reset(seed=0)
+    with pytest.raises(IndexError, match=r"member index 2 out of range \[0, 2\)"):
+        venv.get_state(2)
+    with pytest.raises(IndexError, match="member index -1"):
+        venv.set_state(-1, venv.get_state(0))
+
+
+def test_foreign_states_are_refused_naming_what_differs():
+    env = make(SURFACE)
+    env.reset(seed=0)
+    state = env.get_state()
+    coupled = make(COUPLED)
+    with pytest.raises(StateMismatchError, match=r"env class .*SurfacePitchEnv \(state\) vs "
+                                                 r".*CoupledPitchEnv \(this env\)"):
+        coupled.set_state(state)
+    other = make(SURFACE, effort_weight=0.2, control_period=5)
+    with pytest.raises(StateMismatchError) as e:
+        other.set_state(state)
+    msg = str(e.value)
+    assert "setting control_period = 10 (state) vs 5 (this env)" in msg
+    assert "setting weights = " in msg and "effort=0.1" in msg and "effort=0.2" in msg
+    cases = {"config_hash": "0" * 16, "rom_id": "f" * 16, "format_version": 0}
+    expect = {"config_hash": r"config 'test' hash 0{16} \(state\) vs 'test' hash",
+              "rom_id": r"ROM operators f{16} \(state\)",
+              "format_version": rf"format version 0 \(state\) vs {STATE_FORMAT_VERSION}"}
+    for field, value in cases.items():
+        with pytest.raises(StateMismatchError, match=expect[field]):
+            env.set_state(dataclasses.replace(state, **{field: value}))
+    bad = dict(state.sim)
+    bad["act"] = np.zeros(3)
+    with pytest.raises(StateMismatchError, match=r"simulator field act has shape \(3,\)"):
+        env.set_state(dataclasses.replace(state, sim=bad))
+    missing = {k: v for k, v in state.sim_int.items() if k != "step"}
+    with pytest.raises(StateMismatchError, match=r"missing in the state: \['step'\]"):
+        env.set_state(dataclasses.replace(state, sim_int=missing))
+    with pytest.raises(TypeError, match="expects a PitchState"):
+        env.set_state({"sim": {}})
+    # a refused state leaves the env untouched
+    assert env.get_state().same_as(state)
+
+
+def test_longer_reference_schedule_grows_the_env_arena():
+    """A state whose schedule has more switches than the target env has room for grows
+    the target's env arena (and a shorter one is padded), bitwise."""
+    long_ref = ReferenceSchedule(tuple(0.01 * k for k in range(1, 10)), (0.02, -0.02) * 4
+                                 + (0.01,))
+    a = make(SURFACE, reference=long_ref)
+    a.reset(seed=0)
+    rollout(a, actions(3))
+    s = a.get_state()
+    ref = rollout(a, actions(12, seed=4))
+    b = make(SURFACE, reference=long_ref)  # fresh: capacity 4 until its first reset
+    assert b._core._env_layout.shapes["ref_t"][0] < s.env["ref_t"].shape[0]
+    b.set_state(s)
+    assert_rows_equal(rollout(b, actions(12, seed=4)), ref)
