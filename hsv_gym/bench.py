@@ -125,7 +125,10 @@ def _random_actions(space: gym.spaces.Box, n: int, seed: int) -> np.ndarray:
 def rate_single(env: gym.Env, steps: int, seed: int = 0) -> float:
     """Steps/s of a single env under random actions, resetting on termination/truncation
     (the resets are inside the timed loop)."""
-    acts = _random_actions(env.action_space, steps, seed)
+    space = env.action_space
+    if not isinstance(space, gym.spaces.Box):
+        raise TypeError(f"rate_single needs a Box action space, got {space}")
+    acts = _random_actions(space, steps, seed)
     env.reset(seed=seed)
     t0 = time.perf_counter()
     for a in acts:
@@ -137,7 +140,10 @@ def rate_single(env: gym.Env, steps: int, seed: int = 0) -> float:
 
 def rate_vector(venv: gym.vector.VectorEnv, batches: int, seed: int = 0) -> float:
     """Aggregate env-steps/s of a vector env over ``batches`` batched steps."""
-    acts = _random_actions(venv.action_space, batches, seed)
+    space = venv.action_space
+    if not isinstance(space, gym.spaces.Box):
+        raise TypeError(f"rate_vector needs a Box action space, got {space}")
+    acts = _random_actions(space, batches, seed)
     venv.reset(seed=seed)
     t0 = time.perf_counter()
     for a in acts:
@@ -186,7 +192,7 @@ def machine_info() -> dict[str, Any]:
     try:
         usable = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
-        usable = os.cpu_count()
+        usable = os.cpu_count() or 1
     return {"platform": platform.platform(), "processor": platform.processor() or None,
             "machine": platform.machine(), "cpu_count": os.cpu_count(),
             "usable_cpus": usable, "python": platform.python_version(),
@@ -260,15 +266,14 @@ def bytes_per_member(config: Any, n: int = 64, env_id: str = VECTOR_ID,
     per-member buffers of the env besides the simulator state).
     """
     own = venv is None
-    if own:
-        venv = _quiet_make_vec(env_id, n, config=config)
+    vec = _quiet_make_vec(env_id, n, config=config) if venv is None else venv
     try:
-        nbytes = _sim_state_bytes(venv)
+        nbytes = _sim_state_bytes(vec)
         if nbytes is not None:
-            return nbytes / int(venv.num_envs), "sim_state"
+            return nbytes / int(vec.num_envs), "sim_state"
     finally:
         if own:
-            venv.close()
+            vec.close()
     n = max(int(n), 2)
     b1 = _tracemalloc_env_bytes(lambda: _quiet_make_vec(env_id, 1, config=config))
     bn = _tracemalloc_env_bytes(lambda: _quiet_make_vec(env_id, n, config=config))
@@ -368,7 +373,9 @@ def _ppo_rate(env: gym.Env, total_timesteps: int, seed: int, warmup: int
         model.learn(total_timesteps=total_timesteps, reset_num_timesteps=warmup <= 0)
         wall = time.perf_counter() - t0
     steps = model.num_timesteps - n0 if warmup > 0 else model.num_timesteps
-    model.get_env().close()
+    venv = model.get_env()
+    if venv is not None:
+        venv.close()
     return steps / wall, timed.elapsed_s / wall
 
 

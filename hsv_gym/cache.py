@@ -193,7 +193,7 @@ def save_artifact(path: str | Path, arrays: Mapping[str, Any],
         raise TypeError(f"artifact metadata and key must be JSON-serialisable: {err}") \
             from None
     buf = io.BytesIO()
-    np.savez(buf, **out)
+    np.savez(buf, **out)  # type: ignore[arg-type]  # numpy's stub: **kwds vs allow_pickle
     data = buf.getvalue()
     manifest = {
         "format": CACHE_FORMAT, "kind": str(kind), "key": key_json,

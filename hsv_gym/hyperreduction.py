@@ -49,7 +49,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy.optimize import nnls
@@ -93,7 +93,7 @@ class TrainingRun:
     mach: float
     altitude: float
     alpha: float
-    fuselage: str  # "rigid" | "spring" (spring: weight = lift balance, 10 Hz)
+    fuselage: Literal["rigid", "spring"]  # spring: weight = lift balance, 10 Hz
     excitation: str  # "step" | "random" | "pulse"
     preheat: float
     duration: float
@@ -222,7 +222,7 @@ def _piecewise_random(rng: np.random.Generator, n_steps: int, dt: float, omega: 
 def _segments(cmd: np.ndarray, cuts: np.ndarray | None = None) -> list[tuple[int, int]]:
     """[start, stop) step ranges over which cmd is constant (split also at ``cuts``)."""
     n = cmd.size
-    edges = set(np.flatnonzero(np.diff(cmd) != 0) + 1)
+    edges = {int(i) for i in np.flatnonzero(np.diff(cmd) != 0) + 1}
     if cuts is not None:
         edges |= {int(c) for c in cuts if 0 < c < n}
     e = [0, *sorted(edges), n]
@@ -244,8 +244,9 @@ def _training_runs(bundle, seed: int, n_lhs: int, duration: float,
     runs = []
     for i, (m, h, a) in enumerate(pts):
         ph = float(preheats[i % len(preheats)])
-        for fus, exc in (("rigid", "step"), ("rigid", "random"), ("spring", "pulse"),
-                         ("spring", "random")):
+        combos: tuple[tuple[Literal["rigid", "spring"], str], ...] = (
+            ("rigid", "step"), ("rigid", "random"), ("spring", "pulse"), ("spring", "random"))
+        for fus, exc in combos:
             runs.append(TrainingRun(float(m), float(h), float(a), fus, exc, ph,
                                     float(duration), int(rng.integers(2**31))))
     return runs
@@ -415,7 +416,7 @@ def snapshot_matrix(bundle, snaps: Snapshots, *, increments: float = 1.0,
         # floor: a component whose sum cancels (≈ 0) would otherwise dominate
         floor = 1e-3 * s_abs + 1e-300
         scales = {"total": np.maximum(s_tot, floor), "increment": np.maximum(s_inc, floor)}
-    R = None
+    R: np.ndarray | None = None
     for sel in chunks:
         c, ci = contrib(sel)
         blocks = [(c / scales["total"][None, :, None]).reshape(-1, A.n_panels)]
@@ -423,7 +424,9 @@ def snapshot_matrix(bundle, snaps: Snapshots, *, increments: float = 1.0,
             blocks.append(increments * (ci / scales["increment"][None, :, None])
                           .reshape(-1, A.n_panels))
         M = np.vstack(blocks if R is None else [R, *blocks])
-        R = np.linalg.qr(M, mode="r")
+        R = np.asarray(np.linalg.qr(M, mode="r"))
+    if R is None:
+        raise ValueError("no snapshots: the contribution matrix is empty")
     return R, scales
 
 
@@ -434,7 +437,7 @@ def compress(C: np.ndarray, b: np.ndarray | None = None) -> tuple[np.ndarray, np
     b = C.sum(axis=1) if b is None else np.asarray(b, float)
     if C.shape[0] <= C.shape[1] + 1:
         return C, b
-    Rb = np.linalg.qr(np.column_stack([C, b]), mode="r")
+    Rb = np.asarray(np.linalg.qr(np.column_stack([C, b]), mode="r"))
     return Rb[:, :-1], Rb[:, -1]
 
 
@@ -594,7 +597,7 @@ class Scenario:
     mach: float
     altitude: float
     alpha: float
-    fuselage: str = "rigid"
+    fuselage: Literal["rigid", "spring"] = "rigid"
     command: tuple | str = ((0.0, 0.0),)
     pulse: tuple[float, float, float] | None = None  # (t_start, duration, amplitude)
     duration: float = 1.0
@@ -668,7 +671,9 @@ class _References:
 def _references(bundle, scenarios) -> _References:
     from hsv_gym.dynamics.simulation import FlightCondition, Simulation, SimulationError
 
-    th, my, errs = [], [], []
+    th: list[np.ndarray] = []
+    my: list[np.ndarray | None] = []
+    errs: list[str | None] = []
     for sc in scenarios:
         sim = Simulation(bundle, n=1, fuselage="rigid")
         a0 = sim.preheated_state(FlightCondition(sc.mach, sc.altitude, sc.alpha),
@@ -725,15 +730,15 @@ def validate(bundle, sample: PanelSample | None, *, scenarios=None,
             worst = worst_rms = math.inf
             worst_guard = math.inf if sc.guard else worst_guard
             continue
-        err = hr - ref
-        rms_e = float(np.sqrt(np.mean(err ** 2)))
+        dev = hr - ref
+        rms_e = float(np.sqrt(np.mean(dev ** 2)))
         osc = ref - np.mean(ref)
         d_osc = float(np.sqrt(np.mean(osc ** 2)))
         d_rms = float(np.sqrt(np.mean(ref ** 2)))
         n_osc = rms_e / d_osc if d_osc > 0 else (0.0 if rms_e == 0 else math.inf)
         n_rms = rms_e / d_rms if d_rms > 0 else (0.0 if rms_e == 0 else math.inf)
         per[sc.name] = {"nrmse_osc": n_osc, "nrmse_rms": n_rms,
-                        "max_rel": float(np.max(np.abs(err)) / max(np.max(np.abs(osc)),
+                        "max_rel": float(np.max(np.abs(dev)) / max(np.max(np.abs(osc)),
                                                                    1e-300)),
                         "rms_err": rms_e, "rms_ref_osc": d_osc, "rms_ref": d_rms,
                         "mean_ref": float(np.mean(ref)), "n_steps": int(ref.size),

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Literal
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -39,6 +40,7 @@ from hsv_gym.dynamics.control_surface import FullOrderCS
 from hsv_gym.dynamics.coupling import secant_couple
 from hsv_gym.dynamics.fuselage import PointMassFuselage
 from hsv_gym.dynamics.monolithic import MonolithicSystem
+from hsv_gym.dynamics.operators import PanelSample
 from hsv_gym.dynamics.simulation import FlightCondition, Simulation
 from hsv_gym.paper_data import TABLE4
 from hsv_gym.rom.bundle import RomBundle
@@ -188,9 +190,11 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
     from hsv_gym.hyperreduction import load_or_build as load_hr
 
     hr = load_hr(bundle)
-    cases = [("E2", "rom_exact", None), ("E3", "rom", None)]
-    if hr.accepted and hr.sample is not None:
-        cases.append(("E3_HR", "rom", hr.sample))
+    hr_sample = hr.sample if hr.accepted else None
+    cases: list[tuple[str, Literal["rom", "rom_exact"], PanelSample | None]] = [
+        ("E2", "rom_exact", None), ("E3", "rom", None)]
+    if hr_sample is not None:
+        cases.append(("E3_HR", "rom", hr_sample))
     for case, model, panels in cases:
         sim = Simulation(bundle, n=1, cs_model=model, fuselage="prescribed",
                          base_motion=_base_motion, freeze_thermal=True, panels=panels)
@@ -285,10 +289,10 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         "e3_vs_e1_nrmse_per_probe": dict(zip(names, per_probe("E3", "total").tolist())),
         "speedup_e3_vs_e1": out["E1"]["wall_time_s"] / max(out["E3"]["wall_time_s"], 1e-12),
     })
-    if "E3_HR" in out:
+    if "E3_HR" in out and hr_sample is not None:
         out.update({
             "e3hr_vs_e1_nrmse": nrmse("E3_HR", "total"),
-            "e3hr_panels": int(hr.sample.index.size),
+            "e3hr_panels": int(hr_sample.index.size),
             "speedup_e3hr_vs_e1": (out["E1"]["wall_time_s"]
                                    / max(out["E3_HR"]["wall_time_s"], 1e-12)),
         })

@@ -215,6 +215,8 @@ def piston_pressure(flow: PistonFlow, normals, surface_velocity=None, *, order: 
     """
     n = np.asarray(normals, dtype=float)
     order = flow.order if order is None else order
+    p_r: float | np.ndarray
+    a_r: float | np.ndarray
     if model == "classic":
         V = flow.wind() if wind is None else np.asarray(wind, dtype=float)
         p_r, a_r = flow.p_inf, flow.a_inf
@@ -469,7 +471,7 @@ class ReducedPiston:
         self._Psi_rc = np.ascontiguousarray(np.vstack([self.Psi_rot, self.Psi_cross]))
         self._GT = np.ascontiguousarray((-(lin.panels.areas[:, None] * self.Psi_disp)).T)
         self._G0 = self._GT.sum(axis=1) * lin.flow.p_inf
-        self._CPhi = None
+        self._CPhi: np.ndarray | None = None
         self._Phi = Phi
 
     @property

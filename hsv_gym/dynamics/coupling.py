@@ -86,11 +86,11 @@ def secant_couple(fuselage: Fuselage, driven: DrivenSystem, t_next: float, *, to
     x0 = fuselage.predict()
     h = perturbation if perturbation is not None else 1e-6 * (1.0 + np.abs(x0))
     h = np.broadcast_to(np.asarray(h, dtype=float), x0.shape)
-    R0, _ = evaluate(x0)
+    R0, F0 = evaluate(x0)
     # Initial guesses x_{r,1} = x_{r,0} + h e_i (one per interface coordinate; n = 1 is
     # Table 2's pair of guesses) give the secant slope / initial Jacobian.
     J = np.empty((n, n))
-    x1, R1, F1 = x0, R0, None
+    x1, R1, F1 = x0, R0, F0
     for i in range(n):
         xi = x0.copy()
         xi[i] += h[i]

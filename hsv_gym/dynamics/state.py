@@ -38,6 +38,11 @@ class SimState:
     FIELD_NAMES = tuple(n for n, _ in L.STATE_FIELDS) + tuple(
         n for n, _ in L.STATE_INT_FIELDS)
 
+    X: np.ndarray
+    XI: np.ndarray
+    layout: L.Layout
+    int_layout: L.Layout
+
     def __init__(self, X: np.ndarray, XI: np.ndarray, layout: L.Layout,
                  int_layout: L.Layout) -> None:
         if X.ndim != 2 or XI.ndim != 2 or X.shape[0] != XI.shape[0]:

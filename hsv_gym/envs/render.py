@@ -111,7 +111,12 @@ class PitchRenderer:
             self.fig.canvas.flush_events()
             plt.pause(1e-3)
             return None
-        buf = np.asarray(self.fig.canvas.buffer_rgba())
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = self.fig.canvas
+        if not isinstance(canvas, FigureCanvasAgg):
+            raise TypeError(f"rgb_array rendering needs an Agg canvas, got {type(canvas)}")
+        buf = np.asarray(canvas.buffer_rgba())
         return np.ascontiguousarray(buf[..., :3], dtype=np.uint8)
 
     def close(self) -> None:
@@ -119,4 +124,3 @@ class PitchRenderer:
             import matplotlib.pyplot as plt
 
             plt.close(self.fig)
-        self.fig = None

@@ -129,10 +129,10 @@ def _B_shear_mitc4(xy: np.ndarray, xi: float, eta: float, inv: np.ndarray):
 
 def _to_global_matrix(K: np.ndarray, T3: np.ndarray) -> np.ndarray:
     ne = K.shape[0]
-    T = np.zeros((ne, 8, 3, 8, 3))
+    T5 = np.zeros((ne, 8, 3, 8, 3))
     for a in range(8):
-        T[:, a, :, a, :] = T3
-    T = T.reshape(ne, 24, 24)
+        T5[:, a, :, a, :] = T3
+    T = T5.reshape(ne, 24, 24)
     return np.swapaxes(T, 1, 2) @ K @ T
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any, Literal
 
 import numpy as np
 
@@ -49,10 +50,10 @@ __all__ = ["run_vib", "PAPER"]
 
 MACH, ALTITUDE, ALPHA = 6.5, 35000.0, math.radians(2.0)
 T_I, D_ALPHA = 0.01, math.radians(8.0)
-MODELS = {"dynamic": "rom", "static": "static"}
+MODELS: dict[str, Literal["rom", "static"]] = {"dynamic": "rom", "static": "static"}
 
 #: Numbers stated in Sec. VI.B.
-PAPER = {
+PAPER: dict[str, Any] = {
     "fus_f1_dyn": 8.79, "fus_f1_stat": 9.77, "fus_overpred_pct": 11.0,
     "fus_next_peaks": [26.4, 54.7], "n247_f1_dyn": 8.79, "n247_f1_stat": 9.77,
     "n247_peaks": [8.79, 26.4, 35.2, 54.7, 83.0],

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any, Literal
 
 import numpy as np
 
@@ -42,11 +43,11 @@ __all__ = ["run_vic1", "run_vic2", "run_vic", "PAPER"]
 MACH, ALTITUDE, ALPHA = 6.5, 35000.0, math.radians(0.1)
 STEP = math.radians(3.9)
 TAU_UP, TAU_DOWN = 0.01, 0.4
-MODELS = {"dynamic": "rom", "static": "static"}
+MODELS: dict[str, Literal["rom", "static"]] = {"dynamic": "rom", "static": "static"}
 NODES = ("node37", "node475")
 
 #: Numbers stated in Sec. VI.C.1 and VI.C.2.
-PAPER = {
+PAPER: dict[str, Any] = {
     "vic1": {"total_err_pct": {"node37": 5.6, "node475": 2.3},
              "el_ratio": {"node37": 1.7, "node475": 1.9},
              "el_max_mm": {"node37": 6.2, "node475": 5.3},

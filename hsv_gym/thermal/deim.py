@@ -74,7 +74,7 @@ def flux_snapshots(rom, cases, duration: float, dt: float, every: int = 1) -> Ar
     ``every``-th step of ``dt`` [s]."""
     from hsv_gym.thermal.model import FlightSchedule
 
-    cols = []
+    cols: list[Array] = []
     for M, alpha, h, T0 in np.asarray(cases, dtype=float):
         hist = rom.march(float(T0), duration, dt, (M, h, alpha), record_every=dt * every,
                          reconstruct=False)

@@ -386,7 +386,7 @@ class ThermalModel:
         theta = {"backward_euler": 1.0, "crank_nicolson": 0.5}.get(scheme)
         if theta is None:
             raise ValueError(f"scheme = {scheme!r}; use 'backward_euler' or 'crank_nicolson'")
-        T = self.uniform(T0) if np.ndim(T0) == 0 else np.array(T0, dtype=float)
+        T = self.uniform(float(T0)) if np.ndim(T0) == 0 else np.array(T0, dtype=float)
         if T.shape != (self.n_dof,):
             raise ValueError(f"T0 has shape {T.shape}; expected ({self.n_dof},)")
         check_finite(T, 0.0)
