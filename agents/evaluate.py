@@ -301,7 +301,7 @@ def run_episode(env, controller, scenario, *, m_step: float | None = None,
         "replay_max_abs_err_nm": replay_err,
         "m_qs0_nm": m_qs0,
     }
-    cname = name or getattr(controller, "name", type(controller).__name__)
+    cname = str(name or getattr(controller, "name", type(controller).__name__))
     return EpisodeResult(cname, scenario.name, metrics, tr)
 
 

@@ -143,6 +143,7 @@ class TrainingDistribution:
         alt = float(rng.choice(self.ALT_GRID_KM))
         if self.family == "surface":
             flight = {"mach": mach, "altitude_km": alt, "alpha_deg": 0.1}
+            ref: dict[str, Any] | str
             u = rng.uniform()
             if u < 0.6:
                 ref = {"type": "step", "amplitude_deg": float(np.round(rng.uniform(1.0, 3.9), 2)),

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -317,8 +317,9 @@ class Simulation:
             # the Eq. (20) enforced acceleration starts at z̈(0) (zero for the Eq. 33
             # sines), as Eq. (19a) assumes; z⁽⁻¹⁾ = z(0) would add a one-step velocity jump
             # of ż(0) (2.6 m/s, a ~260 g pulse for Table 4) that rings every mode
-            z_eq = np.full(idx.size, float(self.base_motion(0.0)))
-            z_prev = np.full(idx.size, float(self.base_motion(-self.dt)))
+            bm = self._prescribed_motion()
+            z_eq = np.full(idx.size, float(bm(0.0)))
+            z_prev = np.full(idx.size, float(bm(-self.dt)))
         s.q_n[idx, 0] = z_eq
         s.q_nm1[idx, 0] = z_prev
         s.secant_updates[idx] = 0
@@ -487,14 +488,21 @@ class Simulation:
     def _base_motion_at(self, times: np.ndarray) -> np.ndarray:
         """``base_motion`` at ``times`` [s] → z [m]: one vectorised call when the function
         accepts arrays (returns their shape), else one call per time."""
+        bm: Callable[..., Any] = self._prescribed_motion()
         try:
             with np.errstate(all="ignore"):
-                z = np.asarray(self.base_motion(times), dtype=float)
+                z = np.asarray(bm(times), dtype=float)
             if z.shape == times.shape:
                 return z
         except (TypeError, ValueError):
             pass
-        return np.array([float(self.base_motion(float(t))) for t in times])
+        return np.array([float(bm(float(t))) for t in times])
+
+    def _prescribed_motion(self) -> Callable[[float], float]:
+        """``base_motion`` (set whenever ``fuselage == "prescribed"``, checked at init)."""
+        if self.base_motion is None:
+            raise ValueError("base_motion is required with fuselage='prescribed'")
+        return self.base_motion
 
     # ------------------------------------------------------------------ outputs
     def get_state(self) -> SimState:
