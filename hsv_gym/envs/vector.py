@@ -61,6 +61,7 @@ from hsv_gym.envs.env_state import PitchState
 from hsv_gym.envs.env_state import capture as capture_state
 from hsv_gym.envs.env_state import restore as restore_state
 from hsv_gym.envs.pitch_base import PitchCore, PitchEnv, resolve_settings
+from hsv_gym.envs.spec import EpisodeLengthSpec
 from hsv_gym.envs.surface_pitch_v0 import SurfacePitchEnv
 
 __all__ = ["PitchVectorEnv", "CoupledPitchVectorEnv", "SurfacePitchVectorEnv"]
@@ -72,6 +73,8 @@ class PitchVectorEnv(VectorEnv):
     env_class: ClassVar[type[PitchEnv]] = PitchEnv
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP,
                                           "render_modes": ["rgb_array"], "render_fps": 100}
+    #: the make_vec spec with max_episode_steps = the members' episode length
+    spec = EpisodeLengthSpec(lambda venv: venv.max_episode_steps)
 
     def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None,
                  copy: bool = True, render_mode: str | None = None,
@@ -229,7 +232,8 @@ class PitchVectorEnv(VectorEnv):
         trunc = res.truncated | (self._elapsed >= self.max_episode_steps)
         self._rewards[:] = np.where(active, res.reward, 0.0)
         self._terminations[:] = active & res.terminated
-        self._truncations[:] = active & trunc & ~res.terminated
+        # as gymnasium's TimeLimit: the step limit truncates even a terminating step
+        self._truncations[:] = active & trunc
         done = self._terminations | self._truncations
         self._elapsed[reset_idx] = 0
         final: dict[str, Any] | None = None
