@@ -111,7 +111,8 @@ from typing import Any, Protocol
 import numpy as np
 
 __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "POLE_KINDS",
-           "FLEXIBLE_KINDS", "MIN_POLE_ANGLE", "check_baseline", "zv_impulses", "zvd_impulses", "convolve_impulses",
+           "FLEXIBLE_KINDS", "MIN_POLE_ANGLE", "check_baseline", "zv_impulses", "zvd_impulses",
+           "convolve_impulses",
            "residual_vibration", "discrete_shaper", "notch_biquad", "LinearModel",
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
            "NotchCommand", "LQRController", "BASELINES", "make_baseline"]

@@ -340,16 +340,11 @@ class ScenarioCycleWrapper(gym.Wrapper):
 
 # ---------------------------------------------------------------------------- env factories
 def make_env(env_id: str, **kwargs: Any) -> gym.Env:
-    """``gymnasium.make`` whose TimeLimit matches the env's own episode length (the
-    registered 200 steps hold only for the default 2 s at 100 Hz)."""
+    """``gymnasium.make(env_id, **kwargs)``, built once: the ids register no TimeLimit, the
+    env truncates at its own ``episode_duration_s`` (see :mod:`hsv_gym.envs`)."""
     import hsv_gym.envs  # noqa: F401
 
-    env = gym.make(env_id, **kwargs)
-    steps = env.unwrapped.settings.episode_steps
-    if env.spec is not None and env.spec.max_episode_steps != steps:
-        env.close()
-        env = gym.make(env_id, max_episode_steps=steps, **kwargs)
-    return env
+    return gym.make(env_id, **kwargs)
 
 
 def resolve_config(config):

@@ -55,7 +55,7 @@ def rollout(env, seed: int, n_steps: int, action_seed: int = 0):
 def test_registered_specs():
     for env_id in ENV_IDS:
         spec = gym.spec(env_id)
-        assert spec.max_episode_steps == 200
+        assert spec.max_episode_steps is None  # the env truncates itself (no TimeLimit)
         assert isinstance(spec.entry_point, str) and ":" in spec.entry_point
         assert isinstance(spec.vector_entry_point, str)
     hsv_gym.envs.register_envs()  # idempotent

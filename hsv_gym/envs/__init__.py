@@ -1,26 +1,37 @@
 """Gymnasium registration of the hsv_gym envs.
 
-``register_envs()`` registers (idempotently)
+``register_envs()`` registers (idempotently) every id of :data:`_ENVS`:
 
 * ``hsv_gym/CoupledPitch-v0`` — control surface + mass-spring fuselage (Sec. VI.B);
 * ``hsv_gym/SurfacePitch-v0`` — control surface on a rigid mount (Sec. VI.C);
 
-with lazy ``"module:Class"`` entry points, ``max_episode_steps`` = 200 (2 s at 100 Hz)
-and a native batched ``vector_entry_point`` (``gymnasium.make_vec(id, num_envs=N,
-vectorization_mode="vector_entry_point")``). It runs on ``import hsv_gym.envs`` (and so
-on ``import hsv_gym``); it is also the ``gymnasium.envs`` plugin entry point declared in
-``pyproject.toml`` (Gymnasium 1.x no longer loads plugins by itself). Importing this
-module is light: no env module, ROM or simulator is imported until an env is made.
+with lazy ``"module:Class"`` entry points and a native batched ``vector_entry_point``
+(``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``). A new
+id is one more row of :data:`_ENVS`.
+
+Episode length: the ids are registered *without* ``max_episode_steps`` (so
+``gymnasium.make`` adds no ``TimeLimit``): the env truncates by itself at t =
+``episode_duration_s`` (default 2 s = 200 steps of 10 ms), so any episode-length kwarg
+(``episode_duration_s``, ``control_period``) works through ``gymnasium.make`` and
+``make_vec``. A made env's ``env.spec.max_episode_steps`` is its true step count
+(:class:`hsv_gym.envs.spec.EpisodeLengthSpec`). An explicit ``max_episode_steps`` passed
+to ``gymnasium.make`` adds Gymnasium's ``TimeLimit`` on top, which can only shorten an
+episode (lengthen it with ``episode_duration_s``).
+
+It runs on ``import hsv_gym.envs`` (and so on ``import hsv_gym``); it is also the
+``gymnasium.envs`` plugin entry point declared in ``pyproject.toml`` (Gymnasium 1.x no
+longer loads plugins by itself). Importing this module is light: no env module, ROM or
+simulator is imported until an env is made.
 """
 
 from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["register_envs", "ENV_IDS"]
+__all__ = ["register_envs", "ENV_IDS", "DEFAULT_EPISODE_STEPS"]
 
-#: env id → (entry point, vector entry point)
-_ENVS = {
+#: env id → (entry point, vector entry point); one row per registered id
+_ENVS: dict[str, tuple[str, str]] = {
     "hsv_gym/CoupledPitch-v0": ("hsv_gym.envs.coupled_pitch_v0:CoupledPitchEnv",
                                 "hsv_gym.envs.vector:CoupledPitchVectorEnv"),
     "hsv_gym/SurfacePitch-v0": ("hsv_gym.envs.surface_pitch_v0:SurfacePitchEnv",
@@ -28,17 +39,18 @@ _ENVS = {
 }
 ENV_IDS = tuple(_ENVS)
 
-#: 2 s episodes at the default control period 10 × Δt_AE = 10 ms.
-MAX_EPISODE_STEPS = 200
+#: steps of a default episode (2 s at the default control period 10 × Δt_AE = 10 ms);
+#: informative only: the env's own ``settings.episode_steps`` is the length
+DEFAULT_EPISODE_STEPS = 200
 
 
 def register_envs() -> None:
-    """Register the hsv_gym env ids with Gymnasium (no-op for ids already registered)."""
+    """Register the hsv_gym env ids with Gymnasium (no-op for ids already registered).
+    No ``max_episode_steps``: the env truncates at its own ``episode_duration_s``."""
     for env_id, (entry, vector_entry) in _ENVS.items():
         if env_id in registry:
             continue
-        register(id=env_id, entry_point=entry, vector_entry_point=vector_entry,
-                 max_episode_steps=MAX_EPISODE_STEPS)
+        register(id=env_id, entry_point=entry, vector_entry_point=vector_entry)
 
 
 register_envs()

@@ -124,11 +124,12 @@ class CoupledPitchEnv(PitchEnv):
        (10°, 200°/s; unreachable with δ_max ≤ 10°, kept as a guard).
 
     ### Truncation
-    When t reaches ``episode_duration_s`` (default 2 s); the registered ``TimeLimit`` uses
-    max_episode_steps = 200 = 2 s / (10 × 1 ms). Pass ``max_episode_steps`` to
-    ``gymnasium.make`` when lengthening the episode (``control_period`` or
-    ``episode_duration_s``): the env truncates itself at ``episode_duration_s`` but cannot
-    lift the registered TimeLimit.
+    When t reaches ``episode_duration_s`` (default 2 s = 200 steps of 10 ms). The id
+    registers no ``TimeLimit``: the env truncates itself, so ``episode_duration_s`` and
+    ``control_period`` set the length through ``gymnasium.make`` and ``make_vec``, and
+    ``env.spec.max_episode_steps`` is the true step count
+    (⌈episode_duration_s / (control_period·Δt_AE)⌉). An explicit ``max_episode_steps``
+    adds Gymnasium's TimeLimit, which can only shorten the episode.
 
     ## Arguments
     ``gymnasium.make("hsv_gym/CoupledPitch-v0", **kwargs)``:

@@ -54,6 +54,7 @@ from hsv_gym.envs.scenarios import (
     parse_flight,
     sample_flight,
 )
+from hsv_gym.envs.spec import EpisodeLengthSpec
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
            "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS"]
@@ -698,6 +699,8 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"],
                                           "render_fps": 100}
     _variant: ClassVar[dict[str, Any]] = {}
+    #: the registered spec with max_episode_steps = this env's episode length (no TimeLimit)
+    spec = EpisodeLengthSpec(lambda env: env.settings.episode_steps)
 
     def __init__(
         self,

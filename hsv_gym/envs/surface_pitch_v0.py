@@ -97,7 +97,8 @@ class SurfacePitchEnv(PitchEnv):
     config's actuator limits).
 
     ### Truncation
-    At t = ``episode_duration_s`` (2 s; registered max_episode_steps = 200).
+    At t = ``episode_duration_s`` (2 s = 200 steps; no registered TimeLimit: the env
+    truncates itself and ``env.spec.max_episode_steps`` is its true step count).
 
     ## Arguments
     As ``CoupledPitch-v0`` (see :class:`~hsv_gym.envs.coupled_pitch_v0.CoupledPitchEnv`),
