@@ -6,7 +6,8 @@
 #
 # Steps: create .venv (python3 -m venv) if missing; install torch first when it is not
 # importable (a bare `torch` requirement would pull a multi-GB CUDA build; the pinned
-# CPU wheel is preferred); `pip install -e '.[dev]'`; run pytest. The install is skipped
+# CPU wheel is preferred); `pip install -e '.[dev]'`; run pytest, then mypy (settings in
+# pyproject.toml [tool.mypy]; incremental cache .mypy_cache). The install is skipped
 # while the stamp .venv/.installed is newer than pyproject.toml and the venv imports
 # this checkout's hsv_gym. Environment: PYTHON (interpreter for the venv, default
 # python3), TORCH_SPEC (default torch==2.13.0), HSV_GYM_FORCE_INSTALL=1 (reinstall).
@@ -77,6 +78,12 @@ hsv_gym_test() {
     if [[ "$rc" == 5 ]]; then
         echo "scripts/test.sh: error: pytest collected no tests (exit code 5)" >&2
         return 1
+    fi
+    local mypy_rc=0
+    python -m mypy || mypy_rc=$?
+    if [[ "$mypy_rc" != 0 ]]; then
+        echo "scripts/test.sh: error: mypy found type errors (exit code $mypy_rc)" >&2
+        [[ "$rc" != 0 ]] || rc="$mypy_rc"
     fi
     return "$rc"
 }
