@@ -6,9 +6,13 @@ converted on load and stored under the key without the suffix (``alpha``).
 Altitudes may be given as ``altitude_km``.
 
 A bad value fails at load time with a :class:`ConfigError` whose message names
-the field path, the offending value and the allowed range, e.g.::
+the source, then one line per bad field with its path, the offending value, the
+validator's message and the allowed range, e.g.::
 
-    ConfigError: flight.mach = 12.0 is out of range: must be <= 8 (input: 12.0)
+    invalid configuration in bad.yaml:
+      flight.mach = 12.0: Input should be less than or equal to 8 (allowed: le 8.0)
+
+Unknown keys fail the same way (``flight.foo = 1: Extra inputs are not permitted``).
 
 Example
 -------

@@ -1,4 +1,4 @@
-"""The compiled sub-kernels of the coupled step, written once (DESIGN §7).
+"""The compiled sub-kernels of the coupled step, written once.
 
 Every caller of the aerothermoelastic step goes through these functions: the envs and
 the native vector env (:func:`hsv_gym.dynamics.step.control_step`), the studies and the
@@ -16,8 +16,9 @@ member.
 Pieces (paper equations):
 
 * :func:`actuator_zoh` — Eq. (36), exact zero-order hold, position/rate limits;
-* :func:`piston_loads` — third-order piston theory (DESIGN §3.3) on the panels of the
-  operator set, generalised forces f, driver loads g and rigid resultants;
+* :func:`piston_loads` — third-order piston theory (Sec. II, :mod:`hsv_gym.aero.piston`)
+  on the panels of the operator set, generalised forces f, driver loads g and rigid
+  resultants;
 * :func:`substep_member` — one Δt_AE: the driven control surface, Eqs. (21)-(24) (or
   the CS-static Eqs. (34)-(35)), as its response at z⁽ⁿ⁺¹⁾ = 0 plus the response per
   unit z, coupled through :func:`secant_fuselage` — the Table 2 secant iterations on

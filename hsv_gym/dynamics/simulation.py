@@ -1,6 +1,6 @@
 """Multi-rate aerothermoelastic simulation of N control-surface/fuselage systems at once.
 
-Schedule (paper Fig. 3, DESIGN §3.5), per aeroelastic step Δt_AE:
+Schedule (paper Fig. 3), per aeroelastic step Δt_AE:
 
 1. actuator (Eq. 36) → δ⁽ⁿ⁺¹⁾, δ̇⁽ⁿ⁺¹⁾; α_net = α + α_disturbance(t) + δ (Eq. 37);
 2. thermal ROM marched every Δt_HT with the surface flux held; every Δt_AT the Eckert

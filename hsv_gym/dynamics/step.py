@@ -1,4 +1,4 @@
-"""The batched production step: one compiled call per control step (DESIGN §7).
+"""The batched production step: one compiled call per control step.
 
 Two entry points share one member routine (:func:`run_member`):
 

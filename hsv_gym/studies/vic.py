@@ -247,7 +247,8 @@ def run_vic(bundle, case: str, *, duration: float = 2.0, preheat: float | None =
         f"static step change) are the model-comparable numbers.",
         "Mode matching uses the E3 ROM eigenfrequencies at the heated state; our modal "
         "frequencies differ from the paper's (span, section and stiffener layout are "
-        "assumptions, DESIGN 3.1), so peaks are compared by mode number.",
+        "assumptions: geometry section of envs_config/paper.yaml), so peaks are compared "
+        "by mode number.",
         f"Dominant M_y mode: ours is {dom_label}, the paper's is mode 2. The paper's "
         f"argument is that the mode with the largest torsion about the attachment "
         f"dominates M_y; our torsion fractions of modes 1-4 are "

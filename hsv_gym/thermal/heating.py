@@ -1,4 +1,4 @@
-"""Aerothermal surface boundary condition of the control surface (Sec. II, DESIGN §3.2).
+"""Aerothermal surface boundary condition of the control surface (Sec. II).
 
 For every outer skin panel (a planar top or bottom skin quad of the double wedge) the
 inviscid boundary-layer edge state is found by the **shock-expansion method in the x–z

@@ -1,4 +1,4 @@
-"""POD thermal reduced-order model (Sec. V, Fig. 12; DESIGN §3.2).
+"""POD thermal reduced-order model (Sec. V, Fig. 12).
 
 Pipeline (:func:`build_thermal_rom`)
     1. :func:`sample_envelope` — Latin hypercube over the Table 3 envelope
