@@ -170,6 +170,16 @@ def test_vector_member_restore_and_exchange_with_single_env(env_id):
     single = make(env_id, flight_sampling="uniform")
     single.set_state(state)
     assert_rows_equal(rollout(single, acts[6:]), first)
+    # a state taken right at an episode end (autoreset pending) resets at the next step
+    j = next(k for k, r in enumerate(first) if r[2] or r[3])
+    venv.set_state(1, state)
+    member_rows(venv, 1, acts[6:6 + j + 1], n)
+    at_end = venv.get_state(1)
+    assert at_end.needs_reset and at_end.elapsed_steps > 0
+    other.set_state(0, at_end)
+    after = member_rows(other, 0, acts[6 + j + 1:], n)
+    assert after[0][1:4] == (0.0, False, False) and after[0][4]["time_s"] == 0.0
+    assert_rows_equal(after, first[j + 1:])
     # and a single env's state into a vector member
     single.reset(seed=21)
     rollout(single, acts[:4])

@@ -97,14 +97,8 @@ class PitchState:
         """Bitwise equality of every array and every metadata item."""
         if not isinstance(other, PitchState):
             return False
-        for f in dataclasses.fields(self):
-            a, b = getattr(self, f.name), getattr(other, f.name)
-            if isinstance(a, dict) and a and isinstance(next(iter(a.values())), np.ndarray):
-                if a.keys() != b.keys() or not all(_bitwise_equal(a[k], b[k]) for k in a):
-                    return False
-            elif a != b:
-                return False
-        return True
+        return all(_equal(getattr(self, f.name), getattr(other, f.name))
+                   for f in dataclasses.fields(self))
 
     def __repr__(self) -> str:
         return (f"PitchState({self.env_class.rsplit('.', 1)[-1]}, config={self.config_name!r}"
@@ -112,9 +106,19 @@ class PitchState:
                 f"elapsed_steps={self.elapsed_steps}, format v{self.format_version})")
 
 
-def _bitwise_equal(a: np.ndarray, b: np.ndarray) -> bool:
-    return (a.shape == b.shape and a.dtype == b.dtype
-            and np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes())
+def _equal(a: Any, b: Any) -> bool:
+    """Recursive equality; arrays bitwise (dtype, shape and bytes)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)
+                and a.shape == b.shape and a.dtype == b.dtype
+                and np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes())
+    if isinstance(a, dict):
+        return (isinstance(b, dict) and a.keys() == b.keys()
+                and all(_equal(a[k], b[k]) for k in a))
+    if isinstance(a, tuple | list):
+        return (type(a) is type(b) and len(a) == len(b)
+                and all(_equal(x, y) for x, y in zip(a, b)))
+    return bool(a == b)
 
 
 def _frozen(x: np.ndarray) -> np.ndarray:
