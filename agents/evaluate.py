@@ -2,7 +2,7 @@ r"""Evaluation harness: controllers × a fixed, versioned scenario set → metri
 
 :func:`evaluate_controllers` plays every scenario of a set (``agents/scenarios.py``, e.g.
 ``heldout_v1``) with every controller (trained SB3 policies loaded by :func:`load_policy`,
-baselines from :mod:`agents.baselines`), deterministic actions, and returns per-episode
+baselines from :mod:`hsv_gym_agents.baselines`), deterministic actions, and returns per-episode
 metrics, their aggregates with 95 % confidence intervals and the time histories for the
 plots. Everything is deterministic for deterministic controllers: the scenarios fix the
 reset seed and options, the env is deterministic under ``reset(seed=...)``.
@@ -133,7 +133,7 @@ def load_policy(path: str | os.PathLike, name: str | None = None) -> SB3Policy:
         if cand.is_file():
             import json
 
-            from agents.train import ResidualAction
+            from .train import ResidualAction
 
             run = json.loads(cand.read_text())
             if run.get("action_mode") == "residual":
@@ -308,7 +308,7 @@ def run_episode(env, controller, scenario, *, m_step: float | None = None,
 def static_moment_step(env, scenario) -> float:
     """M_step of a scenario (module doc): max |M_qs(t) − M_qs(0)| under the open-loop
     reference command; falls back to 1 N·m if the scenario moves nothing."""
-    from agents.baselines import OpenLoopStep
+    from .baselines import OpenLoopStep
 
     res = run_episode(env, OpenLoopStep(), scenario, m_step=None, replay=False)
     mqs = res.traces["M_qs"]
@@ -365,7 +365,7 @@ def aggregate(results: Sequence[EpisodeResult], reference: str = "open_loop"
 # ---------------------------------------------------------------------------- harness
 def _make_env(env_id: str, config: Any, preheat_s: float | None,
               env_kwargs: Mapping[str, Any] | None):
-    from agents.train import make_env
+    from .train import make_env
 
     kw = {"config": config, **(env_kwargs or {})}
     if preheat_s is not None:
@@ -381,13 +381,13 @@ def evaluate_controllers(controllers: Mapping[str, Any], env_id: str, scenarios:
     major, controller minor — a fixed order) and the static moment step per scenario.
 
     ``controllers``: name → controller (``predict``/``reset(env)``); a baseline name
-    string as value is instantiated with :func:`agents.baselines.make_baseline`.
+    string as value is instantiated with :func:`hsv_gym_agents.baselines.make_baseline`.
     Controllers with a ``check_env(env)`` method (the baselines) are checked against the
     env before any episode is played: one that cannot run on it raises
-    :class:`agents.baselines.BaselineUnsupported` naming the controller and why.
+    :class:`hsv_gym_agents.baselines.BaselineUnsupported` naming the controller and why.
     """
-    from agents.baselines import make_baseline
-    from agents.train import resolve_config
+    from .baselines import make_baseline
+    from .train import resolve_config
 
     config = resolve_config(config)  # one physics for the whole evaluation
     ctrls = {n: (make_baseline(c) if isinstance(c, str) else c) for n, c in controllers.items()}

@@ -1,6 +1,6 @@
 """Evaluation report: ``metrics.json``, ``report.md`` (controllers as rows) and PNG plots.
 
-Only this module writes files; :mod:`agents.evaluate` returns arrays. Matplotlib is
+Only this module writes files; :mod:`hsv_gym_agents.evaluate` returns arrays. Matplotlib is
 imported lazily with the non-interactive Agg backend.
 
 Targets checked in the report (see the project brief):
@@ -88,7 +88,7 @@ def check_targets(agg: Mapping[str, Mapping[str, Any]], learned: Sequence[str],
 
 
 def _jsonable(x: Any) -> Any:
-    from hsv_gym.cli import to_jsonable
+    from hsv_gym.jsonutil import to_jsonable
 
     return to_jsonable(x)
 

@@ -147,7 +147,7 @@ class ResidualAction:
     raw observation's ``reference`` block. The untrained policy (a_policy ≈ 0) then flies
     the paper's open-loop command instead of holding δ = 0, so learning starts from a
     tracking controller and only has to learn the shaping. Applied inside the training
-    VecEnv (SB3 stores the policy's own action) and by :class:`agents.evaluate.SB3Policy`.
+    VecEnv (SB3 stores the policy's own action) and by :class:`hsv_gym_agents.evaluate.SB3Policy`.
     """
 
     def __init__(self, ref_index: int, scale: float = 1.0) -> None:
@@ -382,7 +382,8 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     training steps) only when that budget has at least as many episodes as the grid has
     flights (a short run would pre-heat flights it never visits)."""
     import hsv_gym.envs  # noqa: F401  (registers the ids)
-    from agents.scenarios import TrainingDistribution
+
+    from .scenarios import TrainingDistribution
 
     kw = _env_kwargs(config, env_kwargs)
     dist = TrainingDistribution(env_id) if sample_scenarios else None
@@ -517,7 +518,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.scenarios import get_scenario_set
+    from .scenarios import get_scenario_set
 
     algo = _check_algo(algo)
     hp = load_hyperparams(algo, env_id, hyperparams_file)

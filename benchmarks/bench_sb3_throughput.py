@@ -6,7 +6,7 @@ sizes, epochs / gradient steps, VecNormalize) on
 
 1. ``Pendulum-v1`` (SB3's ``make_vec_env`` + ``DummyVecEnv``: the standard setup), and
 2. the hsv_gym env exactly as ``hsv-gym train`` builds it for a long run (native batched
-   vector env through :class:`agents.train.Sb3VectorAdapter`, training scenario sampler,
+   vector env through :class:`hsv_gym_agents.train.Sb3VectorAdapter`, training scenario sampler,
    residual action transform, the training grid's episode-start pre-heats computed at
    construction — ``hsv-gym train`` does that when the budget has more episodes than the
    grid has flights),
@@ -14,7 +14,7 @@ sizes, epochs / gradient steps, VecNormalize) on
 and prints steps/s of both and their ratio (target ≥ 0.8). Construction (ROM load, env
 build) is excluded; a short warm-up ``learn`` per env (numba compilation, first
 pre-heats of the training grid) is excluded too. torch runs one thread (see
-``agents.train``; the same setting for both).
+``hsv_gym_agents.train``; the same setting for both).
 
     python benchmarks/bench_sb3_throughput.py [--algo ppo|sac|both] [--timesteps N]
                                               [--config paper] [--env ID]
@@ -32,7 +32,7 @@ import numpy as np
 def _learn_fps(algo: str, venv, hp: dict, timesteps: int, warmup: int, seed: int) -> float:
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.train import _NON_ALGO_KEYS, _algo_class
+    from hsv_gym_agents.train import _NON_ALGO_KEYS, _algo_class
 
     venv = VecNormalize(VecMonitor(venv), gamma=hp.get("gamma", 0.99),
                         **(hp["normalize"] if isinstance(hp.get("normalize"), dict) else {}))
@@ -55,7 +55,7 @@ def bench(algo: str, env_id: str, config: str, timesteps: int, warmup: int, seed
     import torch
     from stable_baselines3.common.env_util import make_vec_env
 
-    from agents.train import load_hyperparams, make_train_env
+    from hsv_gym_agents.train import load_hyperparams, make_train_env
 
     torch.set_num_threads(1)
     hp = load_hyperparams(algo, env_id)

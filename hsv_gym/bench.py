@@ -385,7 +385,7 @@ def _ppo_compare(config: Any, total_timesteps: int, seed: int, warmup: int,
     import torch
 
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # as agents.train does; the same for both envs
+    torch.set_num_threads(1)  # as hsv_gym_agents.train does; the same for both envs
     pend, ours = [], []
     try:
         for _ in range(max(int(rounds), 1)):

@@ -59,7 +59,7 @@ def tiny_yaml(tmp_path_factory, test_bundle):
 
 
 def test_shipped_hyperparams_parse():
-    from agents.train import load_hyperparams
+    from hsv_gym_agents.train import load_hyperparams
 
     for algo in ("ppo", "sac"):
         for env_id in (SURFACE, COUPLED):
@@ -73,7 +73,7 @@ def test_shipped_hyperparams_parse():
 
 
 def test_safe_eval_rejects_code():
-    from agents.train import _safe_eval
+    from hsv_gym_agents.train import _safe_eval
 
     assert _safe_eval("dict(a=[1, 2], b=-1.5)") == {"a": [1, 2], "b": -1.5}
     with pytest.raises(ValueError, match="unsupported"):
@@ -83,7 +83,7 @@ def test_safe_eval_rejects_code():
 def test_vector_adapter_sb3_semantics(test_bundle):
     """Same-step autoreset with terminal_observation / TimeLimit.truncated, per-member
     scenarios, and the VecEnv API SB3 relies on."""
-    from agents.train import make_train_env
+    from hsv_gym_agents.train import make_train_env
 
     venv = make_train_env(SURFACE, 3, seed=1, config="test", env_kwargs=ENV_KW)
     obs = venv.reset()
@@ -110,8 +110,8 @@ def test_tiny_training_save_load_roundtrip(algo, tiny_yaml, tmp_path):
     model's deterministic actions."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.evaluate import load_policy
-    from agents.train import ResidualAction, make_train_env, train
+    from hsv_gym_agents.evaluate import load_policy
+    from hsv_gym_agents.train import ResidualAction, make_train_env, train
 
     out = tmp_path / algo
     res = train(algo, SURFACE, out, config="test", hyperparams_file=str(tiny_yaml[algo]),
@@ -147,9 +147,9 @@ def test_tiny_training_save_load_roundtrip(algo, tiny_yaml, tmp_path):
 
 
 def test_evaluation_is_deterministic(tiny_yaml, tmp_path):
-    from agents.evaluate import aggregate, evaluate_controllers, load_policy
-    from agents.scenarios import get_scenario_set
-    from agents.train import train
+    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers, load_policy
+    from hsv_gym_agents.scenarios import get_scenario_set
+    from hsv_gym_agents.train import train
 
     train("ppo", SURFACE, tmp_path / "m", config="test", hyperparams_file=str(tiny_yaml["ppo"]),
           env_kwargs=ENV_KW, eval_set=None, progress_bar=False, tensorboard=False)
@@ -186,7 +186,7 @@ def test_evaluation_is_deterministic(tiny_yaml, tmp_path):
 def test_t_interval():
     from scipy import stats
 
-    from agents.evaluate import t_interval
+    from hsv_gym_agents.evaluate import t_interval
 
     x = [1.0, 2.0, 3.0, 4.0]
     m, lo, hi = t_interval(x)
@@ -212,7 +212,7 @@ def test_cli_evaluate_baselines(tmp_path, test_bundle):
 @pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v0", "hsv_gym/CoupledPitch-v0"])
 def test_training_grid_lists_every_flight_sample_can_draw(env_id):
     """prime_thermal_cache(dist.flights()) covers every episode start of training."""
-    from agents.scenarios import TrainingDistribution
+    from hsv_gym_agents.scenarios import TrainingDistribution
 
     dist = TrainingDistribution(env_id)
     grid = {tuple(sorted(f.items())) for f in dist.flights()}

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.baselines import (
+from hsv_gym_agents.baselines import (
     BASELINES,
     convolve_impulses,
     discrete_shaper,
@@ -152,8 +152,8 @@ def test_identified_model_predicts_the_open_loop_step(surface_env):
 
 
 def test_baselines_share_the_policy_interface_and_beat_open_loop(surface_env):
-    from agents.evaluate import run_episode
-    from agents.scenarios import Scenario
+    from hsv_gym_agents.evaluate import run_episode
+    from hsv_gym_agents.scenarios import Scenario
 
     sc = Scenario("t", {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.1}, "step")
     rms = {}
@@ -181,7 +181,7 @@ def _two_pole_model():
     finite differences do: the real double pole splits into 0.8187 ± 2.7e-8 j."""
     from scipy.linalg import expm
 
-    from agents.baselines import LinearModel, _modes
+    from hsv_gym_agents.baselines import LinearModel, _modes
 
     Ts, w, z, wa, g = 0.01, 2 * math.pi * 37.0, 0.01, 20.0, 5e2
     Ac = np.array([[0, 1, 0, 0], [-w * w, -2 * z * w, g, 0], [0, 0, 0, 1],
@@ -203,7 +203,7 @@ def test_actuator_double_pole_is_never_a_shaping_mode():
     """Issue 18 (2): the actuator's split double pole (0.8187 + 2.7e-8 j) carried ~100 %
     of the weight, and the shaper design failed with "no non-negative shaper with <= 64
     taps for pole (0.8187...+...j)". Only the flexible mode may be designed on."""
-    from agents.baselines import FLEXIBLE_KINDS
+    from hsv_gym_agents.baselines import FLEXIBLE_KINDS
 
     mdl, act_pole, mode_pole = _two_pole_model()
     poles = np.linalg.eigvals(mdl.A)
@@ -219,7 +219,7 @@ def test_actuator_double_pole_is_never_a_shaping_mode():
 
 
 def test_no_flexible_mode_is_a_named_error():
-    from agents.baselines import BaselineUnsupported, LinearModel
+    from hsv_gym_agents.baselines import BaselineUnsupported, LinearModel
 
     mdl = LinearModel(np.diag([0.8, 0.8]), np.ones(2), np.ones((1, 2)), np.zeros(1),
                       np.ones((1, 2)), np.zeros(1), np.zeros(2), 0.01, 0, False, [],
@@ -280,9 +280,9 @@ def test_evaluate_all_baselines_on_both_envs(tmp_path, test_bundle):
 
 def test_unsupported_baseline_is_refused_up_front(monkeypatch, test_bundle):
     """A baseline that cannot run on an env is refused before any episode, naming why."""
-    import agents.evaluate as ev
-    from agents.baselines import BaselineUnsupported
-    from agents.scenarios import Scenario
+    import hsv_gym_agents.evaluate as ev
+    from hsv_gym_agents.baselines import BaselineUnsupported
+    from hsv_gym_agents.scenarios import Scenario
 
     def no_episode(*a, **k):
         raise AssertionError("an episode was played before the refusal")

@@ -77,7 +77,7 @@ def test_episode_duration_kwarg_through_make_vec(mode, test_bundle):
 
 
 def test_make_env_builds_the_env_once(monkeypatch, test_bundle):
-    import agents.train as train
+    import hsv_gym_agents.train as train
 
     calls = []
     real = gym.make

@@ -120,7 +120,7 @@ def test_sb3_adapter_equals_dummy_vec_env_over_single_envs():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.train import Sb3VectorAdapter, ScenarioSampleWrapper
+    from hsv_gym_agents.train import Sb3VectorAdapter, ScenarioSampleWrapper
 
     kw = {k: v for k, v in KW.items() if k != "max_episode_steps"}
 
@@ -158,7 +158,7 @@ def test_sb3_adapter_equals_dummy_vec_env_over_single_envs():
 
 def test_sb3_adapter_refuses_next_step_env():
     pytest.importorskip("stable_baselines3")
-    from agents.train import Sb3VectorAdapter
+    from hsv_gym_agents.train import Sb3VectorAdapter
 
     venv = gym.make_vec(ENV_IDS[0], num_envs=2, vectorization_mode="vector_entry_point",
                         **KW)

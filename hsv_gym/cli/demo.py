@@ -48,10 +48,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.train import train
     from hsv_gym.cli.evaluate import DEFAULT_BASELINES, evaluate_to_dir
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import load_or_build
+    from hsv_gym_agents.train import train
 
     if args.timesteps < 1:
         raise CliError(f"--timesteps = {args.timesteps} must be >= 1")

@@ -50,11 +50,11 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
                     training: Mapping[str, Any] | None = None, verbose: bool = True,
                     policies: Mapping[str, Any] | None = None) -> dict[str, Path]:
     """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
-    from agents.baselines import BASELINES, make_baseline
-    from agents.evaluate import aggregate, evaluate_controllers, load_policy
-    from agents.report import write_report
-    from agents.scenarios import get_scenario_set
-    from agents.train import config_label, resolve_config
+    from hsv_gym_agents.baselines import BASELINES, make_baseline
+    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers, load_policy
+    from hsv_gym_agents.report import write_report
+    from hsv_gym_agents.scenarios import get_scenario_set
+    from hsv_gym_agents.train import config_label, resolve_config
 
     cfg_label = config_label(config)
     config = resolve_config(config)

@@ -43,7 +43,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.train import train
+    from hsv_gym_agents.train import train
 
     if args.timesteps is not None and args.timesteps < 1:
         raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
