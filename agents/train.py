@@ -2,7 +2,8 @@
 
 Pipeline (:func:`train`)::
 
-    hyperparameters (agents/hyperparams/<algo>.yml, RL Zoo format)
+    hyperparameters (agents/hyperparams/<algo>.yml, RL Zoo format: the same file trains
+      with ``python -m rl_zoo3.train ... -conf agents/hyperparams/<algo>.yml``)
       → vectorised env (native batched vector env → :class:`Sb3VectorAdapter`)
       → VecMonitor → VecNormalize (obs + reward; stats saved as vecnormalize.pkl)
       → PPO/SAC (TensorBoard log, EvalCallback on a fixed scenario set, checkpoints,
@@ -50,7 +51,8 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-__all__ = ["ALGOS", "load_hyperparams", "Sb3VectorAdapter", "ScenarioCycleWrapper",
+__all__ = ["ALGOS", "load_hyperparams", "parse_env_wrappers", "residual_scale_of",
+           "Sb3VectorAdapter", "ScenarioCycleWrapper",
            "ScenarioSampleWrapper", "ResidualAction", "ResidualActionWrapper", "make_env",
            "make_train_env", "make_eval_env", "train", "TrainResult", "progress_bar_available",
            "HYPERPARAMS_DIR"]
@@ -58,10 +60,24 @@ __all__ = ["ALGOS", "load_hyperparams", "Sb3VectorAdapter", "ScenarioCycleWrappe
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac")
 
-#: keys of an RL-Zoo hyperparameter entry that are not algorithm kwargs
-_NON_ALGO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs",
-                  "eval_freq", "checkpoint_freq", "vectorization", "action_mode",
-                  "residual_scale")
+#: keys of an RL Zoo hyperparameter entry that are not algorithm kwargs and that both
+#: ``hsv-gym train`` and ``python -m rl_zoo3.train`` understand
+_NON_ALGO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "env_wrapper")
+#: RL Zoo keys ``hsv-gym train`` does not implement (refused by name, not ignored)
+_ZOO_ONLY_KEYS = ("vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs",
+                  "noise_type", "noise_std")
+#: former hsv_gym-only keys (RL Zoo passed them to the algorithm: a TypeError) → how to
+#: say it now
+_LEGACY_KEYS = {
+    "action_mode": "env_wrapper: hsv_gym_agents.train.ResidualActionWrapper",
+    "residual_scale": "env_wrapper: [{hsv_gym_agents.train.ResidualActionWrapper: "
+                      "{scale: ...}}]",
+    "vectorization": "hsv-gym train --vectorization (or train(vectorization=...))",
+    "eval_freq": "hsv-gym train --eval-freq (or train(eval_freq=...))",
+    "checkpoint_freq": "train(checkpoint_freq=...)",
+}
+#: RL Zoo's linear schedules ("lin_3e-4") for these algorithm kwargs
+_SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 
 
 # ---------------------------------------------------------------------------- hyperparams
@@ -109,6 +125,7 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
     if env_id not in data:
         raise ValueError(f"{p} has no entry for {env_id!r}; entries: {sorted(data)}")
     hp = dict(data[env_id])
+    _check_keys(algo, hp, p)
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _safe_eval(hp["policy_kwargs"])
     if isinstance(hp.get("normalize"), str):
@@ -123,7 +140,78 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
                 "n_envs"):
         if key in hp and isinstance(hp[key], float):
             hp[key] = int(hp[key])
+    for key in _SCHEDULE_KEYS:
+        v = hp.get(key)
+        if isinstance(v, str) and v.startswith("lin_"):
+            from rl_zoo3.utils import linear_schedule
+
+            hp[key] = linear_schedule(float(v[len("lin_"):]))
+    hp["env_wrapper"] = parse_env_wrappers(hp.get("env_wrapper"))
     return hp
+
+
+def _check_keys(algo: str, hp: Mapping[str, Any], path: Path) -> None:
+    """Every key of an entry is an RL Zoo key or a kwarg of the algorithm class, so that
+    ``rl_zoo3.train`` loads the same entry; anything else is refused by name."""
+    import inspect
+
+    for key in hp:
+        if key in _LEGACY_KEYS:
+            raise ValueError(f"{path}: key {key!r} is not an RL Zoo key (rl_zoo3 would pass "
+                             f"it to the algorithm); use {_LEGACY_KEYS[key]}")
+        if key in _ZOO_ONLY_KEYS:
+            raise ValueError(f"{path}: RL Zoo key {key!r} is not supported by hsv-gym "
+                             f"train; supported non-algorithm keys: {list(_NON_ALGO_KEYS)}")
+    allowed = set(inspect.signature(_algo_class(algo).__init__).parameters) - {
+        "self", "env", "policy", "kwargs"}
+    unknown = sorted(set(hp) - allowed - set(_NON_ALGO_KEYS))
+    if unknown:
+        raise ValueError(f"{path}: unknown key(s) {unknown} for {algo.upper()}; allowed: "
+                         f"{sorted(_NON_ALGO_KEYS)} and the {algo.upper()} kwargs "
+                         f"{sorted(allowed)}")
+
+
+def parse_env_wrappers(spec: Any) -> list[tuple[type, dict[str, Any]]]:
+    """RL Zoo's ``env_wrapper`` value → ``[(wrapper class, kwargs), ...]`` in order.
+
+    Accepted forms (as ``rl_zoo3.utils.get_wrapper_class``): ``None``; ``"module.Class"``;
+    ``{"module.Class": {kwarg: value}}``; a list of those. The class is imported."""
+    import importlib
+
+    if spec is None:
+        return []
+    if isinstance(spec, list) and all(isinstance(e, tuple) for e in spec):
+        return spec  # already parsed
+    items = spec if isinstance(spec, list) else [spec]
+    out: list[tuple[type, dict[str, Any]]] = []
+    for item in items:
+        if isinstance(item, str):
+            name, kwargs = item, {}
+        elif isinstance(item, dict) and len(item) == 1:
+            ((name, kwargs),) = item.items()
+            kwargs = dict(kwargs or {})
+        else:
+            raise ValueError(f"env_wrapper entry {item!r}: use 'module.Class' or "
+                             "{'module.Class': {kwargs}}")
+        module, _, cls_name = str(name).rpartition(".")
+        if not module:
+            raise ValueError(f"env_wrapper {name!r}: give the importable 'module.Class'")
+        try:
+            cls = getattr(importlib.import_module(module), cls_name)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(f"env_wrapper {name!r} cannot be imported: {err}") from None
+        out.append((cls, kwargs))
+    return out
+
+
+def residual_scale_of(wrappers: Sequence[tuple[type, Mapping[str, Any]]]) -> float | None:
+    """The ``scale`` of a :class:`ResidualActionWrapper` among ``wrappers`` (``None``:
+    absolute actions)."""
+    scales = [float(kw.get("scale", 1.0)) for cls, kw in wrappers
+              if isinstance(cls, type) and issubclass(cls, ResidualActionWrapper)]
+    if len(scales) > 1:
+        raise ValueError("env_wrapper lists ResidualActionWrapper more than once")
+    return scales[0] if scales else None
 
 
 def _check_algo(algo: str) -> str:
@@ -141,7 +229,8 @@ def _algo_class(algo: str):
 
 # ---------------------------------------------------------------------------- actions
 class ResidualAction:
-    """``action_mode: residual`` (hyperparameter extension): the policy outputs a
+    """Residual actions (``env_wrapper: hsv_gym_agents.train.ResidualActionWrapper`` in the
+    hyperparameter YAML, an RL Zoo key): the policy outputs a
     correction to the open-loop reference command, env action
     ``a = clip(δ_ref(t_k)/δ_max + scale · a_policy, -1, 1)`` with δ_ref/δ_max read from the
     raw observation's ``reference`` block. The untrained policy (a_policy ≈ 0) then flies
@@ -170,9 +259,14 @@ class ResidualAction:
 
 
 class ResidualActionWrapper(gym.Wrapper):
-    """Single-env form of :class:`ResidualAction` (Dummy/SubprocVecEnv)."""
+    """Single-env form of :class:`ResidualAction`: ``env_wrapper`` of the hyperparameter
+    YAML (RL Zoo wraps every env with it; ``hsv-gym train`` applies the same transform
+    inside the native vector env, or this wrapper with ``--vectorization dummy``)."""
 
     def __init__(self, env: gym.Env, scale: float = 1.0) -> None:
+        scale = float(scale)
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"ResidualActionWrapper scale = {scale!r} must be finite and > 0")
         super().__init__(env)
         self.transform = ResidualAction.for_env(env.unwrapped.observation_structure, scale)
         self._obs = None
@@ -373,8 +467,13 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
                    env_kwargs: Mapping[str, Any] | None = None,
                    vectorization: str = "native", sample_scenarios: bool = True,
                    residual_scale: float | None = None, prime: bool = True,
-                   prime_budget: int | None = None, progress: bool = False) -> VecEnv:
+                   prime_budget: int | None = None, progress: bool = False,
+                   wrappers: Sequence[tuple[type, Mapping[str, Any]]] = ()) -> VecEnv:
     """Training VecEnv (not yet Monitor/Normalize-wrapped); see the module doc.
+
+    ``wrappers``: further single-env wrappers ``(class, kwargs)`` applied in order after
+    the residual action (the YAML's ``env_wrapper`` besides ResidualActionWrapper); only
+    with ``vectorization`` dummy or subproc (the native vector env has no single envs).
 
     ``prime``: compute the episode-start pre-heats of the whole training grid now
     (:meth:`~hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`, a few seconds), so
@@ -387,6 +486,10 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
 
     kw = _env_kwargs(config, env_kwargs)
     dist = TrainingDistribution(env_id) if sample_scenarios else None
+    if vectorization == "native" and wrappers:
+        raise ValueError(f"env_wrapper {[c.__name__ for c, _ in wrappers]}: the native vector "
+                         "env runs no single envs to wrap (only ResidualActionWrapper is "
+                         "applied natively); use vectorization 'dummy' or 'subproc'")
     if vectorization == "native":
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             autoreset_mode="SameStep", **kw)
@@ -405,6 +508,8 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     def wrap(env):
         if residual_scale is not None:
             env = ResidualActionWrapper(env, residual_scale)
+        for cls, wkw in wrappers:
+            env = cls(env, **wkw)
         return env if dist is None else ScenarioSampleWrapper(env, dist.sample)
 
     venv = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=kw, wrapper_class=wrap,
@@ -423,8 +528,10 @@ def _should_prime(prime: bool, budget: int | None, episode_steps: int, dist) -> 
 
 def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
                   env_kwargs: Mapping[str, Any] | None = None,
-                  residual_scale: float | None = None) -> VecEnv:
-    """One-env DummyVecEnv that cycles through ``scenarios`` (VecMonitor-wrapped)."""
+                  residual_scale: float | None = None,
+                  wrappers: Sequence[tuple[type, Mapping[str, Any]]] = ()) -> VecEnv:
+    """One-env DummyVecEnv that cycles through ``scenarios`` (VecMonitor-wrapped), with
+    the training env's wrappers (residual action, then ``wrappers``)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     kw = _env_kwargs(config, env_kwargs)
@@ -438,6 +545,8 @@ def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
         env = make_env(env_id, **kw)
         if residual_scale is not None:
             env = ResidualActionWrapper(env, residual_scale)
+        for cls, wkw in wrappers:
+            env = cls(env, **wkw)
         return ScenarioCycleWrapper(env, scenarios)
 
     return VecMonitor(DummyVecEnv([make]))
@@ -532,19 +641,21 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         raise ValueError(f"timesteps = {total} must be >= 1")
     kw = dict(hp.get("env_kwargs") or {})
     kw.update(env_kwargs or {})
-    vec_mode = vectorization or hp.get("vectorization", "native")
+    kw.pop("config", None)  # one physics: the ``config`` argument (resolved above)
+    vec_mode = vectorization or "native"
     # One torch thread: with 2+ OpenMP threads, tiny MLP kernels interleaved with numpy's
     # BLAS calls in the env spin-wait against each other (measured: torch.tanh on a (8, 64)
     # tensor 0.01 ms with 1 thread vs 0.18-5 ms with 2 threads on a 2-core machine).
     torch.set_num_threads(1)
 
-    mode = hp.get("action_mode", "absolute")
-    if mode not in ("absolute", "residual"):
-        raise ValueError(f"action_mode = {mode!r}; allowed: absolute, residual")
-    res_scale = float(hp.get("residual_scale", 1.0)) if mode == "residual" else None
+    wrappers = list(hp.get("env_wrapper") or [])
+    res_scale = residual_scale_of(wrappers)
+    mode = "absolute" if res_scale is None else "residual"
+    others = [(c, w) for c, w in wrappers if not issubclass(c, ResidualActionWrapper)]
     venv = VecMonitor(make_train_env(env_id, n_envs, seed=seed, config=config, env_kwargs=kw,
                                      vectorization=vec_mode, residual_scale=res_scale,
-                                     prime_budget=total, progress=progress_bar))
+                                     prime_budget=total, progress=progress_bar,
+                                     wrappers=others))
     ref_index = None
     if res_scale is not None:
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)
@@ -577,17 +688,17 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         pre = scen[0].preheat_s
         scen = [s for s in scen if s.preheat_s == pre]
         eval_env = make_eval_env(env_id, scen, config=config, env_kwargs=kw,
-                                 residual_scale=res_scale)
+                                 residual_scale=res_scale, wrappers=others)
         if norm_kwargs is not None:
             eval_env = VecNormalize(eval_env, training=False, norm_reward=False,
                                     **{k: v for k, v in norm_kwargs.items()
                                        if k not in ("norm_reward", "training")})
-        ef = int(eval_freq or hp.get("eval_freq", max(total // 10, n_envs)))
+        ef = int(eval_freq or max(total // 10, n_envs))
         callbacks.append(_fixed_scenario_eval_callback(
             eval_env, len(scen), eval_freq=max(ef // n_envs, 1),
             best_model_save_path=str(out / "eval"), log_path=str(out / "eval"),
             deterministic=True, verbose=verbose))
-    cf = int(checkpoint_freq or hp.get("checkpoint_freq", max(total // 4, n_envs)))
+    cf = int(checkpoint_freq or max(total // 4, n_envs))
     callbacks.append(CheckpointCallback(save_freq=max(cf // n_envs, 1),
                                         save_path=str(out / "checkpoints"),
                                         name_prefix=algo, save_vecnormalize=True))

@@ -24,8 +24,9 @@ def tiny_yaml(tmp_path_factory, test_bundle):
   n_envs: 2
   n_timesteps: 128
   policy: 'MlpPolicy'
-  action_mode: residual
-  residual_scale: 1.0
+  env_wrapper:
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
   normalize: "dict(norm_obs=True, norm_reward=True)"
   n_steps: 32
   batch_size: 32

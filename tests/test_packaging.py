@@ -72,9 +72,17 @@ def test_report_json_without_the_cli():
 
 def test_installed_as_hsv_gym_agents_not_agents(tmp_path):
     """The wheel holds hsv_gym_agents (with its YAMLs) and no top-level agents."""
+    import shutil
+
+    src = tmp_path / "src"  # a copy: setuptools writes build/ into the source tree
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    for name in ("hsv_gym", "agents", "envs_config"):
+        shutil.copytree(ROOT / name, src / name, ignore=ignore)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
     out = tmp_path / "wheel"
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                        "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
+                        "--no-build-isolation", "-q", "-w", str(out), str(src)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     (whl,) = out.glob("hsv_gym-*.whl")

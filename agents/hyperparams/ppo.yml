@@ -1,21 +1,27 @@
-# PPO hyperparameters, RL Baselines3 Zoo format: one entry per env id.
-# Keys besides the algorithm kwargs: n_envs, n_timesteps, policy, normalize (VecNormalize
-# kwargs as a string), policy_kwargs (a dict(...) string), and hsv_gym extensions:
-# env_kwargs (passed to gymnasium.make), vectorization (native | dummy | subproc),
-# eval_freq / checkpoint_freq (total env steps).
+# PPO hyperparameters in RL Baselines3 Zoo format, one entry per env id. The same file
+# is read by `hsv-gym train --algo ppo` and by RL Zoo:
+#   python -m rl_zoo3.train --algo ppo --env hsv_gym/SurfacePitch-v0 \
+#       --gym-packages hsv_gym -conf agents/hyperparams/ppo.yml
+# so every key is one RL Zoo understands: n_envs, n_timesteps, policy, normalize
+# (VecNormalize kwargs as a string), policy_kwargs (a dict(...) string), env_kwargs
+# (passed to gymnasium.make), env_wrapper (importable wrapper classes with kwargs), and
+# the PPO kwargs. hsv-gym-only options are command-line flags (--vectorization,
+# --eval-freq), never YAML keys.
 #
 # Episodes are 200 control steps (2 s at 100 Hz); the moment transient of a reference
 # step lasts ~10-30 steps, hence gamma 0.98 (horizon ~50 steps). n_steps * n_envs = 2048
 # = ~10 episodes per update. A small initial std (log_std_init -1.5, std ~0.22) because
-# a noisy 100 Hz command itself excites the 40 Hz torsion mode. action_mode: residual
-# (hsv_gym extension, see agents.train.ResidualAction) starts learning from the open-loop
-# reference command.
+# a noisy 100 Hz command itself excites the 40 Hz torsion mode. The env_wrapper
+# hsv_gym_agents.train.ResidualActionWrapper makes the policy output a correction to the
+# open-loop reference command, so learning starts from a tracking controller (hsv-gym
+# train applies the same transform inside its native vector env).
 hsv_gym/SurfacePitch-v0:
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
-  action_mode: residual   # policy output = correction to the reference command
-  residual_scale: 1.0
+  env_wrapper:   # policy output = correction to the reference command
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
   normalize: "dict(norm_obs=True, norm_reward=True)"
   n_steps: 256
   batch_size: 256
@@ -33,8 +39,9 @@ hsv_gym/CoupledPitch-v0:
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
-  action_mode: residual   # policy output = correction to the reference command
-  residual_scale: 1.0
+  env_wrapper:   # policy output = correction to the reference command
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
   normalize: "dict(norm_obs=True, norm_reward=True)"
   n_steps: 256
   batch_size: 256

@@ -1,11 +1,14 @@
-# SAC hyperparameters, RL Baselines3 Zoo format (see ppo.yml for the hsv_gym extensions).
+# SAC hyperparameters in RL Baselines3 Zoo format, read by `hsv-gym train --algo sac` and
+# by `python -m rl_zoo3.train --algo sac ... -conf agents/hyperparams/sac.yml` (see ppo.yml
+# for the keys).
 # 4 envs and 2 gradient steps per vector step: 0.5 updates per sample.
 hsv_gym/SurfacePitch-v0:
   n_envs: 4
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  action_mode: residual   # policy output = correction to the reference command
-  residual_scale: 1.0
+  env_wrapper:   # policy output = correction to the reference command
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
   normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 3e-4
   buffer_size: 200000
@@ -22,8 +25,9 @@ hsv_gym/CoupledPitch-v0:
   n_envs: 4
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  action_mode: residual   # policy output = correction to the reference command
-  residual_scale: 1.0
+  env_wrapper:   # policy output = correction to the reference command
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
   normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 3e-4
   buffer_size: 200000
