@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
                    help="scenario set of the periodic EvalCallback ('none' to disable)")
     p.add_argument("--eval-freq", type=int, default=None, help="evaluate every N env steps")
     p.add_argument("--vectorization", choices=("native", "dummy", "subproc"), default=None,
-                   help="training VecEnv (default: YAML value or native)")
+                   help="training VecEnv (default: native)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="run directory")
