@@ -157,38 +157,25 @@ def test_mass_equals_hand_sum(preset):
         assert float(e @ (m.M @ e)) == pytest.approx(hand, rel=1e-9)
 
 
-def _on_grid(fractions, n) -> bool:
-    return bool(np.allclose(np.rint(np.asarray(fractions) * n), np.asarray(fractions) * n,
-                            atol=1e-9))
-
-
 @pytest.mark.slow
 def test_mesh_convergence_paper_geometry():
-    """Stress-free frequencies of the paper geometry on refined meshes (pytest -s prints).
+    """Heated (Table 7 state) frequencies of the paper preset and of its next refinement
+    (1.5× the elements in each direction and through the webs): modes 1-10 change by
+    ≤ 2 % (the calibration criterion of the paper layout; pytest -s prints the table)."""
+    from hsv_gym.structure.survey import compute_modes
 
-    Levels: a coarse mesh, the paper preset (20, 12, 2), and two uniform refinements by 2
-    (chord divisions stay multiples of 20: the spars sit at 5 % and 95 % chord).
-    """
     base = load_config("paper")
-    g = base.geometry
-    levels = [(20, 6, 1), (20, 12, 2), (40, 24, 4), (80, 48, 8)]
+    ms = base.mesh
+    finer = base.replace(mesh={"n_chord": (3 * ms.n_chord) // 2, "n_span": (3 * ms.n_span) // 2,
+                               "n_web": max(2, (3 * ms.n_web) // 2)})
     rows = []
-    for nc, ns, nw in levels:
-        assert _on_grid(g.spar_chord_fractions, nc), (nc, g.spar_chord_fractions)
-        assert _on_grid(g.rib_span_fractions, ns), (ns, g.rib_span_fractions)
-        cfg = base.replace(mesh={"n_chord": nc, "n_span": ns, "n_web": nw})
+    for cfg in (base, finer):
         t0 = time.perf_counter()
-        m = build_structure(cfg)
-        md = m.modes(m.thermal_state(None).Kstar, 10)
-        rows.append(((nc, ns, nw), m.n_dof, time.perf_counter() - t0, md.frequencies_hz,
-                     md.torsion_fraction))
-    print("\nmesh convergence, paper geometry, stress-free state (frequencies in Hz)")
-    print(f"{'mesh':>12} {'DOFs':>6} {'time s':>7} " + " ".join(f"{'f' + str(i + 1):>6}"
-                                                               for i in range(10)))
-    for mesh, ndof, dt, f, _ in rows:
-        print(f"{str(mesh):>12} {ndof:>6} {dt:7.2f} " + " ".join(f"{v:6.2f}" for v in f))
-    f_fine, f_mid = rows[-1][3], rows[-2][3]
-    change = np.abs(f_fine - f_mid) / f_fine
-    print("relative change between the two finest: "
-          + " ".join(f"{100 * c:5.2f}%" for c in change))
-    assert change[0] < 0.02
+        rep = compute_modes(cfg, n=10, thermal_state="heated", preheat_dt=2.0)
+        rows.append((rep["n_dof"], time.perf_counter() - t0, rep["frequencies_hz"]))
+    print("\nmesh convergence, paper layout, heated state (frequencies in Hz)")
+    for ndof, dt, f in rows:
+        print(f"{ndof:>6} DOFs {dt:6.1f} s " + " ".join(f"{v:6.1f}" for v in f))
+    change = np.abs(rows[1][2] / rows[0][2] - 1.0)
+    print("relative change: " + " ".join(f"{100 * c:4.1f}%" for c in change))
+    assert np.all(change <= 0.02), change
