@@ -150,8 +150,13 @@ def test_every_per_member_attribute_of_the_core_is_declared():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_vector_member_restore_and_exchange_with_single_env(env_id):
+    # num_threads=1: the vector env then runs the same compiled kernel as the single env
+    # (control_step_serial). The threaded kernel (control_step, prange) is a separate
+    # compilation under fast-math with reassociation and can differ from it in the last
+    # bit of a reduction (seen: info["moment_qs_nm"] of CoupledPitch after ~50 steps);
+    # that is a property of the step kernels, not of the state, which is exact.
     n = 3
-    venv = make_vec(env_id, n, flight_sampling="uniform")
+    venv = make_vec(env_id, n, flight_sampling="uniform", num_threads=1)
     venv.reset(seed=3)
     acts = actions(60, seed=1)
     member_rows(venv, 1, acts[:6], n)
@@ -162,7 +167,7 @@ def test_vector_member_restore_and_exchange_with_single_env(env_id):
     venv.set_state(1, pickle.loads(pickle.dumps(state)))
     assert_rows_equal(member_rows(venv, 1, acts[6:], n, other_seed=9), first)
     # into another member of a fresh vector env
-    other = make_vec(env_id, n, flight_sampling="uniform")
+    other = make_vec(env_id, n, flight_sampling="uniform", num_threads=1)
     other.reset(seed=50)
     other.set_state(2, state)
     assert_rows_equal(member_rows(other, 2, acts[6:], n), first)
