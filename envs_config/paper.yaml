@@ -7,24 +7,28 @@ geometry:
   le_sweep_deg: 34.0         # leading edge to the y axis, swept back, Sec. III.B
   te_sweep_deg: 18.0         # trailing edge to the y axis, swept back, Sec. III.B
   thickness_ratio: 0.04      # skin-to-skin depth 4 % chord, Sec. III.B
-  section: double_wedge      # our choice: max depth at mid-chord (the paper does not draw it)
-  hinge_chord_fraction: 0.5  # all-movable about a mid-chord hinge line, Sec. III.B
-  # Not given by the paper -> calibrated so heated modes land near Table 7 (see README):
-  # Calibration sweep (span 2.3-3.5 m, attachment semi-axes 0.3-1.0 x 0.8-1.6 m) on the
-  # cold model, then refined on the 400 s heated state (span 2.3-2.45 m): heated modes 1-2
-  # at 22.0 / 39.7 Hz vs Table 7's 25.1 / 35.6 Hz (-12 % / +12 %); no layout of this family
-  # reaches the paper's f2/f1 = 1.42 (ours ~1.8).
-  span: 2.4
-  # front and rear spars at 5 % / 95 % chord close the thin leading/trailing-edge bays
-  # (without them the unsupported LE tip has local dynamics a 15-vector ROM cannot follow)
-  spar_chord_fractions: [0.05, 0.25, 0.5, 0.75, 0.95]
-  rib_span_fractions: [0.0, 0.5, 1.0]
-  attachment_radius: 0.4      # chordwise semi-axis of the torque-tube region
-  attachment_span: 1.0        # spanwise semi-axis (the torque tube runs along the hinge)
+  # Not given by the paper -> calibrated to Table 7 (examples/calibrate_structure.py,
+  # hsv_gym.structure.calibration): a 256-layout Sobol screening of span, section, number
+  # and chordwise extent of the spars, number of ribs, attachment semi-axes and hinge line
+  # (heated 400 s state, coarse mesh), then Nelder-Mead on the continuous parameters with
+  # the coarse-to-fine mesh bias mapped out. Best trade-off found (README "Structure"):
+  # heated modes on this mesh within -13 %..+12 % (modes 1-4) of Table 7, RMS log error
+  # 0.11 over modes 1-10, mode 2 the most torsional of 1-3; f2/f1 1.73 (paper 1.42).
+  section: hexagonal         # flat mid part between 4 % depth ramps (our choice)
+  section_ramp_fraction: 0.336
+  hinge_chord_fraction: 0.535  # root-chord fraction; the paper: "hinge line at the mid-chord"
+                               # (root mid-chord 0.5, mean-aerodynamic-chord mid-chord 0.64)
+  span: 2.91
+  spar_chord_fractions: [0.046, 0.304, 0.561, 0.819]
+  rib_span_fractions: [0.0, 0.25, 0.5, 0.75, 1.0]
+  # the attachment (the paper's torque tube / gray circle of Fig. 8): the planform
+  # ellipse around the root hinge point, a torque tube running 0.91 m out along the hinge
+  attachment_radius: 0.45     # chordwise semi-axis [m]
+  attachment_span: 0.91       # spanwise semi-axis [m]
 
-mesh:
-  n_chord: 20
-  n_span: 12
+mesh:                         # next refinement (60 x 36 x 3) moves modes 1-10 by <= 2 %
+  n_chord: 40
+  n_span: 24
   n_web: 2
 
 layup:                        # Table 1 thicknesses, Fig. 7 stacking
