@@ -286,7 +286,7 @@ def test_bad_reset_options(options, match):
     ({"flight_sampling": "grid"}, r"flight_sampling = 'grid'"),
     ({"mach": 4.0}, r"mach = 4 is out of range: allowed \[5, 8\]"),
     ({"obs_noise_std": -1.0}, r"obs_noise_std = -1.0"),
-    ({"moment_weight": -1.0}, r"moment_weight = -1.0 must be finite and >= 0"),
+    ({"moment_weight": -1.0}, r"moment_weight = -1.0 is out of range: must be finite, >= 0"),
     ({"reference": "sine"}, r"reference \(kwarg\)\.type = 'sine'"),
     ({"fuselage_mass": "heavy"}, r"fuselage_mass = 'heavy'; allowed: \['balance', 'paper_ratio'\]"),
     ({"render_mode": "ansi"}, r"render_mode = 'ansi'"),

@@ -57,7 +57,8 @@ from hsv_gym.envs.scenarios import (
 from hsv_gym.envs.spec import EpisodeLengthSpec
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
-           "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS"]
+           "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS",
+           "action_values"]
 
 #: Observation scales of the modal coordinates of the mass-orthonormal Ritz basis
 #: (units √kg·m and √kg·m/s): the heated static state sits at |d| ≲ 0.35, the open-loop
@@ -70,6 +71,8 @@ Z_REF = 0.05
 ZDOT_REF = 0.5
 #: Clip level of the O(1)-scaled dynamic observations.
 OBS_CLIP = 10.0
+#: Largest reward weight / termination penalty (keeps every reward term finite).
+REWARD_WEIGHT_MAX = 1.0e6
 
 RESET_OPTION_KEYS = ("flight", "reference", "disturbance")
 TERMINATION_REASONS = ("numerical_divergence", "thermal_limit", "structural_limit",
@@ -118,21 +121,24 @@ class PitchSettings:
         return max(1, math.ceil(self.episode_duration_s / self.control_dt - 1e-9))
 
 
-def _positive(name: str, v: Any, *, allow_zero: bool = False, upper: float = math.inf) -> float:
+def _positive(name: str, v: Any, *, allow_zero: bool = False, upper: float = math.inf,
+              lower: float = 0.0) -> float:
     try:
+        if isinstance(v, bool | np.bool_):  # True is not a number of the physics
+            raise TypeError
         f = float(v)
     except (TypeError, ValueError):
         raise ValueError(f"{name} = {v!r} must be a number") from None
-    ok = (f >= 0 if allow_zero else f > 0) and f <= upper and math.isfinite(f)
+    ok = (f >= lower if allow_zero else f > lower) and f <= upper and math.isfinite(f)
     if not ok:
-        lo = ">= 0" if allow_zero else "> 0"
+        lo = f">= {lower:g}" if allow_zero else f"> {lower:g}"
         hi = f" and <= {upper:g}" if math.isfinite(upper) else ""
         raise ValueError(f"{name} = {v!r} is out of range: must be finite, {lo}{hi}")
     return f
 
 
 def _choice(name: str, v: Any, allowed: Sequence[str]) -> str:
-    if v not in allowed:
+    if not isinstance(v, str) or v not in allowed:
         raise ValueError(f"{name} = {v!r}; allowed: {list(allowed)}")
     return v
 
@@ -150,6 +156,9 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
                      aero_panels: str = "hyperreduced", thermal_flux: str = "deim"
                      ) -> PitchSettings:
     """Validate the env kwargs (``None``/``"default"`` → the variant's default)."""
+    if not isinstance(config, HsvConfig | str | os.PathLike):
+        raise ValueError(f"config = {config!r} must be a preset name ('paper', 'test'), a "
+                         "YAML path or an HsvConfig")
     cfg = config if isinstance(config, HsvConfig) else load_config(config)
     cs_model = _choice("cs_model", cs_model, ("rom", "static"))
     fuselage = _choice("fuselage", variant["fuselage"] if fuselage is None else fuselage,
@@ -195,14 +204,22 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
                    duration=episode_duration_s, where="reference (kwarg)")
     make_disturbance(disturbance, rng, duration=episode_duration_s,
                      where="disturbance (kwarg)")
-    weights = RewardWeights(moment_weight, tracking_weight, effort_weight, termination_penalty)
+    weights = RewardWeights(*(_positive(k, v, allow_zero=True, upper=REWARD_WEIGHT_MAX)
+                              for k, v in (("moment_weight", moment_weight),
+                                           ("tracking_weight", tracking_weight),
+                                           ("effort_weight", effort_weight),
+                                           ("termination_penalty", termination_penalty))))
+    if not isinstance(thermal_reset_cache, bool | np.bool_):
+        raise ValueError(f"thermal_reset_cache = {thermal_reset_cache!r} must be True or False")
     return PitchSettings(
         cfg=cfg, cs_model=cs_model, fuselage=fuselage, fuselage_mass=fuselage_mass,
         fuselage_frequency_hz=fuselage_frequency_hz, control_period=int(control_period),
         episode_duration_s=episode_duration_s, flight_sampling=flight_sampling, flight=flight,
         preheat_s=preheat, reference=reference, disturbance=disturbance, weights=weights,
-        moment_ref_nm=_positive("moment_ref_nm", moment_ref_nm),
-        force_ref_n=_positive("force_ref_n", force_ref_n),
+        moment_ref_nm=_positive("moment_ref_nm", moment_ref_nm, allow_zero=True, lower=1.0,
+                                upper=1e12),
+        force_ref_n=_positive("force_ref_n", force_ref_n, allow_zero=True, lower=1.0,
+                              upper=1e12),
         obs_noise_std=_positive("obs_noise_std", obs_noise_std, allow_zero=True, upper=10.0),
         delta_max=delta_max, moment_limit_nm=_positive("moment_limit_nm", moment_limit_nm),
         tip_displacement_limit_m=_positive("tip_displacement_limit_m",
@@ -210,6 +227,29 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
         thermal_reset_cache=bool(thermal_reset_cache),
         aero_panels=_choice("aero_panels", aero_panels, ("hyperreduced", "all")),
         thermal_flux=_choice("thermal_flux", thermal_flux, ("deim", "full")))
+
+
+def action_values(action: Any, n: int) -> np.ndarray:
+    """Validate the action(s) of ``n`` members: real numbers (bool, integer or float
+    dtype), ``n`` of them (shape (1,) or () for one member, (n, 1) or (n,) for n), all
+    finite; returns them as float64 (n,). Finite values outside [-1, 1] are clipped by the
+    step (documented in the env docs). Raises ValueError naming the shape, dtype or value."""
+    shape = f"({n}, 1) or ({n},)" if n > 1 else "(1,)"
+    try:
+        x = np.asarray(action)
+    except Exception:  # noqa: BLE001 - ragged sequences and the like
+        raise ValueError(f"action must be an array of shape {shape} of real numbers, got "
+                         f"{action!r}") from None
+    if x.dtype.kind not in "biuf":
+        raise ValueError(f"action must hold real numbers (float, integer or bool dtype), got "
+                         f"dtype {x.dtype} ({type(action).__name__})")
+    ok = (x.size == n and (x.ndim <= 1 or x.shape in ((n, 1), (1, 1))))
+    if not ok:
+        raise ValueError(f"action must have shape {shape}, got shape {x.shape}")
+    a = np.ascontiguousarray(x, dtype=float).reshape(n)
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {a.tolist()}")
+    return a
 
 
 # ---------------------------------------------------------------------------- layout
@@ -431,7 +471,8 @@ class PitchCore:
                              f", got {type(options).__name__}")
         extra = set(options) - set(RESET_OPTION_KEYS)
         if extra:
-            raise ValueError(f"reset options: unknown key(s) {sorted(extra)}; allowed: "
+            names = sorted(k if isinstance(k, str) else repr(k) for k in extra)
+            raise ValueError(f"reset options: unknown key(s) {names}; allowed: "
                              f"{list(RESET_OPTION_KEYS)}")
         env = s.cfg.envelope
         ref_spec = options.get("reference", s.reference)
@@ -441,8 +482,10 @@ class PitchCore:
             sampled = False
         else:
             flight, sampled = s.flight, s.flight_sampling != "fixed"
-        random_ref = (ref_spec == "random_steps" or (isinstance(ref_spec, Mapping)
-                                                     and ref_spec.get("type") == "random_steps"))
+        random_ref = ((isinstance(ref_spec, str) and ref_spec == "random_steps")
+                      or (isinstance(ref_spec, Mapping)
+                          and isinstance(ref_spec.get("type"), str)
+                          and ref_spec.get("type") == "random_steps"))
         kw = {"delta_max": s.delta_max, "envelope": env, "duration": s.episode_duration_s,
               "where": "options['reference']" if "reference" in options else "reference"}
         if random_ref:  # flight first, then levels that keep alpha_net inside Table 3
@@ -504,7 +547,7 @@ class PitchCore:
         the ROM's validated region (:meth:`_validated`) are redrawn too (at most 50).
         """
         sampled = (self.s.flight_sampling != "fixed"
-                   and not (options is not None and "flight" in options))
+                   and not (isinstance(options, Mapping) and "flight" in options))
         validated = sampled and self.s.flight_sampling == "uniform_validated"
         err: SimulationError | None = None
         for _ in range(50 if validated else 20 if sampled else 1):
@@ -807,13 +850,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
 
     def step(self, action):
         core = self._core
-        x = np.asarray(action, dtype=float)
-        if x.size != 1:
-            raise ValueError(f"action must hold one value (shape (1,)), got shape {x.shape}")
-        v = float(x.reshape(-1)[0])
-        if not math.isfinite(v):
-            raise ValueError(f"action must be finite, got {[v]}")
-        core._a1[0] = v
+        core._a1[0] = action_values(action, 1)[0]
         core.advance(core._a1, core._all, [self.np_random])
         row = core._O[0].tolist()
         self._elapsed += 1

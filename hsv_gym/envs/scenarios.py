@@ -60,12 +60,21 @@ class ReferenceSchedule:
         if len(self.times) != len(self.values):
             raise ValueError(f"reference: {len(self.times)} times but {len(self.values)} "
                              "values; one value per switching time is required")
-        t = np.asarray(self.times, dtype=float)
+        try:
+            t = np.asarray(self.times, dtype=float).reshape(-1)
+            v = np.asarray((*self.values, self.initial), dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"reference: times = {self.times!r}, values = {self.values!r}, "
+                             f"initial = {self.initial!r} must be real numbers") from None
+        if t.size != len(self.times) or v.size != len(self.values) + 1:
+            raise ValueError(f"reference: times = {self.times!r}, values = {self.values!r} "
+                             "must be flat sequences of numbers")
         if t.size and (np.any(np.diff(t) <= 0) or np.any(t < 0) or not np.all(np.isfinite(t))):
             raise ValueError(f"reference.times = {self.times} must be finite, >= 0 and "
                              "strictly increasing")
-        if not all(math.isfinite(v) for v in (*self.values, self.initial)):
-            raise ValueError("reference values must be finite")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"reference values = {self.values}, initial = {self.initial} "
+                             "must be finite")
 
     def value(self, t: np.ndarray | float) -> np.ndarray:
         """δ_ref at time(s) t [rad] (right-continuous steps; 1e-12 s tolerance)."""
@@ -95,8 +104,15 @@ class FlightSpec:
 
 
 # ---------------------------------------------------------------------------- flight
+def _keys(keys: Any) -> list[str]:
+    """Sorted reprs of mapping keys (for messages; keys of mixed types do not sort)."""
+    return sorted(repr(k) if not isinstance(k, str) else k for k in keys)
+
+
 def _check_range(name: str, value: Any, lo: float, hi: float, unit: str = "") -> float:
     try:
+        if isinstance(value, bool | np.bool_):  # True is not a Mach number
+            raise TypeError
         v = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} = {value!r} must be a number in [{lo:g}, {hi:g}]{unit}") \
@@ -123,7 +139,7 @@ def parse_flight(spec: Mapping[str, Any] | FlightSpec | None, default: FlightSpe
     allowed = {"mach", "altitude_km", "alpha_deg"}
     extra = set(spec) - allowed
     if extra:
-        raise ValueError(f"{where}: unknown key(s) {sorted(extra)}; allowed: {sorted(allowed)}")
+        raise ValueError(f"{where}: unknown key(s) {_keys(extra)}; allowed: {sorted(allowed)}")
     m_lo, m_hi = envelope.mach
     h_lo, h_hi = envelope.altitude
     a_lo, a_hi = (math.degrees(v) for v in envelope.alpha_net)
@@ -157,11 +173,13 @@ def sample_flight(rng: np.random.Generator, envelope, ref_peak: float,
 def _params(spec: Mapping[str, Any], allowed: dict[str, float], where: str) -> dict[str, float]:
     extra = set(spec) - set(allowed) - {"type"}
     if extra:
-        raise ValueError(f"{where}: unknown parameter(s) {sorted(extra)} for type "
+        raise ValueError(f"{where}: unknown parameter(s) {_keys(extra)} for type "
                          f"{spec.get('type')!r}; allowed: {sorted(allowed)}")
     out = {}
     for k, v in allowed.items():
         try:
+            if isinstance(spec.get(k, v), bool | np.bool_):
+                raise TypeError
             out[k] = float(spec.get(k, v))
         except (TypeError, ValueError):
             raise ValueError(f"{where}.{k} = {spec.get(k)!r} must be a number") from None
@@ -191,6 +209,8 @@ def make_reference(spec: str | Mapping[str, Any] | ReferenceSchedule | None,
             raise ValueError(f"{where} must be one of {list(REFERENCE_TYPES)}, a dict with a "
                              "'type' key, or a ReferenceSchedule")
         kind = spec["type"]
+        if not isinstance(kind, str):
+            raise ValueError(f"{where}.type = {kind!r}; allowed: {list(REFERENCE_TYPES)}")
         if kind == "zero":
             _params(spec, {}, where)
             sched = ReferenceSchedule()
@@ -227,7 +247,7 @@ def make_reference(spec: str | Mapping[str, Any] | ReferenceSchedule | None,
             raise ValueError(f"{where}.type = {kind!r}; allowed: {list(REFERENCE_TYPES)}")
     if max(abs(sched.peak), abs(sched.trough)) > delta_max + 1e-12:
         raise ValueError(f"{where}: |delta_ref| reaches "
-                         f"{math.degrees(max(abs(sched.peak), abs(sched.trough))):.3f} deg; "
+                         f"{math.degrees(max(abs(sched.peak), abs(sched.trough))):.4g} deg; "
                          f"allowed [-{math.degrees(delta_max):g}, {math.degrees(delta_max):g}] "
                          "deg (delta_limit_deg)")
     return sched
@@ -242,15 +262,16 @@ def make_disturbance(spec: str | Mapping[str, Any] | AlphaPulse | None,
     ``random_pulse``: t_start uniform in [0.01 s, duration/2], Δt uniform in
     [0.01, 0.1] s, amplitude uniform in [2°, 8°].
     """
-    if spec is None or spec == "none":
+    name = spec if isinstance(spec, str) else None  # (an array spec must not compare)
+    if spec is None or name == "none":
         return AlphaPulse()
     if isinstance(spec, AlphaPulse):
         pl = spec
-    elif spec == "paper_short":
+    elif name == "paper_short":
         pl = AlphaPulse(0.01, 0.03, math.radians(8.0))
-    elif spec == "paper_long":
+    elif name == "paper_long":
         pl = AlphaPulse(0.01, 0.1, math.radians(8.0))
-    elif spec == "random_pulse":
+    elif name == "random_pulse":
         pl = AlphaPulse(float(rng.uniform(0.01, max(0.01, 0.5 * duration))),
                         float(rng.uniform(0.01, 0.1)),
                         math.radians(float(rng.uniform(2.0, 8.0))))
@@ -258,7 +279,7 @@ def make_disturbance(spec: str | Mapping[str, Any] | AlphaPulse | None,
         allowed = {"t_start_s", "duration_s", "amplitude_deg"}
         extra = set(spec) - allowed
         if extra:
-            raise ValueError(f"{where}: unknown key(s) {sorted(extra)}; allowed: "
+            raise ValueError(f"{where}: unknown key(s) {_keys(extra)}; allowed: "
                              f"{sorted(allowed)}")
         t0 = _check_range(f"{where}.t_start_s", spec.get("t_start_s", 0.01), 0.0, 1e6, " s")
         dt = _check_range(f"{where}.duration_s", spec.get("duration_s", 0.03), 0.0, 1e6, " s")
@@ -268,7 +289,16 @@ def make_disturbance(spec: str | Mapping[str, Any] | AlphaPulse | None,
     else:
         raise ValueError(f"{where} = {spec!r}; allowed: None, {list(DISTURBANCE_TYPES)}, a "
                          "dict {t_start_s, duration_s, amplitude_deg} or an AlphaPulse")
-    if abs(pl.amplitude) > math.radians(10.0) + 1e-12 or pl.duration < 0 or pl.t_start < 0:
-        raise ValueError(f"{where}: amplitude {math.degrees(pl.amplitude):.3f} deg must lie "
-                         "in [-10, 10] deg and t_start, duration must be >= 0")
+    try:
+        vals = [float(pl.t_start), float(pl.duration), float(pl.amplitude)]
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} = {pl!r}: t_start, duration, amplitude must be "
+                         "numbers") from None
+    t0, dt, amp = vals
+    if not (all(math.isfinite(v) for v in vals) and abs(amp) <= math.radians(10.0) + 1e-12
+            and dt >= 0 and t0 >= 0):
+        raise ValueError(f"{where} = {pl!r}: amplitude {math.degrees(amp):.4g} deg must lie "
+                         "in [-10, 10] deg and t_start, duration must be finite and >= 0")
+    if (t0, dt, amp) != (pl.t_start, pl.duration, pl.amplitude):
+        pl = AlphaPulse(t0, dt, amp)  # plain floats into the simulator
     return pl

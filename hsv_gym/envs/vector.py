@@ -60,7 +60,13 @@ from hsv_gym.envs.coupled_pitch_v0 import CoupledPitchEnv
 from hsv_gym.envs.env_state import PitchState
 from hsv_gym.envs.env_state import capture as capture_state
 from hsv_gym.envs.env_state import restore as restore_state
-from hsv_gym.envs.pitch_base import PitchCore, PitchEnv, resolve_settings
+from hsv_gym.envs.pitch_base import (
+    RESET_OPTION_KEYS,
+    PitchCore,
+    PitchEnv,
+    action_values,
+    resolve_settings,
+)
 from hsv_gym.envs.spec import EpisodeLengthSpec
 from hsv_gym.envs.surface_pitch_v0 import SurfacePitchEnv
 
@@ -185,10 +191,11 @@ class PitchVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"reset options must be a dict (keys 'reset_mask', "
+                             f"{list(RESET_OPTION_KEYS)}), got {type(options).__name__}")
         options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        mask = (np.ones(self.num_envs, dtype=bool) if mask is None
-                else np.asarray(mask, dtype=bool).reshape(self.num_envs))
+        mask = _reset_mask(options.pop("reset_mask", None), self.num_envs)
         for i, s in enumerate(self._seeds(seed)):
             if mask[i] and (s is not None):
                 self._rngs[i] = seeding.np_random(s)[0]
@@ -214,7 +221,7 @@ class PitchVectorEnv(VectorEnv):
         if self.num_threads is not None:
             _use_threads(self.num_threads)
         core, N = self._core, self.num_envs
-        a = np.asarray(actions, dtype=float).reshape(N)
+        a = action_values(actions, N)
         mode = self.autoreset_mode
         reset_idx = np.flatnonzero(self._autoreset)
         active = ~self._autoreset
@@ -299,6 +306,23 @@ class PitchVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _reset_mask(mask: Any, n: int) -> np.ndarray:
+    """Validate ``options["reset_mask"]``: None (all members) or n booleans (bool dtype,
+    or integers 0/1)."""
+    if mask is None:
+        return np.ones(n, dtype=bool)
+    try:
+        m = np.asarray(mask)
+    except Exception:  # noqa: BLE001
+        m = np.asarray(None)
+    ok = m.shape == (n,) and (m.dtype.kind == "b" or (m.dtype.kind in "iu"
+                                                      and bool(np.isin(m, (0, 1)).all())))
+    if not ok:
+        raise ValueError(f"options['reset_mask'] = {mask!r} must be {n} booleans (shape "
+                         f"({n},)), got shape {m.shape}, dtype {m.dtype}")
+    return m.astype(bool)
 
 
 def _check_threads(n: int | None) -> int | None:
