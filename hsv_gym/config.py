@@ -123,7 +123,8 @@ class GeometryConfig(_Frozen):
             )
         for name in ("spar_chord_fractions", "rib_span_fractions"):
             vals = getattr(self, name)
-            if any(v < 0.0 or v > 1.0 for v in vals) or list(vals) != sorted(set(vals)):
+            if (any(not math.isfinite(v) or v < 0.0 or v > 1.0 for v in vals)
+                    or list(vals) != sorted(set(vals))):
                 raise ValueError(f"{name} = {vals} must be strictly increasing values in [0, 1]")
         if any(v in (0.0, 1.0) for v in self.spar_chord_fractions):
             raise ValueError(f"spar_chord_fractions = {self.spar_chord_fractions} must lie "
@@ -183,6 +184,14 @@ class FlightConfig(_Frozen):
     initial_temperature: float = Field(293.0, ge=293.0, le=1500.0, description="T0 [K]")
 
 
+#: Outer limits of the ROM envelope's ranges (SI, rad): piston theory needs a supersonic
+#: Mach number, the atmosphere model covers 0-80 km.
+ENVELOPE_LIMITS = {"mach": (1.5, 30.0), "alpha_net": (-math.radians(30.0), math.radians(30.0)),
+                   "altitude": (0.0, 80000.0), "initial_temperature": (1.0, 3000.0)}
+ENVELOPE_LIMIT_NOTES = {"mach": "piston theory is supersonic", "alpha_net": "rad, i.e. +-30 deg",
+                        "altitude": "m, the atmosphere model's range", "initial_temperature": "K"}
+
+
 class EnvelopeConfig(_Frozen):
     """ROM envelope, Table 3."""
 
@@ -195,8 +204,10 @@ class EnvelopeConfig(_Frozen):
     def _ordered(self) -> EnvelopeConfig:
         for name in ("mach", "alpha_net", "altitude", "initial_temperature"):
             lo, hi = getattr(self, name)
-            if not lo < hi:
-                raise ValueError(f"{name} = ({lo}, {hi}) must satisfy low < high")
+            a, b = ENVELOPE_LIMITS[name]
+            if not (math.isfinite(lo) and math.isfinite(hi) and a <= lo < hi <= b):
+                raise ValueError(f"{name} = ({lo}, {hi}) must satisfy {a:g} <= low < high <= "
+                                 f"{b:g} ({ENVELOPE_LIMIT_NOTES[name]})")
         return self
 
 
@@ -220,7 +231,7 @@ class ActuatorConfig(_Frozen):
 class TimeConfig(_Frozen):
     """Multi-rate schedule (Fig. 3): Δt_AE = Δt_HT = 1 ms, Δt_AT = 0.1 s, 400 s pre-heat."""
 
-    dt_ae: float = Field(0.001, gt=0.0, le=0.05)
+    dt_ae: float = Field(0.001, ge=1e-6, le=0.05)
     dt_ht: float = Field(0.001, gt=0.0, le=1.0)
     dt_at: float = Field(0.1, gt=0.0, le=10.0)
     preheat: float = Field(400.0, ge=0.0, le=5000.0, description="[s]")
@@ -278,7 +289,9 @@ class CouplingConfig(_Frozen):
 class HsvConfig(_Frozen):
     """Complete configuration of one simulation setup."""
 
-    name: str = "paper"
+    name: str = Field("paper", pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$",
+                      description="config name; part of cache file names (letters, digits, "
+                      "'_', '.', '-'; at most 64)")
     geometry: GeometryConfig
     mesh: MeshConfig = MeshConfig()
     layup: LayupConfig = LayupConfig()
@@ -302,28 +315,36 @@ class HsvConfig(_Frozen):
         return _validate(data, source="replace()")
 
 
-def _convert_units(obj: Any) -> Any:
-    """Recursively turn ``*_deg`` keys into radians and ``*_km`` keys into metres."""
+def _scaled(key: str, val: Any, factor: float) -> Any:
+    """``val`` (a number or a list of numbers) times ``factor``; ConfigError naming the key
+    for anything else."""
+    def one(v: Any) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float | str):
+            raise ConfigError(f"{key} = {val!r}: must be a number or a list of numbers")
+        try:
+            return float(v) * factor
+        except ValueError:
+            raise ConfigError(f"{key} = {val!r}: must be a number or a list of "
+                              "numbers") from None
+
+    return [one(v) for v in val] if isinstance(val, list | tuple) else one(val)
+
+
+def _convert_units(obj: Any, where: str = "") -> Any:
+    """Recursively turn ``*_deg`` keys into radians and ``*_km`` keys into metres
+    (``where``: the field path of ``obj``, for messages)."""
     if isinstance(obj, dict):
         out: dict[str, Any] = {}
         for key, val in obj.items():
-            val = _convert_units(val)
+            val = _convert_units(val, f"{where}{key}.")
             for suffix in ("_deg", "_km"):
                 if isinstance(key, str) and key.endswith(suffix) and key[: -len(suffix)] in obj:
                     raise ConfigError(f"both {key!r} and {key[: -len(suffix)]!r} are given; "
                                       "use one of them")
             if isinstance(key, str) and key.endswith("_deg"):
-                base = key[: -len("_deg")]
-                if isinstance(val, list | tuple):
-                    out[base] = [math.radians(float(v)) for v in val]
-                else:
-                    out[base] = math.radians(float(val))
+                out[key[: -len("_deg")]] = _scaled(f"{where}{key}", val, math.pi / 180.0)
             elif isinstance(key, str) and key.endswith("_km"):
-                base = key[: -len("_km")]
-                if isinstance(val, list | tuple):
-                    out[base] = [1000.0 * float(v) for v in val]
-                else:
-                    out[base] = 1000.0 * float(val)
+                out[key[: -len("_km")]] = _scaled(f"{where}{key}", val, 1000.0)
             else:
                 out[key] = val
         return out
@@ -366,17 +387,33 @@ def load_config(path: str | Path | None = None) -> HsvConfig:
     """
     if path is None:
         path = default_config_path("paper")
+    if not isinstance(path, str | Path) and not hasattr(path, "__fspath__"):
+        raise ConfigError(f"config = {path!r} must be a preset name or a YAML file path")
     p = Path(path)
     if not p.exists() and p.suffix == "" and (CONFIG_DIR / f"{p}.yaml").exists():
         p = CONFIG_DIR / f"{p}.yaml"
     if not p.exists():
         raise ConfigError(f"config file {str(path)!r} does not exist")
-    with open(p, encoding="utf-8") as fh:
-        raw = yaml.safe_load(fh)
+    if not p.is_file():
+        raise ConfigError(f"config path {str(path)!r} is not a file")
+    try:
+        with open(p, encoding="utf-8") as fh:
+            raw = yaml.safe_load(fh)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ConfigError(f"{p}: not valid YAML{where}: {problem}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{p}: not UTF-8 text ({err.reason} at byte {err.start})") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(raw).__name__}")
     raw.pop("paper_reference", None)  # documentation-only block
-    return _validate(_convert_units(raw), source=str(p))
+    try:
+        data = _convert_units(raw)
+    except ConfigError as err:
+        raise ConfigError(f"invalid configuration in {p}:\n  {err}") from None
+    return _validate(data, source=str(p))
 
 
 def config_hash(cfg: HsvConfig) -> str:

@@ -70,6 +70,8 @@ from hsv_gym.envs.pitch_base import (
 from hsv_gym.envs.spec import EpisodeLengthSpec
 from hsv_gym.envs.surface_pitch_v0 import SurfacePitchEnv
 
+MAX_NUM_ENVS = 1 << 20  # members of one vector env (memory: ~14 kB each)
+
 __all__ = ["PitchVectorEnv", "CoupledPitchVectorEnv", "SurfacePitchVectorEnv"]
 
 
@@ -88,8 +90,9 @@ class PitchVectorEnv(VectorEnv):
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
-                or num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs!r} must be a positive integer")
+                or not 1 <= num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs = {num_envs!r} must be an integer in "
+                             f"[1, {MAX_NUM_ENVS}]")
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -108,9 +111,12 @@ class PitchVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self._core = PitchCore(self.settings, n=self.num_envs)
         steps = self.settings.episode_steps
+        if max_episode_steps is not None and (
+                isinstance(max_episode_steps, bool)
+                or not isinstance(max_episode_steps, int | np.integer) or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer "
+                             ">= 1 (or None: the episode length)")
         self.max_episode_steps = steps if max_episode_steps is None else int(max_episode_steps)
-        if self.max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps = {max_episode_steps} must be >= 1")
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1
