@@ -13,6 +13,9 @@ Thermal states
   from ``flight.initial_temperature`` at the config's flight condition (M, h,
   α_net = α + δ0), with the flux refreshed every thermal step; its shield/skin layer
   temperatures then set E(T), F^H(T) and K_G(T). This is the state of Table 7.
+  ``--deformed-heating`` evaluates that pre-heat's flux on the thermally bowed surface
+  (static thermoelastic solution, updated every ``--deform-every`` seconds) instead of the
+  undeformed panels (analysis option; the ROM and the envs use the rigid surface).
 
 The paper's Table 7 (heated-state) frequencies are printed next to the result for
 comparison, with the ratio f / f_Table7 per mode index (mode order may differ).
@@ -44,6 +47,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--preheat-s", type=float, default=None, metavar="S",
                    help="pre-heat duration for --thermal-state heated [s] "
                         "(default: time.preheat of the config)")
+    p.add_argument("--deformed-heating", action="store_true",
+                   help="with --thermal-state heated: evaluate the pre-heat flux on the "
+                        "static thermal bowing of the structure (updated every "
+                        "--deform-every seconds) instead of the undeformed surface")
+    p.add_argument("--deform-every", type=float, default=None, metavar="S",
+                   help="shape update interval of --deformed-heating [s] (default 10)")
     p.add_argument("--n", type=int, default=10, help="number of modes")
     add_json_option(p)
 
@@ -53,10 +62,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.preheat_s is not None and args.thermal_state != "heated":
         raise CliError("--preheat-s only applies with --thermal-state heated")
+    if args.deformed_heating and args.thermal_state != "heated":
+        raise CliError("--deformed-heating only applies with --thermal-state heated")
+    if args.deform_every is not None and not args.deformed_heating:
+        raise CliError("--deform-every only applies with --deformed-heating")
     cfg = load_config(args.config)
     try:
         rep = compute_modes(cfg, n=args.n, temperature_k=args.temperature_k,
-                            thermal_state=args.thermal_state, preheat_s=args.preheat_s)
+                            thermal_state=args.thermal_state, preheat_s=args.preheat_s,
+                            deformed_heating=args.deformed_heating,
+                            deform_every=args.deform_every)
     except FloatingPointError as err:
         raise CliError(str(err), exit_code=1) from None
     if args.json:
@@ -68,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
                   f"h {st['altitude_m'] / 1e3:g} km, α_net {st['alpha_net_deg']:g}°; "
                   f"shield {st['shield_k'][0]:.0f}-{st['shield_k'][1]:.0f} K, "
                   f"skin {st['skin_k'][0]:.0f}-{st['skin_k'][1]:.0f} K)")
+        if "deformed_heating" in st:
+            dh = st["deformed_heating"]
+            w = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in dh["probe_w_m"].items())
+            st_txt += (f", flux on the deformed surface (updated every "
+                       f"{dh['deform_every_s']:g} s; static bowing w [mm]: {w})")
     else:
         st_txt = f"{st['kind']} {st['temperature_k']:g} K"
     print(f"config {rep['config']}: {rep['n_dof']} DOFs ({rep['n_restrained']} restrained), "

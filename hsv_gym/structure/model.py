@@ -192,18 +192,33 @@ class StructuralModel:
         return assemble_matrix(self.mesh.quads, shell_geometric_stiffness(self.xyz, N),
                                self.mesh.n_nodes)
 
+    def _static_thermal(self, sec: SectionProps, F_extra: np.ndarray | None = None
+                        ) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+        """(K(T), F^H(T), x): the static solution K_uu x_u = F^H_u (+ F_extra_u), x_r = 0."""
+        K = self.stiffness(sec=sec)
+        FH = self.thermal_load(sec=sec)
+        F = FH if F_extra is None else FH + np.asarray(F_extra, dtype=float)
+        u = self.u_dofs
+        x = np.zeros(self.n_dof)
+        if np.any(F):
+            x[u] = spla.spsolve(K[u][:, u].tocsc(), F[u])
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError("thermal-stress solve produced non-finite displacements")
+        return K, FH, x
+
+    def thermal_displacement(self, T: LayerTemperatures | None = None,
+                             F_extra: np.ndarray | None = None) -> np.ndarray:
+        """Static thermoelastic displacement (n_dof,) [m, rad] at layer temperatures T with
+        the attachment restrained (x_r = 0): ``K(T)_uu x_u = F^H_u(T) + F_extra_u`` — the
+        thermal bowing (``x_T`` of :meth:`thermal_state` when F_extra is None), without
+        the geometric stiffness. ``F_extra``: an optional further static load (n_dof,) [N]
+        (e.g. the steady aerodynamic load)."""
+        return self._static_thermal(self.sections(T), F_extra)[2]
+
     def thermal_state(self, T: LayerTemperatures | None = None) -> ThermalStructuralState:
         """K(T), F^H(T), static thermal-stress solution (x_r = 0), K_G, K* (Eq. 4)."""
         sec = self.sections(T)
-        K = self.stiffness(sec=sec)
-        FH = self.thermal_load(sec=sec)
-        u = self.u_dofs
-        Kuu = K[u][:, u].tocsc()
-        x = np.zeros(self.n_dof)
-        if np.any(FH):
-            x[u] = spla.spsolve(Kuu, FH[u])
-        if not np.all(np.isfinite(x)):
-            raise FloatingPointError("thermal-stress solve produced non-finite displacements")
+        K, FH, x = self._static_thermal(sec)
         N, _ = shell_stress_resultants(self.xyz, sec, gather(self.mesh.quads, x))
         KG = self.geometric_stiffness(N)
         return ThermalStructuralState(K=K, KG=KG, Kstar=(K + KG).tocsr(), FH=FH, x_T=x, N=N)

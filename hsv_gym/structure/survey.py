@@ -18,11 +18,26 @@ from hsv_gym.paper_data import TABLE7_HZ
 __all__ = ["heated_layers", "compute_modes"]
 
 
+#: default shape update interval of the deformed-heating pre-heat [s]
+DEFORM_EVERY_S = 10.0
+
+
 def heated_layers(cfg: Any, mesh: Any, preheat_s: float | None = None,
-                  preheat_dt: float | None = None) -> tuple[dict, dict]:
+                  preheat_dt: float | None = None, *, deformed_heating: bool = False,
+                  deform_every: float | None = None, structure: Any = None
+                  ) -> tuple[dict, dict]:
     """Layer temperatures after the pre-heat march (full-order thermal model from
     ``flight.initial_temperature`` at the config's flight condition, flux refreshed every
-    step of ``preheat_dt`` [s], default ``time.preheat_dt``) and a description of it."""
+    step of ``preheat_dt`` [s], default ``time.preheat_dt``) and a description of it.
+
+    ``deformed_heating``: evaluate the flux on the elastic shape — the static thermal
+    bowing of the full-order structure (attachment restrained, no aerodynamic load;
+    :func:`hsv_gym.thermal.deformed.thermal_deformation`) recomputed every
+    ``deform_every`` seconds (default :data:`DEFORM_EVERY_S`, a multiple of the step).
+    ``structure``: the :class:`~hsv_gym.structure.model.StructuralModel` on ``mesh`` to
+    use for it (built if omitted). An analysis option; the default (rigid surface) is
+    what the ROM and the envs use.
+    """
     from hsv_gym.thermal.model import build_thermal_model
 
     duration = cfg.time.preheat if preheat_s is None else float(preheat_s)
@@ -37,8 +52,18 @@ def heated_layers(cfg: Any, mesh: Any, preheat_s: float | None = None,
     flight = (fl.mach, fl.altitude, fl.alpha + fl.delta0)
     t0 = time.perf_counter()
     th = build_thermal_model(cfg, mesh=mesh)
+    kw: dict[str, Any] = {}
+    if deformed_heating:
+        from hsv_gym.structure.model import build_structure
+        from hsv_gym.thermal.deformed import thermal_deformation
+
+        structure = build_structure(cfg, mesh=mesh) if structure is None else structure
+        kw = {"deformation": thermal_deformation(structure, th),
+              "deform_every": DEFORM_EVERY_S if deform_every is None else float(deform_every)}
+    elif deform_every is not None:
+        raise ValueError("deform_every only applies with deformed_heating=True")
     hist = th.march(th.uniform(fl.initial_temperature), duration, dt, flight=flight,
-                    refresh_dt=dt, record_every=duration)
+                    refresh_dt=dt, record_every=duration, **kw)
     T_end = hist.T[-1]
     layers = th.layer_temperatures(T_end)
     desc = {
@@ -54,37 +79,55 @@ def heated_layers(cfg: Any, mesh: Any, preheat_s: float | None = None,
         "thermal_dofs": int(th.n_dof),
         "thermal_time_s": time.perf_counter() - t0,
     }
+    if deformed_heating:
+        desc["deformed_heating"] = {"deform_every_s": kw["deform_every"],
+                                    "n_updates": hist.n_deformation_updates}
     return layers, desc
 
 
 def compute_modes(cfg: Any, n: int = 10, temperature_k: float | None = None,
                   thermal_state: str | None = None, preheat_s: float | None = None,
-                  preheat_dt: float | None = None) -> dict[str, Any]:
+                  preheat_dt: float | None = None, *, deformed_heating: bool = False,
+                  deform_every: float | None = None) -> dict[str, Any]:
     """Modes report (the JSON of ``hsv-gym modes``) for a loaded config: frequencies [Hz],
     torsion fractions, mass [kg] and the thermal state they were taken at (stress-free,
-    uniform ``temperature_k`` [K] or ``thermal_state="heated"``, :func:`heated_layers`).
+    uniform ``temperature_k`` [K] or ``thermal_state="heated"``, :func:`heated_layers`;
+    ``deformed_heating``/``deform_every`` [s] are passed to it: pre-heat with the flux on
+    the thermally bowed shape, which adds the static bowing at the paper's probe nodes to
+    the state, ``temperature_state["deformed_heating"]["probe_w_m"]``).
     Raises FloatingPointError when K* is not positive definite (buckled state)."""
     from hsv_gym.structure.mesh import build_mesh
-    from hsv_gym.structure.model import build_structure, uniform_layers
+    from hsv_gym.structure.model import DOF_PER_NODE, build_structure, uniform_layers
 
     if n < 1:
         raise ValueError(f"n = {n} must be >= 1")
     if temperature_k is not None and not (np.isfinite(temperature_k) and temperature_k > 0):
         raise ValueError(f"temperature_k = {temperature_k} must be a temperature > 0 K")
+    if deformed_heating and thermal_state != "heated":
+        raise ValueError("deformed_heating only applies with thermal_state='heated'")
     mesh = build_mesh(cfg.geometry, cfg.mesh)
     layers = None
+    model = None
     if thermal_state == "heated":
-        layers, state = heated_layers(cfg, mesh, preheat_s, preheat_dt)
+        if deformed_heating:
+            model = build_structure(cfg, mesh=mesh)
+        layers, state = heated_layers(cfg, mesh, preheat_s, preheat_dt,
+                                      deformed_heating=deformed_heating,
+                                      deform_every=deform_every, structure=model)
     elif temperature_k is not None:
         state = {"kind": "uniform", "temperature_k": float(temperature_k)}
     else:
         state = {"kind": "stress_free",
                  "temperature_k": cfg.layup.stress_free_temperature}
     t0 = time.perf_counter()
-    model = build_structure(cfg, mesh=mesh)
+    model = build_structure(cfg, mesh=mesh) if model is None else model
     if layers is None and temperature_k is not None:
         layers = uniform_layers(mesh.n_nodes, temperature_k)
     ts = model.thermal_state(layers)
+    if deformed_heating:
+        w = ts.x_T[2::DOF_PER_NODE]
+        state["deformed_heating"]["probe_w_m"] = {k: float(w[v])
+                                                  for k, v in mesh.probes.items()}
     modes = model.modes(ts.Kstar, n)
     elapsed = time.perf_counter() - t0
     f = np.asarray(modes.frequencies_hz)

@@ -70,6 +70,7 @@ Eckert, J. Aero. Sci. 22(8), 1955.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -93,6 +94,8 @@ __all__ = [
     "PreparedHeating",
     "SurfaceHeating",
     "build_surface_flow",
+    "deformed_surface_flow",
+    "panel_normals",
     "panel_edge_states",
     "surface_heating",
     "flow_direction",
@@ -188,33 +191,34 @@ class SurfaceFlow:
         return PreparedHeating(self, fs, float(alpha_net), edge)
 
 
-def build_surface_flow(
-    mesh: SurfaceMesh, emissivity: float = 0.85, transition_reynolds: float = 1.0e6,
-    transition_ratio: float = 2.0,
-) -> SurfaceFlow:
-    """Panel geometry of the top/bottom skin quads of ``mesh``."""
-    el = np.asarray(mesh.skin_elements, dtype=np.int64)
-    quads = mesh.quads[el]
-    X = mesh.nodes[quads]  # (n, 4, 3)
+def panel_normals(X: Array) -> tuple[Array, Array]:
+    """Outward unit normals (n, 3) and areas (n,) [m²] of quads with corners X (n, 4, 3) [m]
+    (diagonal cross product; exact for planar quads, the mean plane otherwise)."""
     cr = np.cross(X[:, 2] - X[:, 0], X[:, 3] - X[:, 1])
     nrm = np.linalg.norm(cr, axis=1)
-    area = 0.5 * nrm
-    normal = cr / nrm[:, None]
-    cen = X.mean(axis=1)
-    x_run = mesh.running_length(cen)
-    surface = mesh.part[el].astype(np.int64)
-    xi_c = mesh.xi[quads].mean(axis=1)
-    eta_c = mesh.eta[quads].mean(axis=1)
-    # strips (same surface and spanwise station), each sorted from the leading edge
+    return cr / nrm[:, None], 0.5 * nrm
+
+
+def _strip_chain(normal: Array, surface: NDArray[np.int64], xi_c: Array, eta_c: Array
+                 ) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+    """Front flags and upstream partners of the panels (see :class:`SurfaceFlow`).
+
+    Panels are grouped in strips (same surface and spanwise station), each sorted from the
+    leading edge; consecutive panels of a strip with equal normals (to 1e-12) form one facet.
+    Panels of the first facet of a strip are front panels; every other panel's partner is
+    the last panel of the facet just upstream (a deformed surface, where every panel has its
+    own normal, gives single-panel facets and the partner is the previous panel).
+    """
+    n = normal.shape[0]
     strip = np.unique(np.column_stack([surface, np.round(eta_c, 9)]), axis=0,
                       return_inverse=True)[1].ravel()
     order = np.lexsort((xi_c, strip))
-    same_facet = np.zeros(el.size, dtype=bool)  # panel continues the facet of the previous
+    same_facet = np.zeros(n, dtype=bool)  # panel continues the facet of the previous
     same_facet[1:] = (strip[order[1:]] == strip[order[:-1]]) & np.all(
         np.abs(normal[order[1:]] - normal[order[:-1]]) < 1e-12, axis=1)
     first = np.concatenate([[True], strip[order[1:]] != strip[order[:-1]]])
-    front = np.zeros(el.size, dtype=bool)
-    partner = np.arange(el.size)
+    front = np.zeros(n, dtype=bool)
+    partner = np.arange(n)
     upstream = -1
     for pos, k in enumerate(order):  # one pass over the panels (a few thousand at most)
         if first[pos]:
@@ -229,6 +233,24 @@ def build_surface_flow(
     if np.any(partner[~front] == np.flatnonzero(~front)):
         raise ValueError("mesh has aft skin panels without an upstream facet on the same "
                          "surface and strip")
+    return front, partner.astype(np.int64)
+
+
+def build_surface_flow(
+    mesh: SurfaceMesh, emissivity: float = 0.85, transition_reynolds: float = 1.0e6,
+    transition_ratio: float = 2.0,
+) -> SurfaceFlow:
+    """Panel geometry of the top/bottom skin quads of ``mesh``."""
+    el = np.asarray(mesh.skin_elements, dtype=np.int64)
+    quads = mesh.quads[el]
+    X = mesh.nodes[quads]  # (n, 4, 3)
+    normal, area = panel_normals(X)
+    cen = X.mean(axis=1)
+    x_run = mesh.running_length(cen)
+    surface = mesh.part[el].astype(np.int64)
+    xi_c = mesh.xi[quads].mean(axis=1)
+    eta_c = mesh.eta[quads].mean(axis=1)
+    front, partner = _strip_chain(normal, surface, xi_c, eta_c)
     return SurfaceFlow(
         elements=el,
         nodes=quads.astype(np.int64),
@@ -244,6 +266,29 @@ def build_surface_flow(
         transition_reynolds=float(transition_reynolds),
         transition_ratio=float(transition_ratio),
     )
+
+
+def deformed_surface_flow(surface: SurfaceFlow, mesh: SurfaceMesh, displacement: Array
+                          ) -> SurfaceFlow:
+    """``surface`` with the panel normals of the displaced mesh ``X + u``.
+
+    ``displacement`` : (n_nodes, 3) nodal translations u [m] of ``mesh`` (the mesh
+    ``surface`` was built from). The normals (hence the turning angles θ = asin(−V̂·n̂)) and
+    the facet chain (front flags, upstream partners; :func:`_strip_chain`) are rebuilt from
+    X + u; areas, centroids, running lengths and chord fractions stay those of the
+    undeformed mesh (the thermal model's flux input matrix B uses the undeformed areas,
+    the change of a panel's area or running length is of second order in u). With u = 0
+    the result equals ``surface`` bit for bit.
+    """
+    u = np.asarray(displacement, dtype=float)
+    if u.shape != (mesh.n_nodes, 3):
+        raise ValueError(f"displacement has shape {u.shape}; expected ({mesh.n_nodes}, 3)")
+    if not np.all(np.isfinite(u)):
+        raise ValueError("displacement must be finite")
+    normal, _ = panel_normals((mesh.nodes + u)[surface.nodes])
+    eta_c = mesh.eta[surface.nodes].mean(axis=1)
+    front, partner = _strip_chain(normal, surface.surface, surface.chord_fraction, eta_c)
+    return dataclasses.replace(surface, normal=normal, front=front, partner=partner)
 
 
 def panel_edge_states(surface: SurfaceFlow, fs: FreeStream, alpha_net: float) -> EdgeState:

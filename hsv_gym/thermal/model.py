@@ -53,7 +53,12 @@ from scipy.sparse.linalg import splu
 from hsv_gym.atmosphere import freestream
 from hsv_gym.config import HsvConfig
 from hsv_gym.structure.mesh import SurfaceMesh, build_mesh
-from hsv_gym.thermal.heating import PreparedHeating, SurfaceFlow, build_surface_flow
+from hsv_gym.thermal.heating import (
+    PreparedHeating,
+    SurfaceFlow,
+    build_surface_flow,
+    deformed_surface_flow,
+)
 
 __all__ = [
     "ThermalDivergenceError",
@@ -202,6 +207,10 @@ class ThermalHistory:
     heat_input: float = 0.0
     a: Array | None = None
     wall_time_s: float = 0.0
+    #: deformed-heating runs (``march(deformation=...)``): the last nodal displacement the
+    #: flux was evaluated on, (n_struct_nodes, 3) [m], and the number of shape updates
+    displacement: Array | None = None
+    n_deformation_updates: int = 0
 
 
 def _steps(duration: float, dt: float, every: float | None, what: str) -> int:
@@ -366,6 +375,8 @@ class ThermalModel:
         refresh_dt: float | None = None,
         record_every: float | None = None,
         scheme: str = "backward_euler",
+        deformation: Callable[[Array], Array] | None = None,
+        deform_every: float | None = None,
     ) -> ThermalHistory:
         """March the transient conduction from T0 over ``duration`` with steps ``dt``.
 
@@ -379,6 +390,16 @@ class ThermalModel:
         record_every : recording interval (multiple of dt; default every step); t = 0 and
             the final time are always recorded
         scheme : "backward_euler" or "crank_nicolson"
+        deformation : optional heating on the elastic shape: a callable ``T -> u`` giving
+            the (n_struct_nodes, 3) nodal displacement [m] of ``self.mesh`` at the
+            temperatures T (e.g. :func:`hsv_gym.thermal.deformed.thermal_deformation`, the
+            static thermoelastic solution). It is evaluated at t = 0 and then every
+            ``deform_every`` seconds; the panel normals are rebuilt from X + u
+            (:func:`hsv_gym.thermal.heating.deformed_surface_flow`) and the flux of the
+            following refreshes uses them until the next update. None (default): the
+            undeformed panels (rigid α_net only).
+        deform_every : shape update interval [s] (default: every flux refresh); a multiple
+            of the flux refresh interval
         """
         import time
 
@@ -394,6 +415,15 @@ class ThermalModel:
         n_ref = _steps(duration, dt, self.refresh_dt if refresh_dt is None else refresh_dt,
                        "refresh_dt")
         n_rec = _steps(duration, dt, record_every, "record_every")
+        n_def = 0
+        if deformation is not None:
+            n_def = (n_ref if deform_every is None
+                     else _steps(duration, dt, deform_every, "deform_every"))
+            if n_def % n_ref:
+                raise ValueError(f"deform_every = {deform_every} must be a multiple of the "
+                                 f"flux refresh interval {n_ref * dt:g} s")
+        elif deform_every is not None:
+            raise ValueError("deform_every only applies with a deformation callable")
         lu = self._factor(dt, theta)
         Cdt = self.C / dt
         Kex = (1.0 - theta) * self.K if theta < 1.0 else None
@@ -401,11 +431,18 @@ class ThermalModel:
         ts, Ts = [0.0], [T.copy()]
         q_in = 0.0
         rhs_q = np.zeros(self.n_dof)
+        u_def: Array | None = None
+        n_upd = 0
         for i in range(n):
             t = i * dt
             if i % n_ref == 0:
                 if i:
                     check_finite(T, t)
+                if n_def and i % n_def == 0:
+                    u_def = np.asarray(deformation(T), dtype=float)  # type: ignore[misc]
+                    sched = FlightSchedule(
+                        deformed_surface_flow(self.surface, self.mesh, u_def), flight)
+                    n_upd += 1
                 prep = sched.at(t)
                 qp = prep.net_flux(self.wall_temperature(T))
                 rhs_q = self.B @ qp
@@ -420,7 +457,8 @@ class ThermalModel:
                 Ts.append(T.copy())
         check_finite(T, n * dt)
         return ThermalHistory(t=np.array(ts), T=np.array(Ts), heat_input=q_in,
-                              wall_time_s=time.perf_counter() - w0)
+                              wall_time_s=time.perf_counter() - w0, displacement=u_def,
+                              n_deformation_updates=n_upd)
 
 
 def build_thermal_model(cfg: HsvConfig, mesh: SurfaceMesh | None = None, *,
