@@ -460,6 +460,9 @@ def test_regression_nan_pulse_and_bad_schedule_never_reach_the_simulator():
     ({"moment_ref_nm": 1e-300}, r"moment_ref_nm = 1e-300 is out of range.*>= 1"),  # inf r
     ({"force_ref_n": 5e-324}, r"force_ref_n = 5e-324 is out of range"),
     ({"disturbance": np.array([1.0, 2.0])}, r"disturbance \(kwarg\) = array"),
+    # was: "episode_duration_s = 0.05 must be >= one control period (0.051 s)" (the
+    # control_period kwarg that made it so was not named)
+    ({"control_period": 51}, r"control_period = 51 x dt_ae = 0.051 s"),
 ])
 def test_regression_bad_kwargs_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):

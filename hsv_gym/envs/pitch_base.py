@@ -180,7 +180,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
     episode_duration_s = _positive("episode_duration_s", episode_duration_s, upper=3600.0)
     if episode_duration_s < dt_c - 1e-12:
         raise ValueError(f"episode_duration_s = {episode_duration_s} must be >= one control "
-                         f"period ({dt_c:g} s)")
+                         f"period (control_period = {int(control_period)} x dt_ae = "
+                         f"{dt_c:g} s)")
     flight_sampling = _choice("flight_sampling", flight_sampling,
                               ("fixed", "uniform", "uniform_validated"))
     env = cfg.envelope
