@@ -11,10 +11,10 @@ from gymnasium.vector import AutoresetMode
 
 from hsv_gym.envs import ENV_IDS
 
-#: 8-step episodes (TimeLimit) of at most 12 steps (the env's own truncation), bang-bang
-#: at the full actuator range against a low moment limit (structural-limit terminations),
-#: every randomness on
-KW = dict(config="test", preheat_s=20.0, episode_duration_s=0.12, max_episode_steps=8,
+#: 8-step episodes (the env's own truncation: no TimeLimit wrapper, whose info keys
+#: rl_zoo3's import patches globally), bang-bang at the full actuator range against a
+#: low moment limit (structural-limit terminations), every randomness on
+KW = dict(config="test", preheat_s=20.0, episode_duration_s=0.08,
           flight_sampling="uniform", obs_noise_std=0.01, disturbance="random_pulse",
           reference={"type": "random_steps", "hold_min_s": 0.02, "hold_max_s": 0.05},
           delta_limit_deg=10.0, moment_limit_nm=5.0e5)
@@ -88,13 +88,34 @@ def test_autoreset_mode_matches_sync_vector_env(env_id, mode):
     assert finals >= 1 or mode is AutoresetMode.NEXT_STEP
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_step_limit_truncates_like_time_limit(mode):
+    """``max_episode_steps`` shorter than the episode: truncation as Gymnasium's TimeLimit
+    (also on a step that terminates). Info is not compared: importing rl_zoo3 patches
+    TimeLimit to add its own info key."""
+    native, sync = make_pair(ENV_IDS[0], mode, episode_duration_s=0.12, max_episode_steps=5)
+    native.reset(seed=5)
+    sync.reset(seed=5)
+    rng = np.random.default_rng(2)
+    truncs = both = 0
+    for _ in range(40):
+        a = rng.choice([-1.0, 1.0], (N, 1)).astype(np.float32)
+        out, expect = native.step(a), sync.step(a)
+        for x, y in zip(out[:4], expect[:4]):
+            assert x.tobytes() == y.tobytes()
+        truncs += int(out[3].sum())
+        both += int((out[2] & out[3]).sum())
+    assert native.unwrapped.max_episode_steps == 5
+    assert truncs >= N and both >= 1  # the case where the two used to disagree
+
+
 def test_disabled_mode_requires_explicit_resets():
     venv = gym.make_vec(ENV_IDS[0], num_envs=2, vectorization_mode="vector_entry_point",
                         autoreset_mode="Disabled", **KW)
     assert venv.metadata["autoreset_mode"] is AutoresetMode.DISABLED
     venv.reset(seed=0)
     a = np.zeros((2, 1), np.float32)
-    for _ in range(8):
+    for _ in range(8):  # 8-step episodes
         *_, te, tr, info = venv.step(a)
     assert (te | tr).all() and "final_obs" not in info
     with pytest.raises(ValueError, match=r"members \[0, 1\] ended and were not reset"):
@@ -122,7 +143,7 @@ def test_sb3_adapter_equals_dummy_vec_env_over_single_envs():
 
     from hsv_gym_agents.train import Sb3VectorAdapter, ScenarioSampleWrapper
 
-    kw = {k: v for k, v in KW.items() if k != "max_episode_steps"}
+    kw = dict(KW)
 
     def sampler(rng):  # a per-episode scenario: flight and reference from the sampler
         return {"flight": {"mach": float(rng.uniform(6.0, 7.0)), "altitude_km": 30.0,
@@ -132,11 +153,11 @@ def test_sb3_adapter_equals_dummy_vec_env_over_single_envs():
 
     seed = 4
     native = gym.make_vec(ENV_IDS[0], num_envs=N, vectorization_mode="vector_entry_point",
-                          autoreset_mode=AutoresetMode.SAME_STEP, max_episode_steps=8, **kw)
+                          autoreset_mode=AutoresetMode.SAME_STEP, **kw)
     ours = Sb3VectorAdapter(native, lambda i, rng: sampler(rng), seed=seed)
     ref = DummyVecEnv([
-        (lambda: ScenarioSampleWrapper(gym.make(ENV_IDS[0], max_episode_steps=8, **kw),
-                                       sampler)) for _ in range(N)])
+        (lambda: ScenarioSampleWrapper(gym.make(ENV_IDS[0], **kw), sampler))
+        for _ in range(N)])
     ref.seed(seed)
     np.testing.assert_array_equal(ours.reset(), ref.reset())
     rng = np.random.default_rng(0)

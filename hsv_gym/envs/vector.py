@@ -117,6 +117,9 @@ class PitchVectorEnv(VectorEnv):
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer "
                              ">= 1 (or None: the episode length)")
         self.max_episode_steps = steps if max_episode_steps is None else int(max_episode_steps)
+        #: an explicit step limit acts as gymnasium's TimeLimit (it also truncates a step
+        #: that terminates); without one the env's own truncation alone ends episodes
+        self._step_limit = None if max_episode_steps is None else self.max_episode_steps
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1
@@ -242,7 +245,8 @@ class PitchVectorEnv(VectorEnv):
         else:
             res = core.step(a, core._all, self._rngs)
         self._elapsed[active] += 1
-        trunc = res.truncated | (self._elapsed >= self.max_episode_steps)
+        trunc = (res.truncated if self._step_limit is None
+                 else res.truncated | (self._elapsed >= self._step_limit))
         self._rewards[:] = np.where(active, res.reward, 0.0)
         self._terminations[:] = active & res.terminated
         # as gymnasium's TimeLimit: the step limit truncates even a terminating step
