@@ -143,8 +143,6 @@ KWARG_VALUES = {
                               max_size=3).flatmap(
     lambda d: st.fixed_dictionaries({k: KWARG_VALUES[k] for k in d})))
 def test_fuzz_make_kwargs(kwargs):
-    if "config" in kwargs and not isinstance(kwargs["config"], str):
-        pass
     try:
         env = gym.make(ENV_ID, **{**KW, **kwargs})
     except Exception as exc:  # noqa: BLE001 - the property is about the kind of error
@@ -257,14 +255,13 @@ def _make_action(args):
 
 
 def _check_action_outcome(step, action, n):
-    x = np.asarray(action) if not isinstance(action, object) or True else action
     try:
         out = step(action)
     except Exception as exc:  # noqa: BLE001
         assert_named(exc, "action")
         return None
     # accepted: a finite real action of the right size (documented clip of |a| > 1)
-    arr = np.asarray(x)
+    arr = np.asarray(action)
     assert arr.dtype.kind in "biuf" and arr.size == n
     assert np.all(np.isfinite(arr.astype(float)))
     obs, r = out[0], out[1]
@@ -311,8 +308,7 @@ LEAVES = sorted(set(_leaf_paths(BASE_CFG)) | {
     ("actuator", "omega"), ("actuator", "delta_limit_deg"), ("layup", "emissivity"),
     ("name",), ("bogus",), ("flight", "bogus_deg")})
 yaml_values = st.one_of(
-    anything.filter(lambda v: not isinstance(v, np.ndarray | complex | object)
-                    or isinstance(v, int | float | str | list | dict | type(None))),
+    anything.filter(lambda v: v is None or isinstance(v, int | float | str | list | dict)),
     st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=3)),
              max_size=3),
     st.text(alphabet="../ab-\x00", max_size=8))
@@ -463,6 +459,10 @@ def test_regression_nan_pulse_and_bad_schedule_never_reach_the_simulator():
     # was: "episode_duration_s = 0.05 must be >= one control period (0.051 s)" (the
     # control_period kwarg that made it so was not named)
     ({"control_period": 51}, r"control_period = 51 x dt_ae = 0.051 s"),
+    # was accepted, then the first reset failed inside the thermal model ("duration = 1.5
+    # must be an integer multiple of dt = 1.0")
+    ({"preheat_s": 1.5}, r"preheat_s = 1.5 must be an integer multiple of the config's "
+                         r"time.preheat_dt = 1 s"),
 ])
 def test_regression_bad_kwargs_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -192,6 +192,10 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
     flight = parse_flight(given, default, env, where="flight (kwargs)")
     preheat = cfg.time.preheat if preheat_s is None else _positive(
         "preheat_s", preheat_s, allow_zero=True, upper=5000.0)
+    n_pre = preheat / cfg.time.preheat_dt  # the pre-heat marches whole thermal steps
+    if abs(n_pre - round(n_pre)) > 1e-6 * max(n_pre, 1.0):
+        raise ValueError(f"preheat_s = {preheat:g} must be an integer multiple of the "
+                         f"config's time.preheat_dt = {cfg.time.preheat_dt:g} s")
     act = cfg.actuator
     delta_max = math.radians(_positive("delta_limit_deg", delta_limit_deg,
                                        upper=math.degrees(act.delta_limit)))
