@@ -93,7 +93,16 @@ def test_step_limit_truncates_like_time_limit(mode):
     """``max_episode_steps`` shorter than the episode: truncation as Gymnasium's TimeLimit
     (also on a step that terminates). Info is not compared: importing rl_zoo3 patches
     TimeLimit to add its own info key."""
-    native, sync = make_pair(ENV_IDS[0], mode, episode_duration_s=0.12, max_episode_steps=5)
+    # Gymnasium's own TimeLimit (rl_zoo3's import replaces gymnasium's with a subclass
+    # that does not truncate a terminating step)
+    time_limit = next(c for c in gym.wrappers.TimeLimit.__mro__
+                      if c.__module__.startswith("gymnasium.") and c.__name__ == "TimeLimit")
+    kw = {**KW, "episode_duration_s": 0.12}
+    native = gym.make_vec(ENV_IDS[0], num_envs=N, vectorization_mode="vector_entry_point",
+                          autoreset_mode=mode, max_episode_steps=5, **kw)
+    sync = gym.vector.SyncVectorEnv(
+        [lambda: time_limit(gym.make(ENV_IDS[0], **kw), 5) for _ in range(N)],
+        autoreset_mode=mode)
     native.reset(seed=5)
     sync.reset(seed=5)
     rng = np.random.default_rng(2)
