@@ -23,10 +23,39 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV_KW = {"config": "test", "preheat_s": 5.0, "episode_duration_s": 0.3}
 
 
+def _experiment_manager():
+    """rl_zoo3's ExperimentManager, imported without leaking rl_zoo3's process-wide
+    patch of Gymnasium's TimeLimit (``rl_zoo3.gym_patches`` replaces it on import, which
+    would change every later test in this process that wraps an env in a TimeLimit)."""
+    import gymnasium.envs.registration as registration
+    import gymnasium.wrappers as wrappers
+    import gymnasium.wrappers.common as common
+
+    mods = (wrappers, common, registration)
+    saved = [m.__dict__.get("TimeLimit") for m in mods]
+    try:
+        from rl_zoo3.exp_manager import ExperimentManager
+    finally:
+        for m, v in zip(mods, saved):
+            if v is None:
+                m.__dict__.pop("TimeLimit", None)
+            else:
+                m.TimeLimit = v  # type: ignore[attr-defined]
+    return ExperimentManager
+
+
+def test_rl_zoo_import_leaves_gymnasium_time_limit_alone():
+    import gymnasium
+
+    _experiment_manager()
+    assert gymnasium.wrappers.TimeLimit.__module__.startswith("gymnasium.")
+    assert "TimeLimit" not in vars(gymnasium.envs.registration)
+
+
 def _zoo_algo_kwargs(algo: str, entry: dict) -> dict:
     """What rl_zoo3's ExperimentManager passes to the algorithm constructor: the entry
     minus the keys it consumes itself (its own preprocessing, run on a copy)."""
-    from rl_zoo3.exp_manager import ExperimentManager
+    ExperimentManager = _experiment_manager()
 
     hp = dict(entry)
     em = ExperimentManager.__new__(ExperimentManager)  # only the preprocessing state
