@@ -1,13 +1,13 @@
 """``hsv-gym demo``: the main job — train a small PPO agent, evaluate it against the
 classical baselines on the held-out scenario set, write the report.
 
-Default env: ``hsv_gym/SurfacePitch-v0`` (Sec. VI.C). That is where the learning problem
+Default env: ``hsv_gym/SurfacePitch-v1`` (Sec. VI.C). That is where the learning problem
 is meaningful: the agent must follow a commanded deflection schedule while keeping the
 inertially excited pitching-moment oscillation small — a real trade-off that the open-loop
 step, input shapers, a notch and an LQR all address, so they are fair baselines. On
-``CoupledPitch-v0`` the default task is to reject an α_net pulse with δ_ref = 0: the
+``CoupledPitch-v1`` the default task is to reject an α_net pulse with δ_ref = 0: the
 command-shaping baselines degenerate to "do nothing" there, so the comparison says little
-(``--env hsv_gym/CoupledPitch-v0`` runs it anyway).
+(``--env hsv_gym/CoupledPitch-v1`` runs it anyway).
 
 Steps: (1) load or build the ROM of the config (a one-time 1-2 min build on a fresh
 machine, with progress bars; cached in ~/.cache/hsv_gym), (2) PPO with
@@ -27,7 +27,7 @@ from hsv_gym.cli import CliError, add_command, add_config_option
 
 #: PPO budget of the demo: ~1000 steps/s on the paper config on 2 cores → ~5-6 min.
 DEFAULT_TIMESTEPS = 300_000
-ENV_IDS = ("hsv_gym/SurfacePitch-v0", "hsv_gym/CoupledPitch-v0")
+ENV_IDS = ("hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1")
 
 
 def register(subparsers: Any) -> None:

@@ -10,8 +10,8 @@ member does not depend on the batch size (no BLAS matrix products over the batch
 and members are reset one at a time (tests/test_vector_env.py checks the equality).
 
 Variants are class attributes of thin subclasses (:attr:`PitchEnv._variant`), never
-copies: :class:`~hsv_gym.envs.coupled_pitch_v0.CoupledPitchEnv` (mass-spring fuselage,
-Sec. VI.B) and :class:`~hsv_gym.envs.surface_pitch_v0.SurfacePitchEnv` (rigid mount,
+copies: :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv` (mass-spring fuselage,
+Sec. VI.B) and :class:`~hsv_gym.envs.surface_pitch.SurfacePitchEnv` (rigid mount,
 Sec. VI.C). The env layer owns no physics; it only orchestrates the simulator.
 """
 
@@ -736,8 +736,8 @@ _INFO_KEYS = tuple(L.OUT_NAMES[j] for j in _INFO_COLS)
 
 # ---------------------------------------------------------------------------- single env
 class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
-    """Base of the pitch envs (see :class:`~hsv_gym.envs.coupled_pitch_v0.CoupledPitchEnv`
-    and :class:`~hsv_gym.envs.surface_pitch_v0.SurfacePitchEnv` for the manual).
+    """Base of the pitch envs (see :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv`
+    and :class:`~hsv_gym.envs.surface_pitch.SurfacePitchEnv` for the manual).
 
     Subclasses only set :attr:`_variant`: the defaults of ``fuselage``, the flight
     condition (``mach``, ``altitude_km``, ``alpha_deg``), ``reference`` and

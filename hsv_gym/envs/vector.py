@@ -1,6 +1,6 @@
 """Native batched vector envs: N pitch envs stepped as ONE batched :class:`Simulation`.
 
-``gymnasium.make_vec("hsv_gym/CoupledPitch-v0", num_envs=N,
+``gymnasium.make_vec("hsv_gym/CoupledPitch-v1", num_envs=N,
 vectorization_mode="vector_entry_point", **env_kwargs)`` builds
 :class:`CoupledPitchVectorEnv` (and likewise ``SurfacePitchVectorEnv``). Every env kwarg
 of the single env is accepted (``render_mode`` only ``None`` or ``"rgb_array"``, which
@@ -56,7 +56,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from hsv_gym.dynamics import layout as L
-from hsv_gym.envs.coupled_pitch_v0 import CoupledPitchEnv
+from hsv_gym.envs.coupled_pitch import CoupledPitchEnv
 from hsv_gym.envs.env_state import PitchState
 from hsv_gym.envs.env_state import capture as capture_state
 from hsv_gym.envs.env_state import restore as restore_state
@@ -68,7 +68,7 @@ from hsv_gym.envs.pitch_base import (
     resolve_settings,
 )
 from hsv_gym.envs.spec import EpisodeLengthSpec
-from hsv_gym.envs.surface_pitch_v0 import SurfacePitchEnv
+from hsv_gym.envs.surface_pitch import SurfacePitchEnv
 
 MAX_NUM_ENVS = 1 << 20  # members of one vector env (memory: ~14 kB each)
 
@@ -366,12 +366,12 @@ def _init_params(cls: type) -> dict:
 
 
 class CoupledPitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/CoupledPitch-v0``."""
+    """Native vector env of ``hsv_gym/CoupledPitch-v1``."""
 
     env_class = CoupledPitchEnv
 
 
 class SurfacePitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/SurfacePitch-v0``."""
+    """Native vector env of ``hsv_gym/SurfacePitch-v1``."""
 
     env_class = SurfacePitchEnv

@@ -1,4 +1,4 @@
-"""``hsv_gym/CoupledPitch-v0``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
+"""``hsv_gym/CoupledPitch-v1``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
 
 from __future__ import annotations
 
@@ -132,7 +132,7 @@ class CoupledPitchEnv(PitchEnv):
     adds Gymnasium's TimeLimit, which can only shorten the episode.
 
     ## Arguments
-    ``gymnasium.make("hsv_gym/CoupledPitch-v0", **kwargs)``:
+    ``gymnasium.make("hsv_gym/CoupledPitch-v1", **kwargs)``:
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
@@ -167,6 +167,14 @@ class CoupledPitchEnv(PitchEnv):
       all-panel loads), and the pre-heat evaluates the surface flux at the DEIM panels
       (``thermal_flux="deim"``: held-out pre-heat temperatures within 0.3 % of the
       all-panel ROM; ``"full"`` restores it).
+    * v1: what the env simulates changed. The paper config's structure is the layout
+      calibrated to Table 7 (hexagonal section, 4 spars, 5 ribs, span 2.91 m, 40 × 24
+      mesh; heated modes 21.8 / 37.7 / 51.8 / 60.9 Hz, mode 2 the most torsional; the
+      surface now weighs 2,194 kg), the ROM is rebuilt on it, and the default fuselage
+      is ``fuselage_mass="paper_ratio"`` (M_f = m_CS / 0.235 ≈ 9,300 kg instead of the
+      ~440 kg "balance" fuselage). Registered without ``max_episode_steps``: the env
+      truncates itself at ``episode_duration_s``, so episode-length kwargs work through
+      ``gymnasium.make``.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

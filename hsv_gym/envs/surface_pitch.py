@@ -1,4 +1,4 @@
-"""``hsv_gym/SurfacePitch-v0``: heated control surface on a rigid mount (Sec. VI.C)."""
+"""``hsv_gym/SurfacePitch-v1``: heated control surface on a rigid mount (Sec. VI.C)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ class SurfacePitchEnv(PitchEnv):
     moment :math:`M_y^{W/B}` exerted at the attachment oscillates about its quasi-static
     value with up to ~100× its amplitude (the paper reports 127). The agent shapes the
     deflection command to follow the reference while keeping that oscillation small. The
-    physics is the same production ROM as ``CoupledPitch-v0`` (POD thermal ROM, Ritz
+    physics is the same production ROM as ``CoupledPitch-v1`` (POD thermal ROM, Ritz
     structural ROM with kriged thermal stiffness, piston theory, three-level marching);
     only the fuselage is rigid (``fuselage="rigid"``) and the defaults differ.
 
@@ -36,7 +36,7 @@ class SurfacePitchEnv(PitchEnv):
     Out-of-range actions are clipped.
 
     ## Observation Space
-    Same layout as ``CoupledPitch-v0`` (size 16 + 2m; 46 on the paper config), so policies
+    Same layout as ``CoupledPitch-v1`` (size 16 + 2m; 46 on the paper config), so policies
     transfer between the two envs. The `fuselage` block (z − z_eq, ż) is identically zero
     on the rigid mount; it is kept (rather than omitted) for that reason.
 
@@ -101,7 +101,7 @@ class SurfacePitchEnv(PitchEnv):
     truncates itself and ``env.spec.max_episode_steps`` is its true step count).
 
     ## Arguments
-    As ``CoupledPitch-v0`` (see :class:`~hsv_gym.envs.coupled_pitch_v0.CoupledPitchEnv`),
+    As ``CoupledPitch-v1`` (see :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv`),
     with these defaults: ``fuselage="rigid"``, ``mach=6.5``, ``altitude_km=35``,
     ``alpha_deg=0.1``, ``reference="step"``, ``disturbance=None``. ``fuselage_mass`` and
     ``fuselage_frequency_hz`` have no effect on the rigid mount.
@@ -109,6 +109,10 @@ class SurfacePitchEnv(PitchEnv):
     ## Version History
     * v0: initial release. Second round: one compiled call per step, hyper-reduced
       pressure loads and the DEIM pre-heat flux by default, as ``CoupledPitch-v0``.
+    * v1: the paper config's structure is the layout calibrated to Table 7 (hexagonal
+      section, 4 spars, 5 ribs, span 2.91 m, 40 × 24 mesh; mode 2 the most torsional),
+      with the ROM rebuilt on it; registered without ``max_episode_steps`` (the env
+      truncates itself at ``episode_duration_s``), as ``CoupledPitch-v1``.
     """
 
     _variant: ClassVar[dict[str, Any]] = {
