@@ -178,5 +178,6 @@ class CoupledPitchEnv(PitchEnv):
     """
 
     _variant: ClassVar[dict[str, Any]] = {
-        "fuselage": "spring", "fuselage_mass": "paper_ratio", "mach": 6.5, "altitude_km": 35.0, "alpha_deg": 2.0,
+        "fuselage": "spring", "fuselage_mass": "paper_ratio", "mach": 6.5, "altitude_km": 35.0,
+        "alpha_deg": 2.0,
         "reference": "zero", "disturbance": "paper_short"}

@@ -49,7 +49,8 @@ import numpy as np
 
 from hsv_gym.config import GeometryConfig, MeshConfig
 
-__all__ = ["SurfaceMesh", "build_mesh", "grid_lines", "depth_profile", "section_kinks", "PART_TOP", "PART_BOTTOM", "PART_SPAR", "PART_RIB"]
+__all__ = ["SurfaceMesh", "build_mesh", "grid_lines", "depth_profile", "section_kinks",
+           "PART_TOP", "PART_BOTTOM", "PART_SPAR", "PART_RIB"]
 
 PART_TOP, PART_BOTTOM, PART_SPAR, PART_RIB = 0, 1, 2, 3
 PART_NAMES = {PART_TOP: "top_skin", PART_BOTTOM: "bottom_skin", PART_SPAR: "spar", PART_RIB: "rib"}

@@ -328,7 +328,8 @@ def run_vib(bundle, *, duration: float = 1.2, preheat: float | None = None,
         f"that is marched); our full-order heated-state modes 1-4 "
         f"({', '.join(f'{v:.1f}' for v in fo['frequencies_hz'][:4])} Hz) differ from "
         f"Table 7 (25.1, 35.6, 53.2, 54.3 Hz) because span, section and stiffener layout are "
-        f"our assumptions (geometry section of envs_config/paper.yaml), so peaks are compared by mode number. With the "
+        f"our assumptions (geometry section of envs_config/paper.yaml), so peaks are "
+        f"compared by mode number. With the "
         f"light fuselage the attachment moves a lot and the coupled CS frequencies shift "
         f"away from the fixed-interface modes (peaks labelled '-').",
         "F^{W/B} ratios: the pointwise ratio is large where the static load is small; with "

@@ -87,7 +87,7 @@ from hsv_gym.flow import (
     local_edge_state,
     oblique_shock,
 )
-from hsv_gym.structure.mesh import PART_BOTTOM, PART_TOP, SurfaceMesh
+from hsv_gym.structure.mesh import SurfaceMesh
 
 __all__ = [
     "SurfaceFlow",
