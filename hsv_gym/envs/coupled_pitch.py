@@ -83,11 +83,11 @@ class CoupledPitchEnv(PitchEnv):
     ``reward_termination`` (they sum to the reward). On numerical divergence the reward is
     :math:`-P` alone.
 
-    Reference returns (paper config at this version, default kwargs, one 2 s episode,
-    seed 0, fixed flight condition; config hash of ``envs_config/paper.yaml`` at v0.1.0):
-    zero action −0.84 (all moment term: the response to the α_net pulse); open-loop
-    Eq. (38) step (a = 3.9°/δ_max from t = 0.01 s) −219.0 (moment −42.7, tracking −176.2
-    against δ_ref = 0, effort −0.10). Raise
+    Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0, fixed
+    flight condition): zero action −3.96 (all moment
+    term: the response to the α_net pulse; v0: −0.84); open-loop Eq. (38) step
+    (a = 3.9°/δ_max from t = 0.01 s) −239.9 (moment −63.7, tracking −176.2 against
+    δ_ref = 0, effort −0.10; v0: −219.0 with moment −42.7). Raise
     ``moment_weight`` to weigh the pulse response more heavily.
 
     ## Starting State

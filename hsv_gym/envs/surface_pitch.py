@@ -67,10 +67,10 @@ class SurfacePitchEnv(PitchEnv):
     ``termination_penalty`` (100). ``info`` carries ``reward_moment``,
     ``reward_tracking``, ``reward_effort``, ``reward_termination``.
 
-    Reference returns (paper config at this version, default kwargs, one 2 s episode,
-    seed 0; ``envs_config/paper.yaml`` at v0.1.0): zero action −189.3 (all tracking);
-    open-loop Eq. (38) step (a = 0.975 from t = 0.01 s) −57.4 (moment −51.3, tracking
-    −6.0, effort −0.10). A controller that shapes
+    Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0):
+    zero action −189.3 (all tracking); open-loop Eq. (38) step (a = 0.975 from
+    t = 0.01 s) −57.0 (moment −50.9, tracking −6.0, effort −0.10; v0: −57.4 with moment
+    −51.3). A controller that shapes
     the command can lower the moment term while still tracking.
 
     ## Starting State
