@@ -11,13 +11,18 @@ geometry:
   # hsv_gym.structure.calibration): a 256-layout Sobol screening of span, section, number
   # and chordwise extent of the spars, number of ribs, attachment semi-axes and hinge line
   # (heated 400 s state, coarse mesh), then Nelder-Mead on the continuous parameters with
-  # the coarse-to-fine mesh bias mapped out. Best trade-off found (README "Structure"):
-  # heated modes on this mesh within -13 %..+12 % (modes 1-4) of Table 7, RMS log error
-  # 0.11 over modes 1-10, mode 2 the most torsional of 1-3; f2/f1 1.73 (paper 1.42).
+  # the coarse-to-fine mesh bias mapped out; the hinge then moved just aft of the centre of
+  # pressure (below). Best trade-off found (README "Structure"): heated modes 1-3 within
+  # 10 % of Table 7, mode 4 +16 %, RMS log error 0.12 over modes 1-10, mode 2 the most
+  # torsional of modes 1-3; f2/f1 1.65 (paper 1.42).
   section: hexagonal         # flat mid part between 4 % depth ramps (our choice)
   section_ramp_fraction: 0.336
-  hinge_chord_fraction: 0.535  # root-chord fraction; the paper: "hinge line at the mid-chord"
-                               # (root mid-chord 0.5, mean-aerodynamic-chord mid-chord 0.64)
+  # root-chord fraction. The paper: "hinge line located at the mid-chord" (root mid-chord
+  # 0.5, mid-chord of the mean aerodynamic chord 0.64); 0.56 puts it 5 cm aft of the
+  # centre of pressure of the incremental lift (rigid piston theory, M 6.5: 0.551), so the
+  # static M_y^{W/B} rises (nose-up) with δ and stays small, as in Sec. VI.C (0.535 from
+  # the frequency fit alone gives a nose-down change)
+  hinge_chord_fraction: 0.56
   span: 2.91
   spar_chord_fractions: [0.046, 0.304, 0.561, 0.819]
   rib_span_fractions: [0.0, 0.25, 0.5, 0.75, 1.0]
@@ -26,7 +31,7 @@ geometry:
   attachment_radius: 0.45     # chordwise semi-axis [m]
   attachment_span: 0.91       # spanwise semi-axis [m]
 
-mesh:                         # next refinement (60 x 36 x 3) moves modes 1-10 by <= 2 %
+mesh:                         # next refinement (60 x 36 x 3): modes 1-7 move <= 1.8 %, 8-10 <= 2.7 %
   n_chord: 40
   n_span: 24
   n_web: 2
@@ -92,7 +97,7 @@ rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as th
   n_ldrv: 5
   vibration_basis: pooled
   pool_modes_per_state: 6
-  n_kriging_samples: 40
+  n_kriging_samples: 64       # 40 on the round-1 structure; more for the 40 x 24 model
   n_kriging_dims: 4
   structural_damping: 0.0
 

@@ -29,7 +29,7 @@ class CoupledPitchEnv(PitchEnv):
     4.25 m_CS) on a 10 Hz spring (``fuselage_frequency_hz=10``), starting at its static
     equilibrium. ``fuselage_mass="balance"`` is the literal reading of Sec. VI.B (weight =
     the surface lift at the start); with our piston-theory lift of a few kN it gives a
-    fuselage lighter than the surface itself (about 440 kg under a 1.7 t surface). The
+    fuselage lighter than the surface itself (about 510 kg under a 2.2 t surface). The
     flight condition is M 6.5, h 35 km, α = 2°, the reference is δ_ref = 0 and the episode
     is disturbed by the paper's α_net pulse (+8° for 0.03 s from t = 0.01 s,
     ``disturbance="paper_short"``). Variants are kwargs: ``cs_model="static"`` (no surface
@@ -84,9 +84,9 @@ class CoupledPitchEnv(PitchEnv):
     :math:`-P` alone.
 
     Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0, fixed
-    flight condition): zero action −3.96 (all moment
+    flight condition): zero action −3.27 (all moment
     term: the response to the α_net pulse; v0: −0.84); open-loop Eq. (38) step
-    (a = 3.9°/δ_max from t = 0.01 s) −239.9 (moment −63.7, tracking −176.2 against
+    (a = 3.9°/δ_max from t = 0.01 s) −226.5 (moment −50.3, tracking −176.2 against
     δ_ref = 0, effort −0.10; v0: −219.0 with moment −42.7). Raise
     ``moment_weight`` to weigh the pulse response more heavily.
 
@@ -168,11 +168,12 @@ class CoupledPitchEnv(PitchEnv):
       (``thermal_flux="deim"``: held-out pre-heat temperatures within 0.3 % of the
       all-panel ROM; ``"full"`` restores it).
     * v1: what the env simulates changed. The paper config's structure is the layout
-      calibrated to Table 7 (hexagonal section, 4 spars, 5 ribs, span 2.91 m, 40 × 24
-      mesh; heated modes 21.8 / 37.7 / 51.8 / 60.9 Hz, mode 2 the most torsional; the
-      surface now weighs 2,194 kg), the ROM is rebuilt on it, and the default fuselage
+      calibrated to Table 7 (hexagonal section, 4 spars, 5 ribs, span 2.91 m, hinge at
+      0.56 c_r, 40 × 24 mesh; heated modes 23.0 / 37.8 / 48.0 / 63.1 Hz, mode 2 the most
+      torsional; the surface now weighs 2,194 kg), the ROM is rebuilt on it (E3 vs E1
+      2.1 %), and the default fuselage
       is ``fuselage_mass="paper_ratio"`` (M_f = m_CS / 0.235 ≈ 9,300 kg instead of the
-      ~440 kg "balance" fuselage). Registered without ``max_episode_steps``: the env
+      ~510 kg "balance" fuselage). Registered without ``max_episode_steps``: the env
       truncates itself at ``episode_duration_s``, so episode-length kwargs work through
       ``gymnasium.make``.
     """

@@ -69,7 +69,7 @@ class SurfacePitchEnv(PitchEnv):
 
     Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0):
     zero action −189.3 (all tracking); open-loop Eq. (38) step (a = 0.975 from
-    t = 0.01 s) −57.0 (moment −50.9, tracking −6.0, effort −0.10; v0: −57.4 with moment
+    t = 0.01 s) −46.4 (moment −40.3, tracking −6.0, effort −0.10; v0: −57.4 with moment
     −51.3). A controller that shapes
     the command can lower the moment term while still tracking.
 
@@ -110,7 +110,8 @@ class SurfacePitchEnv(PitchEnv):
     * v0: initial release. Second round: one compiled call per step, hyper-reduced
       pressure loads and the DEIM pre-heat flux by default, as ``CoupledPitch-v0``.
     * v1: the paper config's structure is the layout calibrated to Table 7 (hexagonal
-      section, 4 spars, 5 ribs, span 2.91 m, 40 × 24 mesh; mode 2 the most torsional),
+      section, 4 spars, 5 ribs, span 2.91 m, hinge at 0.56 c_r, 40 × 24 mesh; mode 2 the
+      most torsional; the static M_y now rises with δ, as in the paper),
       with the ROM rebuilt on it; registered without ``max_episode_steps`` (the env
       truncates itself at ``episode_duration_s``), as ``CoupledPitch-v1``.
     """
