@@ -84,7 +84,8 @@ thermal:
   snapshot_duration: 400.0
   snapshot_dt: 2.0
   pod_energy: 0.9999999
-  max_pod_modes: 32           # the paper kept 32 POD modes
+  max_pod_modes: 40           # the paper kept 32; on the 40 x 24 model 32 give a held-out
+                              # L_inf of 3.4 %, 40 give 2.7 % (the energy criterion stops at 40)
 
 rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as the paper
   # The vibration part is pooled over the thermal envelope (POD of the first 6 modes at
