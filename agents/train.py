@@ -185,6 +185,7 @@ def parse_env_wrappers(spec: Any) -> list[tuple[type, dict[str, Any]]]:
     items = spec if isinstance(spec, list) else [spec]
     out: list[tuple[type, dict[str, Any]]] = []
     for item in items:
+        kwargs: dict[str, Any]
         if isinstance(item, str):
             name, kwargs = item, {}
         elif isinstance(item, dict) and len(item) == 1:
