@@ -86,7 +86,7 @@ class CoupledPitchEnv(PitchEnv):
     Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0, fixed
     flight condition): zero action −3.27 (all moment
     term: the response to the α_net pulse; v0: −0.84); open-loop Eq. (38) step
-    (a = 3.9°/δ_max from t = 0.01 s) −226.5 (moment −50.3, tracking −176.2 against
+    (a = 3.9°/δ_max from t = 0.01 s) −226.6 (moment −50.3, tracking −176.2 against
     δ_ref = 0, effort −0.10; v0: −219.0 with moment −42.7). Raise
     ``moment_weight`` to weigh the pulse response more heavily.
 
@@ -171,7 +171,7 @@ class CoupledPitchEnv(PitchEnv):
       calibrated to Table 7 (hexagonal section, 4 spars, 5 ribs, span 2.91 m, hinge at
       0.56 c_r, 40 × 24 mesh; heated modes 23.0 / 37.8 / 48.0 / 63.1 Hz, mode 2 the most
       torsional; the surface now weighs 2,194 kg), the ROM is rebuilt on it (E3 vs E1
-      2.1 %), and the default fuselage
+      2.2 %), and the default fuselage
       is ``fuselage_mass="paper_ratio"`` (M_f = m_CS / 0.235 ≈ 9,300 kg instead of the
       ~510 kg "balance" fuselage). Registered without ``max_episode_steps``: the env
       truncates itself at ``episode_duration_s``, so episode-length kwargs work through
