@@ -90,22 +90,22 @@ def test_result_fields_and_bad_input(test_bundle):
 
 
 @pytest.mark.slow
-def test_paper_divergence_growth_rate_matches_simulation():
-    """The high-q∞ corner of Table 3 (M 7, 25 km) is statically divergent in the model; the
-    simulated growth of a tiny perturbation matches the real eigenvalue."""
+def test_paper_hot_corner_stable_in_rom_and_full_order():
+    """The hot, high-q∞ corner of Table 3 (M 8 and M 7 at 25 km, 400 s pre-heat). On the
+    round-2 structure it was thermally buckled and statically divergent; the calibrated
+    structure (5 ribs, 2,194 kg) is neither: the ROM's aeroelastic eigenvalues are stable
+    and the full-order heated K* is positive definite, its lowest mode within 10 % of the
+    ROM's (which extrapolates its kriging box there)."""
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import load_or_build
+    from hsv_gym.structure.survey import compute_modes
 
-    b = load_or_build(load_config("paper"))
-    r = aeroelastic_stability(b, 7.0, 25000.0, math.radians(2.0))
-    assert not r.stable and r.growth_rate > 50.0
-    sim = _equilibrium(b, 7.0, 25000.0, math.radians(2.0), preheat=None)
-    d_eq = sim.state.d_n[0].copy()
-    v = np.random.default_rng(0).normal(size=d_eq.size)
-    sim.state.d_n[0] += 1e-9 * v / np.linalg.norm(v)
-    sim.state.d_nm1[0] += 1e-9 * v / np.linalg.norm(v)
-    amp = np.linalg.norm(sim.advance(0.0, 100)["d"][:, 0, :] - d_eq, axis=1)
-    t = np.arange(1, 101) * sim.dt
-    sel = (t > 0.03) & (amp < 1e-4 * np.linalg.norm(d_eq))
-    slope = np.polyfit(t[sel], np.log(amp[sel]), 1)[0]
-    assert slope == pytest.approx(r.growth_rate, rel=0.03)
+    cfg = load_config("paper")
+    b = load_or_build(cfg)
+    for mach in (7.0, 8.0):
+        r = aeroelastic_stability(b, mach, 25000.0, math.radians(2.0))
+        assert r.stable and r.structural_min_eigenvalue > 0.0, (mach, r)
+        full = compute_modes(cfg.replace(flight={"mach": mach, "altitude": 25000.0}), n=1,
+                             thermal_state="heated", preheat_dt=2.0)
+        f_rom = math.sqrt(r.structural_min_eigenvalue) / (2 * math.pi)
+        assert f_rom == pytest.approx(float(full["frequencies_hz"][0]), rel=0.10), mach
