@@ -37,6 +37,16 @@ def test_grid_lines_pass_through_off_grid_stations() -> None:
     assert np.max(np.diff(g)) < 1.6 / 10 and np.min(np.diff(g)) > 0.5 / 10
 
 
+def test_grid_lines_refuse_sliver_elements():
+    with pytest.raises(ValueError, match=r"grid stations 0\.5 and 0\.5004 are"):
+        grid_lines((0.5, 0.5004), 10)
+    assert grid_lines((0.5, 0.5 + 1e-12), 4).size == 5  # coinciding stations merge
+    cfg = load_config("test")
+    with pytest.raises(ValueError, match="stiffener stations, section kinks"):
+        c = cfg.replace(geometry={"spar_chord_fractions": (0.25, 0.5005, 0.75)})
+        build_mesh(c.geometry, c.mesh)
+
+
 @pytest.mark.parametrize("section", SECTIONS)
 def test_section_depth_and_planar_columns(section: str) -> None:
     cfg = _cfg(section, section_ramp_fraction=0.2)

@@ -142,11 +142,25 @@ def depth_profile(geom: GeometryConfig, xi: np.ndarray) -> np.ndarray:
                      "'double_wedge', 'hexagonal', 'biconvex'")
 
 
+#: smallest distance between two distinct grid stations (chord or span fraction)
+MIN_STATION_GAP = 1e-3
+
+
 def grid_lines(stations: tuple[float, ...] | list[float], n: int) -> np.ndarray:
     """Grid lines on [0, 1] through all ``stations``, each interval between consecutive
-    stations split uniformly into ``max(1, round(length · n))`` elements."""
+    stations split uniformly into ``max(1, round(length · n))`` elements.
+
+    Stations closer than 1e-9 are one line; stations 1e-9 to 1e-3 apart would make a
+    sliver element and are refused (ValueError naming them)."""
     b = np.unique(np.concatenate([[0.0, 1.0], np.asarray(stations, dtype=float)]))
     b = b[np.concatenate([[True], np.diff(b) > 1e-9])]  # stations closer than 1e-9 merge
+    gap = np.diff(b)
+    if np.any(gap < MIN_STATION_GAP):
+        k = int(np.argmin(gap))
+        raise ValueError(f"grid stations {b[k]:.6g} and {b[k + 1]:.6g} are {gap[k]:.2g} "
+                         f"apart (< {MIN_STATION_GAP:g}): stiffener stations, section kinks "
+                         "(ramp ends, mid-chord) and the edges must coincide or be at least "
+                         f"{MIN_STATION_GAP:g} apart")
     lines = [np.zeros(1)]
     for lo, hi in zip(b[:-1], b[1:]):
         k = max(1, int(np.rint((hi - lo) * n)))
