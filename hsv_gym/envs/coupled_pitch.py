@@ -156,7 +156,7 @@ class CoupledPitchEnv(PitchEnv):
     | `moment_limit_nm`, `tip_displacement_limit_m` | float | 1e6, 0.5 | structural limits |
     | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states and equilibrated start states |
     | `aero_panels` | `"hyperreduced"`, `"all"` | `"hyperreduced"` | piston-theory pressure loads from the ECSW panel sample of the ROM (built once and cached; used only if its marched M_y error passed the 0.5 % guard, else all panels with a warning) or from every panel |
-    | `thermal_flux` | `"deim"`, `"full"` | `"deim"` | pre-heat of the POD thermal ROM with the surface flux evaluated at the DEIM panels of the ROM (114 of 480 on the paper config; built once and cached; used only if its held-out temperature error passed the 1 % guard) or on every panel |
+    | `thermal_flux` | `"deim"`, `"full"` | `"deim"` | pre-heat of the POD thermal ROM with the surface flux evaluated at the DEIM panels of the ROM (120 of 1,872 on the paper config; built once and cached; used only if its held-out temperature error passed the 1 % guard) or on every panel |
     | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
 
     ## Version History
