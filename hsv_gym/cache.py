@@ -334,7 +334,14 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
         except Timeout:
             msg = f"hsv_gym cache: waiting for another process building {path.name}"
             (announce or _log.info)(msg)
-            lock.acquire()
+            try:
+                lock.acquire()
+            except Timeout:
+                raise TimeoutError(f"hsv_gym cache: another process still holds "
+                                   f"{lock_path(path)} after timeout = {timeout} s; retry, "
+                                   "or remove the lock file if no build is running") from None
+    except TimeoutError:
+        raise
     except OSError as err:
         warnings.warn(f"hsv_gym cache: cannot lock {path} ({_one_line(err)}); building "
                       "without caching", CacheWarning, stacklevel=2)

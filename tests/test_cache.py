@@ -362,3 +362,29 @@ def test_two_processes_build_the_test_rom_once(tmp_path):
     roms = sorted(p.name for p in (tmp_path / "cache").glob("rom_race_check_*"))
     assert len(roms) == 2 and roms[0].endswith(".json") and roms[1].endswith(".npz")
 
+
+
+def test_lock_timeout_is_a_clear_error_not_a_second_build(tmp_path):
+    """Review regression: a lock held past ``timeout`` raises TimeoutError naming the
+    lock instead of building a second copy without caching."""
+    from filelock import FileLock
+
+    from hsv_gym.cache import cached_build, lock_path
+
+    path = tmp_path / "thing.npz"
+    built = []
+
+    def build():
+        built.append(1)
+        return np.zeros(3)
+
+    held = FileLock(str(lock_path(path)))
+    held.acquire()
+    try:
+        with pytest.raises(TimeoutError, match="still holds"):
+            cached_build(path, kind="x", key={"k": 1}, build=build,
+                         encode=lambda a: ({"a": a}, {}), decode=lambda arr, meta: arr["a"],
+                         timeout=0.2)
+    finally:
+        held.release()
+    assert built == []

@@ -91,3 +91,15 @@ def test_make_env_builds_the_env_once(monkeypatch, test_bundle):
     assert len(calls) == 1
     assert env.spec.max_episode_steps == STEPS
     env.close()
+
+
+def test_vector_spec_limit_above_the_episode_reports_the_true_length(test_bundle):
+    """Review regression: an explicit max_episode_steps above the env's own episode
+    length cannot lengthen episodes, so the spec reports the length they really have."""
+    from hsv_gym.envs.vector import SurfacePitchVectorEnv
+
+    venv = SurfacePitchVectorEnv(num_envs=2, max_episode_steps=10_000, **KW)
+    steps = venv.settings.episode_steps
+    assert venv.max_episode_steps == steps
+    assert venv.spec is None or venv.spec.max_episode_steps in (None, steps)
+    venv.close()

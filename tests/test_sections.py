@@ -114,3 +114,24 @@ def test_biconvex_expansion_chain_is_isentropic() -> None:
     p0 = edge.p_e[k] * (1 + 0.5 * (g - 1) * edge.M_e[k] ** 2) ** (g / (g - 1))
     np.testing.assert_allclose(p0, p0[0], rtol=1e-10)
     assert M1 < fs.mach  # the front panel is a compression on the bottom surface
+
+
+def test_facets_keep_strips_with_different_upstream_histories_apart():
+    """Review regression: a displacement confined to one node makes one strip's chain
+    differ upstream while its downstream normals equal the other strips'; the facet
+    grouping must not hand that strip another strip's edge states."""
+    from hsv_gym.thermal.heating import deformed_surface_flow
+
+    cfg = _cfg("biconvex")
+    mesh = build_mesh(cfg.geometry, cfg.mesh)
+    surf = build_surface_flow(mesh)
+    u = np.zeros((mesh.n_nodes, 3))
+    top = mesh.node_sets["top"]
+    tip = top[np.isclose(mesh.eta[top], 1.0) & np.isclose(mesh.xi[top], 0.25)]
+    u[tip, 2] = -0.104
+    bent = deformed_surface_flow(surf, mesh, u)
+    fs = freestream(6.5, 35e3)
+    a = np.radians(2.0)
+    fast, ref = panel_edge_states(bent, fs, a), panel_edge_states_reference(bent, fs, a)
+    for name in ("M_e", "p_e", "T_e", "rho_e"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-10)

@@ -116,10 +116,12 @@ class PitchVectorEnv(VectorEnv):
                 or not isinstance(max_episode_steps, int | np.integer) or max_episode_steps < 1):
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer "
                              ">= 1 (or None: the episode length)")
-        self.max_episode_steps = steps if max_episode_steps is None else int(max_episode_steps)
         #: an explicit step limit acts as gymnasium's TimeLimit (it also truncates a step
         #: that terminates); without one the env's own truncation alone ends episodes
-        self._step_limit = None if max_episode_steps is None else self.max_episode_steps
+        self._step_limit = None if max_episode_steps is None else int(max_episode_steps)
+        #: the steps an episode lasts (a limit above the env's own length cannot lengthen it)
+        self.max_episode_steps = steps if max_episode_steps is None else min(
+            int(max_episode_steps), steps)
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1

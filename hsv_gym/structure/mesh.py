@@ -154,6 +154,7 @@ def grid_lines(stations: tuple[float, ...] | list[float], n: int) -> np.ndarray:
     sliver element and are refused (ValueError naming them)."""
     b = np.unique(np.concatenate([[0.0, 1.0], np.asarray(stations, dtype=float)]))
     b = b[np.concatenate([[True], np.diff(b) > 1e-9])]  # stations closer than 1e-9 merge
+    b[0], b[-1] = 0.0, 1.0  # a station within 1e-9 of an edge merges into the edge
     gap = np.diff(b)
     if np.any(gap < MIN_STATION_GAP):
         k = int(np.argmin(gap))

@@ -162,19 +162,26 @@ class SurfaceFlow:
     @functools.cached_property
     def facets(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_],
                               NDArray[np.int64]]:
-        """Planar facets: panels with the same normal (to 1e-12), front/aft flag and
-        partner normal. Returns (rep (G,) a panel of each facet, inv (n_panels,) facet of
-        each panel, front (G,), partner (G,) the upstream facet an aft facet turns from).
-        Facets are ordered by their chord position, so every facet's partner precedes it
+        """Planar facets: panels with the same normal (to 1e-12) reached through the same
+        chain of upstream facets. Returns (rep (G,) a panel of each facet, inv (n_panels,)
+        facet of each panel, front (G,), partner (G,) the upstream facet an aft facet turns
+        from). Facets are numbered in chord order, so every facet's partner precedes it
         (the order :func:`hsv_gym.flow_kernels.facet_states` marches in)."""
         nkey = np.unique(np.round(self.normal, 12), axis=0, return_inverse=True)[1].ravel()
-        key = np.column_stack([nkey, nkey[self.partner], self.front.astype(np.int64)])
-        _, rep, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        inv = inv.ravel()
-        order = np.lexsort((rep, self.chord_fraction[rep]))
-        rank = np.empty_like(order)
-        rank[order] = np.arange(order.size)
-        rep, inv = rep[order], rank[inv]
+        # a facet is a normal reached through one chain of upstream facets: ids are given
+        # in chord order, keyed on (normal, the partner's facet id), so two strips that
+        # reach the same normal through different upstream histories stay apart
+        ids: dict[tuple[int, int], int] = {}
+        inv = np.empty(self.n_panels, dtype=np.int64)
+        first: list[int] = []
+        for p in np.lexsort((np.arange(self.n_panels), self.chord_fraction)):
+            up = -1 if self.front[p] else int(inv[self.partner[p]])
+            k = (int(nkey[p]), up)
+            if k not in ids:
+                ids[k] = len(first)
+                first.append(int(p))
+            inv[p] = ids[k]
+        rep = np.asarray(first, dtype=np.int64)
         front = self.front[rep].copy()
         partner = inv[self.partner[rep]]
         if np.any(partner[~front] >= np.flatnonzero(~front)):
