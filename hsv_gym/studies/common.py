@@ -62,7 +62,6 @@ __all__ = [
     "render_markdown",
     "to_jsonable",
     "record_run",
-    "cs_rigid_mass",
     "rom_quasistatic_mass",
 ]
 
@@ -348,14 +347,6 @@ def record_run(sim, n_steps: int, command=None) -> dict:
     out = {k: np.asarray(v) for k, v in rec.items()}
     out["t"] = np.arange(n_steps + 1) * dt
     return out
-
-
-def cs_rigid_mass(bundle) -> float:
-    """Mass of the control surface in rigid z translation, full order (1ᵀ M 1) [kg]."""
-    sm = bundle.structure
-    v = np.zeros(sm.n_dof)
-    v[2::6] = 1.0
-    return float(v @ (sm.M @ v))
 
 
 def rom_quasistatic_mass(bundle, k: np.ndarray) -> float:

@@ -25,11 +25,11 @@ import numpy as np
 
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation
+from hsv_gym.paper_data import CS_FUSELAGE_MASS_RATIO
 from hsv_gym.studies.common import (
     TABLE7_HZ,
     amplitude_spectrum,
     band_energy_fraction,
-    cs_rigid_mass,
     first_peak,
     heated_modes,
     major_peaks,
@@ -61,7 +61,6 @@ PAPER: dict[str, Any] = {
     "F_peaks": [8.79, 26.4, 52.7, 54.7, 84.0, 121.0, 132.0, 146.0, 160.0],
 }
 #: Implied CS-to-fuselage mass ratio of the paper's 9.77 → 8.79 Hz drop.
-PAPER_MASS_RATIO = (9.77 / 8.79) ** 2 - 1.0
 
 
 def _tag(dta: float) -> str:
@@ -160,7 +159,7 @@ def run_vib(bundle, *, duration: float = 1.2, preheat: float | None = None,
     a = heated_state(bundle, MACH, ALTITUDE, ALPHA, duration=pre)
     fc = FlightCondition(MACH, ALTITUDE, ALPHA)
     fo = heated_modes(bundle, a, 10)
-    m_cs = cs_rigid_mass(bundle)
+    m_cs = bundle.structure.mass_kg
 
     runs = _simulate(bundle, a, dt_alphas, n_steps, "balance", fc)
     info = runs[(dt_alphas[0], "dynamic")]["info"]
@@ -269,7 +268,7 @@ def run_vib(bundle, *, duration: float = 1.2, preheat: float | None = None,
     series = {"t": runs[(dt_alphas[0], "dynamic")]["t"], "runs": runs,
               "dt_alphas": list(dt_alphas)}
     var_meta: dict = {}
-    M_var = m_cs / PAPER_MASS_RATIO
+    M_var = m_cs / CS_FUSELAGE_MASS_RATIO
     if variant:
         vruns = _simulate(bundle, a, dt_alphas, n_steps, M_var, fc)
         before = set(Q)
@@ -309,7 +308,7 @@ def run_vib(bundle, *, duration: float = 1.2, preheat: float | None = None,
         f"dynamic fuselage frequency falls to "
         f"{fd['f_fine_hz'] if fd else float('nan'):.2f} Hz instead of the paper's 8.79 Hz. "
         f"The paper's 9.77 → 8.79 Hz drop implies a CS/fuselage mass ratio of "
-        f"≈ {PAPER_MASS_RATIO:.3f}: its fuselage must have been several times heavier than "
+        f"≈ {CS_FUSELAGE_MASS_RATIO:.3f}: its fuselage must have been several times heavier than "
         f"its CS, i.e. its CS lift (or its balancing) was far larger than ours.",
         "CS Static: the first fuselage peak is the uncoupled 10 Hz oscillator (9.77 Hz bin), "
         "as in the paper: without CS inertia only quasi-static aerodynamic and stiffness "
