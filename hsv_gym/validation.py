@@ -7,6 +7,11 @@
   started by releasing the mass from its equilibrium position": the mass starts at rest
   with the spring unstretched (z = 0), so its weight sets it oscillating about
   z = −M_f g / K_f; the control surface starts in thermal equilibrium.
+* :func:`validate_loads` — the interface loads of the reduced models at static
+  equilibrium against the aerodynamic resultant they must balance (E3 and E2, over a few
+  Table 3 flights), the rigid mass and hinge inertia the ROM passes to the fuselage
+  against the full-order rigid-body values, and the Sec. VI.B free fuselage oscillation
+  with the full-order and the E3 control surface.
 * :func:`rom_accuracy_study` — cases E1 (full order), E2 (ROM, exact K*(T), F^H(T)) and
   E3 (ROM, kriging, reference-state right-hand sides) of Table 5 under the base
   excitation of Eq. (33) (Table 4: ω = 6.9, 43.2, 121.1 rad/s, μ = 0.015 m), thermal
@@ -45,7 +50,8 @@ from hsv_gym.dynamics.simulation import FlightCondition, Simulation
 from hsv_gym.paper_data import TABLE4
 from hsv_gym.rom.bundle import RomBundle
 
-__all__ = ["validate_coupling", "rom_accuracy_study", "heated_state", "dominant_frequency",
+__all__ = ["validate_coupling", "rom_accuracy_study", "validate_loads", "LOAD_CHECK_FLIGHTS",
+           "heated_state", "dominant_frequency",
            "TABLE4"]
 
 
@@ -296,4 +302,83 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
             "speedup_e3hr_vs_e1": (out["E1"]["wall_time_s"]
                                    / max(out["E3_HR"]["wall_time_s"], 1e-12)),
         })
+    return out
+
+
+#: (Mach, altitude [m], α_net [rad]) of :func:`validate_loads`: the Sec. VI.B flight and
+#: four Table 3 corners/edges away from the full-order-buckled hot, high-q corner
+LOAD_CHECK_FLIGHTS: tuple[tuple[float, float, float], ...] = (
+    (6.5, 35000.0, math.radians(2.0)), (5.0, 25000.0, math.radians(4.0)),
+    (5.0, 45000.0, 0.0), (8.0, 45000.0, math.radians(4.0)), (6.5, 40000.0, 0.0))
+
+
+def validate_loads(bundle: RomBundle,
+                   flights: tuple[tuple[float, float, float], ...] = LOAD_CHECK_FLIGHTS,
+                   *, exact: bool = True, free_oscillation: bool = True) -> dict:
+    """Interface-load consistency of the reduced models (issue 17 §1).
+
+    For each flight (pre-heat 400 s from 293 K, elastic equilibrium at rest, rigid
+    mount): the relative differences of the interface load F^{W/B} (z force F_z, hinge
+    moment M_y) from the aerodynamic resultant it must balance, for E3 (kriged k*) and,
+    with ``exact``, E2 (exact k* at the state; full-order assembly, ~5 s per flight).
+    Then the z mass and hinge inertia the ROM's interface load carries below the CS
+    modes (A_qq) against the full-order rigid-body values Rᵀ M R, and, with
+    ``free_oscillation``, the Sec. VI.B fuselage frequency (M_f g = CS lift, K_f for
+    10 Hz, no aero, released from the unstretched spring) with the full-order and the E3
+    control surface (:func:`hsv_gym.studies.vib.free_oscillation_hz`). Flights whose
+    equilibrium does not exist (thermally buckled) are listed under ``skipped``.
+    """
+    from hsv_gym.dynamics.simulation import SimulationError
+    from hsv_gym.studies.vib import free_oscillation_hz
+
+    cfg = bundle.cfg
+    per_flight: list[dict] = []
+    skipped: list[dict] = []
+    worst = {"fz_rel_err": 0.0, "my_rel_err": 0.0}
+    for mach, alt, an in flights:
+        fc = FlightCondition(mach, alt, an)
+        a = heated_state(bundle, mach, alt, an)
+        row: dict = {"mach": mach, "altitude_km": alt / 1e3, "alpha_net_deg": math.degrees(an)}
+        try:
+            for case, model in (("E3", "rom"), ("E2", "rom_exact"))[: 2 if exact else 1]:
+                sim = Simulation(bundle, n=1, cs_model=model, fuselage="rigid",
+                                 freeze_thermal=True)
+                sim.reset(fc, thermal_state=a[None, :])
+                F = sim.state.F_wb[0]
+                res = sim.state.aero_res[0]
+                err = np.abs(F - res) / np.maximum(np.abs(res), 1e-300)
+                row[case] = {"F_z_N": float(F[0]), "M_y_Nm": float(F[1]),
+                             "resultant_F_z_N": float(res[0]),
+                             "resultant_M_y_Nm": float(res[1]),
+                             "fz_rel_err": float(err[0]), "my_rel_err": float(err[1])}
+                worst["fz_rel_err"] = max(worst["fz_rel_err"], float(err[0]))
+                worst["my_rel_err"] = max(worst["my_rel_err"], float(err[1]))
+        except SimulationError as exc:
+            skipped.append({**row, "reason": str(exc)})
+            continue
+        per_flight.append(row)
+    sm = bundle.structure
+    R = sm.rigid_field()
+    rigid = R.T @ (sm.M @ R)
+    A = bundle.ops_ref.A_qq
+    out: dict = {
+        "fz_rel_err": worst["fz_rel_err"], "my_rel_err": worst["my_rel_err"],
+        "cases": ["E3", "E2"] if exact else ["E3"],
+        "cs_mass_seen_kg": float(A[0, 0]), "cs_mass_rigid_kg": float(rigid[0, 0]),
+        "cs_mass_rel_err": float(abs(A[0, 0] - rigid[0, 0]) / rigid[0, 0]),
+        "hinge_inertia_seen_kgm2": float(A[1, 1]),
+        "hinge_inertia_rigid_kgm2": float(rigid[1, 1]),
+        "hinge_inertia_rel_err": float(abs(A[1, 1] - rigid[1, 1]) / rigid[1, 1]),
+        "flights": per_flight, "skipped": skipped,
+    }
+    if free_oscillation:  # the Sec. VI.B setup: M 6.5, 35 km, α_net 2°, M_f g = CS lift
+        a = heated_state(bundle)
+        sim = Simulation(bundle, n=1, cs_model="rom", fuselage="rigid", freeze_thermal=True)
+        sim.reset(FlightCondition(6.5, 35000.0, math.radians(2.0)), thermal_state=a[None, :])
+        M_f = max(float(sim.state.F_wb[0, 0]) / cfg.fuselage.gravity, 1.0)
+        f = free_oscillation_hz(bundle, a, M_f)
+        out["vib_fuselage_mass_kg"] = M_f
+        out["vib_fuselage_freq_full_order_hz"] = f["full_order"]
+        out["vib_fuselage_freq_rom_hz"] = f["rom"]
+        out["vib_fuselage_freq_rel_err"] = abs(f["rom"] - f["full_order"]) / f["full_order"]
     return out

@@ -1,5 +1,9 @@
 """TEST ORACLE (not product code): the round-1 numpy transcription of the coupled step.
 
+Round 4 (issue 17): the interface loads F^W, F^{W/B} are recovered by force summation
+(the aerodynamic resultants minus the surface's inertia, :mod:`hsv_gym.rom.structural`)
+instead of the stiffness form; the rest is the round-1 code.
+
 The methods below are the numpy step of ``hsv_gym/dynamics/simulation.py`` as it was
 before the compiled kernels replaced it (round 1, verified then against the P1/P2
 full-order reference), kept verbatim so the tests can check the compiled step against
@@ -172,31 +176,30 @@ class NumpyStep:
         # aero at the new rigid kinematics and the previous elastic state (Fig. 3)
         ddot_n = (s.d_n - s.d_nm1) / self.dt
         zdot_n = (s.q_n[:, 0] - s.q_nm1[:, 0]) / self.dt
-        fA, gA, res = self._aero(s, delta, delta_dot, an, s.d_n, ddot_n, zdot_n)
+        fA, _, res = self._aero(s, delta, delta_dot, an, s.d_n, ddot_n, zdot_n)
         f1 = s.fH + fA
-        g1 = gA  # external load on the restrained DOFs without the thermal part
+        g1 = res  # the aerodynamic resultants (F_z, M_y), no thermal part (self-equilibrated)
         # coupling
         if self.fuselage in ("rigid", "prescribed"):
             z1 = (np.zeros(self.n) if self.base_motion is None
                   else np.full(self.n, float(self.base_motion(float(self.time[0])))))
-            d1, q1, F_w = self._driven(s, delta, f1, g1)(z1)
+            d1, q1, F_w, F_wb = self._driven(s, delta, f1, g1)(z1)
             s.secant_updates[:] = 0
         else:
-            d1, q1, F_w = self._secant(s, delta, f1, g1)
-        o = self.ops
+            d1, q1, F_w, F_wb = self._secant(s, delta, f1, g1)
+        s.M_qs = self._rbar[:, 1]
         s.d_nm1, s.d_n = s.d_n, d1
         s.q_nm1, s.q_n = s.q_n, q1
         s.f_nm1, s.f_n = s.f_n, f1
-        s.g_nm1, s.g_n = s.g_n, g1
+        s.r_nm1, s.r_n = s.r_n, g1
         s.F_w = F_w
-        s.F_wb = -_rows(d1 - self._dT, o.B_qd) + gA
-        d_qs = np.einsum("nij,nj->ni", self._kinv, f1)
-        s.M_qs = -_rows(d_qs - self._dT, o.B_qd[1:2])[:, 0] + gA[:, 1]
+        s.F_wb = F_wb
         s.aero_res = res
 
     def _driven(self, s: SimState, delta1: np.ndarray, f1: np.ndarray, g1: np.ndarray):
         """The driven control surface of this step as a black box ``trial(z1) -> (d1, q1,
-        F_w)`` for trial fuselage positions z1 (N,).
+        F_w, F_wb)`` for trial fuselage positions z1 (N,); ``g1`` the aerodynamic
+        resultants of the step's loads.
 
         Everything that does not depend on the trial interface motion (the loads, the past
         levels, the deflection δ⁽ⁿ⁺¹⁾) is evaluated once here; a trial then costs a few
@@ -209,13 +212,12 @@ class NumpyStep:
         q0 = np.column_stack([np.zeros(n), delta1])
         if self.cs_model == "static":
             d1 = np.einsum("nij,nj->ni", self._kinv, f1)
-            F0 = -(_rows(q0, o.B_qq) + _rows(d1 - self._dT, o.B_qd)) + g1
-            Fz = -o.B_qq[:, 0]
+            self._rbar = g1
 
             def trial(z1):
                 q1 = q0.copy()
                 q1[:, 0] = z1
-                return d1, q1, F0 + np.multiply.outer(z1, Fz)
+                return d1, q1, g1.copy(), g1.copy()
 
             return trial
         # dynamic model, Eqs. (21)-(24), evaluated at z1 = 0 plus the response per unit z1
@@ -226,18 +228,20 @@ class NumpyStep:
         d10 = np.einsum("nij,nj->ni", self._H1inv, rhs)
         dz = np.einsum("nij,j->ni", self._H1inv, o.C_q[:, 0]) / dt2  # ∂d1/∂z1
         ddd0 = (d10 - 2 * s.d_n + s.d_nm1) / dt2
-        qbar0 = (q0 + s.q_n + s.q_nm1) / 3.0
-        dbar0 = (d10 + s.d_n + s.d_nm1) / 3.0
-        gbar = (g1 + s.g_n + s.g_nm1) / 3.0
-        F0 = -(_rows(qdd0, o.A_qq) + _rows(ddd0, o.A_qd) + _rows(qbar0, o.B_qq)
-               + _rows(dbar0 - self._dT, o.B_qd)) + gbar
-        Fz = -(o.A_qq[None, :, 0] / dt2 + o.B_qq[None, :, 0] / 3.0
-               + _rows(dz, o.A_qd) / dt2 + _rows(dz, o.B_qd) / 3.0)
+        rbar = (g1 + s.r_n + s.r_nm1) / 3.0
+        self._rbar = rbar
+        # force summation: resultants minus the inertia of the whole surface (F^W) or of
+        # its unrestrained part (F^{W/B})
+        F0 = rbar - (_rows(qdd0, o.A_qq) + _rows(ddd0, o.A_qd))
+        W0 = rbar - (_rows(qdd0, o.A_wq) + _rows(ddd0, o.A_wd))
+        Fz = -(o.A_qq[None, :, 0] + _rows(dz, o.A_qd)) / dt2
+        Wz = -(o.A_wq[None, :, 0] + _rows(dz, o.A_wd)) / dt2
 
         def trial(z1):
             q1 = q0.copy()
             q1[:, 0] = z1
-            return d10 + dz * z1[:, None], q1, F0 + Fz * z1[:, None]
+            return (d10 + dz * z1[:, None], q1, F0 + Fz * z1[:, None],
+                    W0 + Wz * z1[:, None])
 
         return trial
 
@@ -254,8 +258,8 @@ class NumpyStep:
         trial = self._driven(s, delta1, f1, g1)
 
         def R(z):
-            d1, q1, F_w = trial(z)
-            return I1 * z - (F_ext + F_w[:, 0]) - I3 * z_n - I4 * z_nm1, (d1, q1, F_w)
+            d1, q1, F_w, F_wb = trial(z)
+            return I1 * z - (F_ext + F_w[:, 0]) - I3 * z_n - I4 * z_nm1, (d1, q1, F_w, F_wb)
 
         x0 = 2 * z_n - z_nm1
         x1 = x0 + 1e-6 * (1.0 + np.abs(x0))

@@ -101,16 +101,15 @@ def test_kernel_piston_loads_match_numpy_maps(test_bundle):
         U, an, dl, dd, zd = 2000.0, rng.uniform(0, 0.07), rng.uniform(-0.07, 0.07), \
             rng.normal(0, 0.3), rng.normal(0, 0.5)
         p_inf, a_inf = 560.0, 300.0
-        f, g, res = np.empty(m), np.empty(2), np.empty(2)
+        f, res = np.empty(m), np.empty(2)
         from hsv_gym.aero.piston import piston_coefficients
 
         piston_loads(ops.W, offs, m, P, U, an, dl, dd, zd, d, vel, p_inf, a_inf,
-                     *piston_coefficients(A.gamma), np.empty(P), np.empty(P), f, g, res)
+                     *piston_coefficients(A.gamma), np.empty(P), np.empty(P), f, res)
         v = A.normal_velocity(np.array([U]), np.array([an]), np.array([dl]), np.array([dd]),
                               np.array([zd]), d[None], vel[None])
-        fr, gr, rr = A.loads(A.pressure_jump(v, np.array([p_inf]), np.array([a_inf])))
+        fr, _, rr = A.loads(A.pressure_jump(v, np.array([p_inf]), np.array([a_inf])))
         np.testing.assert_allclose(f, fr[0], rtol=1e-11, atol=1e-11 * np.abs(fr).max())
-        np.testing.assert_allclose(g, gr[0], rtol=1e-11, atol=1e-9)
         np.testing.assert_allclose(res, rr[0], rtol=1e-11, atol=1e-9)
 
 
@@ -144,8 +143,6 @@ def test_kernel_kriging_and_factor_match_numpy(test_bundle):
     np.testing.assert_allclose(sim.state.gH, gH, rtol=1e-10, atol=1e-10 * np.abs(gH).max())
     np.testing.assert_allclose(sim.state.kinv, np.linalg.inv(sim.state.k), rtol=1e-8,
                                atol=1e-10 * np.abs(sim.state.kinv).max())
-    np.testing.assert_allclose(sim.state.dT, np.einsum("nij,nj->ni", sim.state.kinv,
-                                                       sim.state.fH), rtol=1e-12, atol=1e-15)
 
 
 def test_failed_member_is_restored_and_named(test_bundle):

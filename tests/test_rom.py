@@ -169,12 +169,28 @@ def test_artifact_roundtrip_and_invalidation(test_cfg, test_bundle, capsys):
 
 
 def test_rom_interface_carries_the_whole_surface_mass(test_bundle):
-    """Below the CS modes the interface load of the ROM must transmit the full rigid mass
-    (A_qq + B_qd k⁻¹ C_q = mᵀ M m for the rigid z motion): the inertia-load LDRVs put the
-    static response to a uniform attachment acceleration in span Φ."""
+    """Below the CS modes the force-summation interface load transmits the full-order
+    rigid-body mass and hinge inertia Rᵀ M R (R the exact rigid field, not produced by
+    the ROM): the z translation exactly (U G z is the rigid translation), the hinge
+    rotation within 1 % (U G δ deviates from the rigid rotation by the geometric
+    stiffness of the thermal stresses). The coupling is symmetric with the Eq. (17)
+    term: A_qd,z = −C_q,zᵀ."""
     o = test_bundle.ops_ref
-    m_eff = o.A_qq[0, 0] + o.B_qd[0] @ np.linalg.solve(o.k, o.C_q[:, 0])
-    assert m_eff == pytest.approx(test_bundle.structure.mass_kg, rel=1e-8)
+    sm = test_bundle.structure
+    R = sm.rigid_field()
+    rigid = R.T @ (sm.M @ R)
+    assert o.A_qq[0, 0] == pytest.approx(sm.mass_kg, rel=1e-8)
+    assert o.A_qq[0, 0] == pytest.approx(rigid[0, 0], rel=1e-8)
+    assert o.A_qq[1, 1] == pytest.approx(rigid[1, 1], rel=1e-2)
+    np.testing.assert_allclose(o.A_qd[0], -o.C_q[:, 0], rtol=1e-8,
+                               atol=1e-8 * np.abs(o.C_q).max())
+    # the Eq. (25) part leaves out exactly the restrained nodes' own inertia
+    Mb = sm.partition(sm.M)
+    assert o.A_qq[0, 0] - o.A_wq[0, 0] == pytest.approx(
+        float(sm.G[:, 0] @ (Mb["rr"] @ sm.G[:, 0]) + sm.G[:, 0] @ (Mb["ru"] @ (
+            sm.constraint_modes(test_bundle.structure.thermal_state(
+                test_bundle.thermal.layer_temperatures(np.zeros(
+                    test_bundle.thermal.n_modes))).Kstar)[:, 0]))), rel=1e-8)
 
 
 def test_surrogate_batch_equals_single_samples(test_bundle):

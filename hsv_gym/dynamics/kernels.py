@@ -17,10 +17,10 @@ Pieces (paper equations):
 
 * :func:`actuator_zoh` — Eq. (36), exact zero-order hold, position/rate limits;
 * :func:`piston_loads` — third-order piston theory (Sec. II, :mod:`hsv_gym.aero.piston`)
-  on the panels of the operator set, generalised forces f, driver loads g and rigid
-  resultants;
-* :func:`substep_member` — one Δt_AE: the driven control surface, Eqs. (21)-(24) (or
-  the CS-static Eqs. (34)-(35)), as its response at z⁽ⁿ⁺¹⁾ = 0 plus the response per
+  on the panels of the operator set, generalised forces f and rigid resultants;
+* :func:`substep_member` — one Δt_AE: the driven control surface, Eqs. (21)-(23) (or
+  the CS-static Eqs. (34)-(35)) and its interface loads F^W, F^{W/B} by force summation
+  (:mod:`hsv_gym.rom.structural`), as the response at z⁽ⁿ⁺¹⁾ = 0 plus the response per
   unit z, coupled through :func:`secant_fuselage` — the Table 2 secant iterations on
   the mass-spring fuselage, Eqs. (26)-(29) — or the rigid / prescribed attachment;
 * :func:`thermal_catch_up` — the POD thermal ROM steps between refreshes, applied
@@ -183,7 +183,7 @@ def alpha_net_at(x, offs, step, dt):
 # ------------------------------------------------------------------------ aerodynamics
 @njit(cache=True, fastmath=FM)
 def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a_inf,
-                 c1, c2, c3, v, w, f, g, res):
+                 c1, c2, c3, v, w, f, res):
     """Third-order piston-theory loads on the panels of the operator set.
 
     Piston velocity of panel p in the co-rotating frame (see
@@ -192,12 +192,12 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
     P(s) = c1 s + c2 s² + c3 s³ (coefficients of :func:`hsv_gym.aero.piston.
     piston_coefficients`), clipped at vacuum (P ≥ −1); weighted panel forces
     w = −Δp A (A is the panel area, or area × sampling weight of a hyper-reduced set).
-    Writes f = Ψ_dᵀ w (m), g = Γᵀ w (2), res = Rᵀ w (2); v, w are scratch (Pa)."""
+    Writes f = Ψ_dᵀ w (m) and the rigid resultants res = Rᵀ w (2: F_z, M_y about the
+    hinge line); v, w are scratch (Pa)."""
     pan = fm(W, offs, L.SEG_W, L.W_PAN, 4, Pa)
     QxT = fm(W, offs, L.SEG_W, L.W_QXT, m, Pa)
     QzT = fm(W, offs, L.SEG_W, L.W_QZT, m, Pa)
     PdT = fm(W, offs, L.SEG_W, L.W_PDT, m, Pa)
-    GamT = fm(W, offs, L.SEG_W, L.W_GAMT, 2, Pa)
     RigT = fm(W, offs, L.SEG_W, L.W_RIGT, 2, Pa)
     n0x = pan[0]
     n0z = pan[1]
@@ -227,7 +227,6 @@ def piston_loads(W, offs, m, Pa, U, an, delta, delta_dot, zdot, d, vel, p_inf, a
         k0 += 2
     if k0 < m:
         f[k0] = dot(PdT[k0], w, Pa)
-    g[0], g[1] = dot2(GamT[0], GamT[1], w, Pa)
     res[0], res[1] = dot2(RigT[0], RigT[1], w, Pa)
 
 
@@ -346,11 +345,12 @@ def kriging_member(W, WI, offs, x):
 
 @njit(cache=True, fastmath=FM)
 def factor_member(W, WI, offs, x):
-    """Step matrices of one member from k*, Φᵀ F^H: H1⁻¹ = (I/Δt² + C + k/3)⁻¹ (Eq. 22a,
-    C the optional modal damping 2ζ√k_ii/(2Δt), zero in the paper), k⁻¹, the static
-    thermal deformation d_T = k⁻¹ Φᵀ F^H, ∂d⁽ⁿ⁺¹⁾/∂z = H1⁻¹ C_q,z/Δt² (0 for CS static),
-    the interface load per unit z, and the quasi-static moment row w_qs = B_qd,δ k⁻¹.
-    Returns False when k or H1 is singular."""
+    """Step matrices of one member from k*: H1⁻¹ = (I/Δt² + C + k/3)⁻¹ (Eq. 22a, C the
+    optional modal damping 2ζ√k_ii/(2Δt), zero in the paper), k⁻¹, the response of the
+    driven surface per unit z⁽ⁿ⁺¹⁾, ∂d⁽ⁿ⁺¹⁾/∂z = H1⁻¹ C_q,z/Δt² (0 for CS static), and of
+    the force-summation interface loads F^W (``Fz``) and F^{W/B} (``Fwz``) per unit
+    z⁽ⁿ⁺¹⁾: −(A_·q,z + A_·d ∂d/∂z)/Δt² (0 for CS static). Returns False when k or H1
+    is singular."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
     static = dims[L.D_STATIC] != 0
@@ -368,21 +368,20 @@ def factor_member(W, WI, offs, x):
     kinv = fm(x, offs, L.SEG_S, L.F_KINV, m, m)
     if not invert(H1, H1inv) or not invert(k, kinv):
         return False
-    fH = fv(x, offs, L.SEG_S, L.F_FH)
-    dT = fv(x, offs, L.SEG_S, L.F_DT)
-    matvec(kinv, fH, dT)
     C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
     A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
     A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
-    B_qq = fm(W, offs, L.SEG_W, L.W_BQQ, 2, 2)
-    B_qd = fm(W, offs, L.SEG_W, L.W_BQD, 2, m)
+    A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, 2)
+    A_wd = fm(W, offs, L.SEG_W, L.W_AWD, 2, m)
     dz = fv(x, offs, L.SEG_S, L.F_DZ)
     Fz = fv(x, offs, L.SEG_S, L.F_FZ)
+    Fwz = fv(x, offs, L.SEG_S, L.F_FWZ)
     if static:
         for i in range(m):
             dz[i] = 0.0
-        Fz[0] = -B_qq[0, 0]
-        Fz[1] = -B_qq[1, 0]
+        for c in range(2):
+            Fz[c] = 0.0
+            Fwz[c] = 0.0
     else:
         for i in range(m):
             acc = 0.0
@@ -390,17 +389,8 @@ def factor_member(W, WI, offs, x):
                 acc += H1inv[i, j] * C_q[j, 0]
             dz[i] = acc / dt2
         for c in range(2):
-            acc = -(A_qq[c, 0] / dt2 + B_qq[c, 0] / 3.0)
-            for i in range(m):
-                acc -= A_qd[c, i] * dz[i] / dt2 + B_qd[c, i] * dz[i] / 3.0
-            Fz[c] = acc
-    wqs = fv(x, offs, L.SEG_S, L.F_WQS)
-    for j in range(m):
-        acc = 0.0
-        for i in range(m):
-            acc += B_qd[1, i] * kinv[i, j]
-        wqs[j] = acc
-    x[offs[L.SEG_S + L.F_CQS]] = dot(B_qd[1], dT, m)
+            Fz[c] = -(A_qq[c, 0] + dot(A_qd[c], dz, m)) / dt2
+            Fwz[c] = -(A_wq[c, 0] + dot(A_wd[c], dz, m)) / dt2
     return True
 
 
@@ -419,23 +409,20 @@ def refresh_member(W, WI, offs, x, step):
 # ------------------------------------------------------------------------ the substep
 @njit(cache=True, fastmath=FM)
 def friction_member(W, WI, offs, x):
-    """Projections of the held skin-friction shear, f_τ = P_τᵀ τ, g_τ = Γ_τᵀ τ and the
-    rigid resultants R_τᵀ τ, into the state (they change only when τ does: at the
-    Δt_AT refresh)."""
+    """Projections of the held skin-friction shear, f_τ = P_τᵀ τ and the rigid
+    resultants R_τᵀ τ, into the state (they change only when τ does: at the Δt_AT
+    refresh)."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
     P = dims[L.D_P]
     tau = fv(x, offs, L.SEG_S, L.F_TAU)
     PtauT = fm(W, offs, L.SEG_W, L.W_PTAUT, m, P)
-    GtauT = fm(W, offs, L.SEG_W, L.W_GTAUT, 2, P)
     RtauT = fm(W, offs, L.SEG_W, L.W_RTAUT, 2, P)
     ftau = fv(x, offs, L.SEG_S, L.F_FTAU)
-    gtau = fv(x, offs, L.SEG_S, L.F_GTAU)
     rtau = fv(x, offs, L.SEG_S, L.F_RTAU)
     for k in range(m):
         ftau[k] = dot(PtauT[k], tau, P)
     for k in range(2):
-        gtau[k] = dot(GtauT[k], tau, P)
         rtau[k] = dot(RtauT[k], tau, P)
 
 
@@ -503,25 +490,19 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     rhs = scr[3]
     f1 = scr[4]
     tmp = scr[5]
-    gA0 = gA1 = 0.0
     res0 = res1 = 0.0
     if dims[L.D_AERO] != 0:
         fs = fv(x, offs, S, L.F_FS)
         ftau = fv(x, offs, S, L.F_FTAU)
-        gtau = fv(x, offs, S, L.F_GTAU)
         rtau = fv(x, offs, S, L.F_RTAU)
         zdot = (q_n[0] - q_nm1[0]) / dt
         for k in range(m):
             vel[k] = (d_n[k] - d_nm1[k]) / dt
-        gA = scr[6]
         rs = scr[7]
         piston_loads(W, offs, m, dims[L.D_PA], fs[0], an, nd, nv, zdot, d_n, vel, fs[1],
-                     fs[2], sc[L.S_GAMMA], sc[L.S_PC2], sc[L.S_PC3], scr_v, scr_w, fA, gA,
-                     rs)
+                     fs[2], sc[L.S_GAMMA], sc[L.S_PC2], sc[L.S_PC3], scr_v, scr_w, fA, rs)
         for k in range(m):
             fA[k] += ftau[k]
-        gA0 = gA[0] + gtau[0]
-        gA1 = gA[1] + gtau[1]
         res0 = rs[0] + rtau[0]
         res1 = rs[1] + rtau[1]
     else:
@@ -530,24 +511,20 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     fH = fv(x, offs, S, L.F_FH)
     for k in range(m):
         f1[k] = fH[k] + fA[k]
-    B_qq = fm(W, offs, L.SEG_W, L.W_BQQ, 2, 2)
-    B_qd = fm(W, offs, L.SEG_W, L.W_BQD, 2, m)
-    dT = fv(x, offs, S, L.F_DT)
-    dz = fv(x, offs, S, L.F_DZ)
-    Fz = fv(x, offs, S, L.F_FZ)
     delta = nd
-    # --- driven control surface at z⁽ⁿ⁺¹⁾ = 0 (its response per unit z is dz, Fz)
+    Fz = fv(x, offs, S, L.F_FZ)
+    # --- driven control surface at z⁽ⁿ⁺¹⁾ = 0 (its response per unit z is dz, Fz, Fwz)
+    # and the interface loads by force summation (rom.structural): F = R̄ᵀF̄ − A q̈ − A d̈
     if dims[L.D_STATIC] != 0:
         matvec(fm(x, offs, S, L.F_KINV, m, m), f1, d10)
-        F00 = gA0 - B_qq[0, 1] * delta
-        F01 = gA1 - B_qq[1, 1] * delta
-        for k in range(m):
-            F00 -= B_qd[0, k] * (d10[k] - dT[k])
-            F01 -= B_qd[1, k] * (d10[k] - dT[k])
+        rb0 = F00 = W00 = res0
+        rb1 = F01 = W01 = res1
     else:
         C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
         A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
         A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
+        A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, 2)
+        A_wd = fm(W, offs, L.SEG_W, L.W_AWD, 2, m)
         k_ = fm(x, offs, S, L.F_K, m, m)
         f_n = fv(x, offs, S, L.F_FN)
         f_nm1 = fv(x, offs, S, L.F_FNM1)
@@ -565,21 +542,21 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
                       + ((2.0 * d_n[k] - d_nm1[k]) / dt2 + c_k * d_nm1[k])
                       - dot(k_[k], tmp, m) / 3.0)
         matvec(fm(x, offs, S, L.F_H1INV, m, m), rhs, d10)
-        g_n = fv(x, offs, S, L.F_GN)
-        g_nm1 = fv(x, offs, S, L.F_GNM1)
-        qb0 = (q_n[0] + q_nm1[0]) / 3.0
-        qb1 = (delta + q_n[1] + q_nm1[1]) / 3.0
-        gb0 = (gA0 + g_n[0] + g_nm1[0]) / 3.0
-        gb1 = (gA1 + g_n[1] + g_nm1[1]) / 3.0
-        F00 = gb0 - (A_qq[0, 0] * qdd0 + A_qq[0, 1] * qdd1 + B_qq[0, 0] * qb0
-                     + B_qq[0, 1] * qb1)
-        F01 = gb1 - (A_qq[1, 0] * qdd0 + A_qq[1, 1] * qdd1 + B_qq[1, 0] * qb0
-                     + B_qq[1, 1] * qb1)
+        # external loads averaged over the three levels, as the Eq. (21) right-hand side
+        r_n = fv(x, offs, S, L.F_RN)
+        r_nm1 = fv(x, offs, S, L.F_RNM1)
+        rb0 = (res0 + r_n[0] + r_nm1[0]) / 3.0
+        rb1 = (res1 + r_n[1] + r_nm1[1]) / 3.0
+        F00 = rb0 - (A_qq[0, 0] * qdd0 + A_qq[0, 1] * qdd1)
+        F01 = rb1 - (A_qq[1, 0] * qdd0 + A_qq[1, 1] * qdd1)
+        W00 = rb0 - (A_wq[0, 0] * qdd0 + A_wq[0, 1] * qdd1)
+        W01 = rb1 - (A_wq[1, 0] * qdd0 + A_wq[1, 1] * qdd1)
         for k in range(m):
             ddd = (d10[k] - 2.0 * d_n[k] + d_nm1[k]) / dt2
-            db = (d10[k] + d_n[k] + d_nm1[k]) / 3.0 - dT[k]
-            F00 -= A_qd[0, k] * ddd + B_qd[0, k] * db
-            F01 -= A_qd[1, k] * ddd + B_qd[1, k] * db
+            F00 -= A_qd[0, k] * ddd
+            F01 -= A_qd[1, k] * ddd
+            W00 -= A_wd[0, k] * ddd
+            W01 -= A_wd[1, k] * ddd
     # --- coupling (Table 2): 0 spring fuselage (secant), 1 rigid mount, 2 prescribed z(t)
     mode = dims[L.D_FUS]
     z1 = 0.0
@@ -596,8 +573,9 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     # --- commit the new level and the outputs
     f_n = fv(x, offs, S, L.F_FN)
     f_nm1 = fv(x, offs, S, L.F_FNM1)
-    g_n = fv(x, offs, S, L.F_GN)
-    g_nm1 = fv(x, offs, S, L.F_GNM1)
+    r_n = fv(x, offs, S, L.F_RN)
+    r_nm1 = fv(x, offs, S, L.F_RNM1)
+    dz = fv(x, offs, S, L.F_DZ)
     for k in range(m):
         tmp[k] = d10[k] + dz[k] * z1
     for k in range(m):
@@ -609,24 +587,21 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     q_nm1[1] = q_n[1]
     q_n[0] = z1
     q_n[1] = delta
-    g_nm1[0] = g_n[0]
-    g_nm1[1] = g_n[1]
-    g_n[0] = gA0
-    g_n[1] = gA1
+    # the quasi-static moment: the CS-static reaction to the same (averaged) loads
+    x[offs[S + L.F_MQS]] = rb1
+    r_nm1[0] = r_n[0]
+    r_nm1[1] = r_n[1]
+    r_n[0] = res0
+    r_n[1] = res1
+    Fwz = fv(x, offs, S, L.F_FWZ)
     F_w = fv(x, offs, S, L.F_FW)
     F_w[0] = F00 + Fz[0] * z1
     F_w[1] = F01 + Fz[1] * z1
-    wb0 = gA0
-    wb1 = gA1
-    for k in range(m):
-        e = tmp[k] - dT[k]
-        wb0 -= B_qd[0, k] * e
-        wb1 -= B_qd[1, k] * e
     F_wb = fv(x, offs, S, L.F_FWB)
+    wb0 = W00 + Fwz[0] * z1
+    wb1 = W01 + Fwz[1] * z1
     F_wb[0] = wb0
     F_wb[1] = wb1
-    wqs = fv(x, offs, S, L.F_WQS)
-    x[offs[S + L.F_MQS]] = gA1 - dot(wqs, f1, m) + x[offs[S + L.F_CQS]]
     rs_ = fv(x, offs, S, L.F_RES)
     rs_[0] = res0
     rs_[1] = res1

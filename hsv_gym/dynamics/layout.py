@@ -41,24 +41,24 @@ DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc",
 STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("act", (2,)), ("cmd", ()), ("a", ("r",)),
     ("d_n", ("m",)), ("d_nm1", ("m",)), ("q_n", (2,)), ("q_nm1", (2,)),
-    ("f_n", ("m",)), ("f_nm1", ("m",)), ("g_n", (2,)), ("g_nm1", (2,)),
+    ("f_n", ("m",)), ("f_nm1", ("m",)), ("r_n", (2,)), ("r_nm1", (2,)),
     ("F_wb", (2,)), ("F_w", (2,)), ("M_qs", ()), ("aero_res", (2,)),
     # held between Δt_AT refreshes
-    ("g_th", ("r",)), ("tau", ("P",)), ("ftau", ("m",)), ("gtau", (2,)), ("rtau", (2,)),
+    ("g_th", ("r",)), ("tau", ("P",)), ("ftau", ("m",)), ("rtau", (2,)),
     ("k", ("m", "m")), ("fH", ("m",)), ("gH", (2,)),
     # flight condition and fuselage of the episode
     ("mach", ()), ("altitude", ()), ("alpha", ()), ("pulse", (3,)),
     ("fus_mass", ()), ("fus_stiffness", ()), ("fs", (3,)), ("fs_thermo", (5,)),
     # derived from k, fH at each Δt_AT refresh (see kernels.factor_member)
-    ("H1inv", ("m", "m")), ("kinv", ("m", "m")), ("dT", ("m",)), ("dz", ("m",)),
-    ("wqs", ("m",)), ("Fz", (2,)), ("cqs", ()),
+    ("H1inv", ("m", "m")), ("kinv", ("m", "m")), ("dz", ("m",)), ("Fz", (2,)),
+    ("Fwz", (2,)),
     # running temperature maxima (kernels.maxima_member): anchor state
     ("max_a0", ("r",)),
 )
-(F_ACT, F_CMD, F_A, F_DN, F_DNM1, F_QN, F_QNM1, F_FN, F_FNM1, F_GN, F_GNM1, F_FWB, F_FW,
- F_MQS, F_RES, F_GTH, F_TAU, F_FTAU, F_GTAU, F_RTAU, F_K, F_FH, F_GH, F_MACH, F_ALT,
- F_ALPHA, F_PULSE, F_MF, F_KF, F_FS, F_FST, F_H1INV, F_KINV, F_DT, F_DZ, F_WQS, F_FZ,
- F_CQS, F_MAXA0) = range(len(STATE_FIELDS))
+(F_ACT, F_CMD, F_A, F_DN, F_DNM1, F_QN, F_QNM1, F_FN, F_FNM1, F_RN, F_RNM1, F_FWB, F_FW,
+ F_MQS, F_RES, F_GTH, F_TAU, F_FTAU, F_RTAU, F_K, F_FH, F_GH, F_MACH, F_ALT,
+ F_ALPHA, F_PULSE, F_MF, F_KF, F_FS, F_FST, F_H1INV, F_KINV, F_DZ, F_FZ, F_FWZ,
+ F_MAXA0) = range(len(STATE_FIELDS))
 #: the fields a substep changes are fields 0 … F_DYN_LAST
 F_DYN_LAST = F_RES
 
@@ -77,12 +77,12 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("scalars", ("ns",)),
     # aerodynamic pressure panels (all, or the hyper-reduced sample with weighted area)
     ("pan", (4, "Pa")), ("QxT", ("m", "Pa")), ("QzT", ("m", "Pa")), ("PdT", ("m", "Pa")),
-    ("GamT", (2, "Pa")), ("RigT", (2, "Pa")),
+    ("RigT", (2, "Pa")),
     # skin friction over all skin panels (projected once per refresh)
-    ("PtauT", ("m", "P")), ("GtauT", (2, "P")), ("RtauT", (2, "P")),
-    # structure (reduced operators of the right-hand sides)
-    ("C_q", ("m", 2)), ("A_qq", (2, 2)), ("A_qd", (2, "m")), ("B_qq", (2, 2)),
-    ("B_qd", (2, "m")),
+    ("PtauT", ("m", "P")), ("RtauT", (2, "P")),
+    # structure: Eq. (17) coupling and the force-summation interface operators
+    ("C_q", ("m", 2)), ("A_qq", (2, 2)), ("A_qd", (2, "m")), ("A_wq", (2, 2)),
+    ("A_wd", (2, "m")),
     # thermal ROM step and the heating refresh
     ("G_pow", ("J", "r", "r")), ("S_pow", ("J", "r", "r")), ("HB", ("r", "P")),
     ("Hf", ("r",)), ("P_r", ("P", "r")),
@@ -94,8 +94,8 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
     # temperature maxima fields (mean + R a) and probes
     ("max_mean", ("nt",)), ("max_R", ("nt", "r")), ("probe_phi", (3, "m")),
 )
-(W_SCAL, W_PAN, W_QXT, W_QZT, W_PDT, W_GAMT, W_RIGT, W_PTAUT, W_GTAUT, W_RTAUT, W_CQ,
- W_AQQ, W_AQD, W_BQQ, W_BQD, W_GPOW, W_SPOW, W_HB, W_HF, W_PR, W_TWM, W_XRUN, W_FACN, W_KRX,
+(W_SCAL, W_PAN, W_QXT, W_QZT, W_PDT, W_RIGT, W_PTAUT, W_RTAUT, W_CQ,
+ W_AQQ, W_AQD, W_AWQ, W_AWD, W_GPOW, W_SPOW, W_HB, W_HF, W_PR, W_TWM, W_XRUN, W_FACN, W_KRX,
  W_KRA, W_KRLS, W_KRLO, W_KRHI, W_KRYM, W_KRYS, W_KRYR, W_KRS, W_MAXM, W_MAXR,
  W_PROBE) = range(len(OPS_FIELDS))
 

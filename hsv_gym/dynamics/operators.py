@@ -2,8 +2,8 @@
 
 An :class:`Operators` holds everything a step reads but never writes, packed into one
 float64 and one int64 buffer (:mod:`hsv_gym.dynamics.layout`): actuator ZOH matrices,
-the piston-theory panel maps, the friction maps, the reduced structural operators of
-the right-hand sides (E3: frozen at T_ref), the thermal ROM step and heating geometry,
+the piston-theory panel maps, the friction maps, the reduced structural coupling and
+force-summation interface operators (E3: at T_ref), the thermal ROM step and heating geometry,
 the kriging surrogate, the temperature-maxima fields and the probe rows, plus the
 integer settings (fuselage model, CS model, refresh mode).
 
@@ -86,7 +86,7 @@ class Operators:
         """A copy with the reduced right-hand-side operators of ``ops`` (E2: taken at the
         actual thermal state)."""
         W = self.W.copy()
-        for name in ("C_q", "A_qq", "A_qd", "B_qq", "B_qd"):
+        for name in ("C_q", "A_qq", "A_qd", "A_wq", "A_wd"):
             W[self.w_layout.slice(name)] = np.asarray(getattr(ops, name), float).reshape(-1)
         return Operators(W, self.WI.copy(), self.w_layout, self.wi_layout, dict(self.dims))
 
@@ -99,7 +99,7 @@ def _panel_block(aero, sample: PanelSample | None) -> dict[str, np.ndarray]:
     Qz = a.t[:, 2:3] * a.Psi_rot + a.b[:, 2:3] * a.Psi_b
     return {"pan": np.vstack([a.n0[idx, 0], a.n0[idx, 2], a.area[idx] * w, a.arm[idx]]),
             "QxT": Qx[idx].T, "QzT": Qz[idx].T, "PdT": a.Psi_d[idx].T,
-            "GamT": a.Gam[idx].T, "RigT": a.Rig[idx].T}
+            "RigT": a.Rig[idx].T}
 
 
 def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
@@ -193,9 +193,9 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     ops = bundle.ops_ref if structure_ops is None else structure_ops
     values = {
         "scalars": scal, **block,
-        "PtauT": A.P_tau.T, "GtauT": A.G_tau.T, "RtauT": A.R_tau.T,
-        "C_q": ops.C_q, "A_qq": ops.A_qq, "A_qd": ops.A_qd, "B_qq": ops.B_qq,
-        "B_qd": ops.B_qd,
+        "PtauT": A.P_tau.T, "RtauT": A.R_tau.T,
+        "C_q": ops.C_q, "A_qq": ops.A_qq, "A_qd": ops.A_qd, "A_wq": ops.A_wq,
+        "A_wd": ops.A_wd,
         "G_pow": G_pow, "S_pow": S_pow, "HB": H_th @ th.B_r, "Hf": H_th @ th.f0, "P_r": th.P_r,
         "Tw_mean": th.Tw_mean, "x_run": surf.x_run, "facet_n": surf.normal[rep],
         "kr_X": gp.X, "kr_alpha": gp.alpha, "kr_ls": gp.length_scales, "kr_lo": gp.x_lo,

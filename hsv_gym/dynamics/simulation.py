@@ -13,8 +13,9 @@ Schedule (paper Fig. 3), per aeroelastic step Δt_AE:
 4. partitioned coupling (Table 2): the fuselage drives, the control surface (dynamic
    Eqs. 21-23 or static Eqs. 34-35) is driven;
 5. outputs: F_r^W (Eq. 24), F_r^{W/B} (Eq. 25 plus the aerodynamic load acting directly on
-   the attachment), the pitching moment M_y^{W/B} about the hinge line (positive nose-up)
-   and its quasi-static value (the CS-static solution for the same loads).
+   the attachment), both by force summation, the pitching moment M_y^{W/B} about the
+   hinge line (positive nose-up) and its quasi-static value (the CS-static solution for
+   the same loads).
 
 Initialisation (:meth:`Simulation.reset`): pre-heat with the thermal ROM (default 400 s
 from T0 at the initial α_net), elastic equilibrium under thermal + aerodynamic loads,
@@ -112,12 +113,11 @@ class Simulation:
     state at t_n = j Δt_AT (j ≥ 1; the reset does j = 0), at the start of the step
     t_n → t_n+1, so every step after it uses them (Fig. 2).
 
-    Interface load convention: F_r^W (Eq. 24) is evaluated on the elastic motion relative
-    to the static thermal deformation d_T = k*⁻¹ Φᵀ F^H (as Eq. 25 does for F_r^{W/B}):
-    thermal loads are self-equilibrated and exert no net force on the fuselage. In the
-    full-order model this holds identically; in the ROM it removes the modal-truncation
-    residual of the (large, restrained) thermal reaction, which would otherwise appear as
-    a spurious static force on the fuselage.
+    Interface loads: F_r^W (the first row of Eq. 3, Eq. 24) and F_r^{W/B} (Eq. 25 plus
+    the aerodynamic load acting directly on the attachment) by force summation — the
+    aerodynamic resultants minus the inertia of the surface (:mod:`hsv_gym.rom.
+    structural`): exact at static equilibrium whatever the basis, the exact rigid mass
+    of the surface in F_r^W, and no thermal part (the thermal load is self-equilibrated).
     """
 
     bundle: RomBundle
@@ -396,9 +396,8 @@ class Simulation:
                 "static aeroelastic equilibrium not found for batch member(s) "
                 f"{idx[todo | ~np.all(np.isfinite(d), axis=1)].tolist()} (Newton on the "
                 "aerodynamic Jacobian did not converge)")
-        f, gA, res = self._aero(sub, delta, np.zeros(n), an, d, np.zeros_like(d), np.zeros(n))
+        f, _, res = self._aero(sub, delta, np.zeros(n), an, d, np.zeros_like(d), np.zeros(n))
         q = np.column_stack([np.zeros(n), delta])
-        o = self.ops
         s.d_n[idx] = d
         s.d_nm1[idx] = d
         s.q_n[idx] = q
@@ -407,12 +406,12 @@ class Simulation:
         kd = np.einsum("nij,nj->ni", s.k[idx], d)
         s.f_n[idx] = kd
         s.f_nm1[idx] = kd
-        s.g_n[idx] = gA
-        s.g_nm1[idx] = gA
-        dT = s.dT[idx]
-        s.F_w[idx] = -(_rows(q, o.B_qq) + _rows(d - dT, o.B_qd)) + gA
-        s.F_wb[idx] = -_rows(d - dT, o.B_qd) + gA
-        s.M_qs[idx] = s.F_wb[idx, 1]
+        s.r_n[idx] = res
+        s.r_nm1[idx] = res
+        # at rest the force-summation interface loads are the aerodynamic resultants
+        s.F_w[idx] = res
+        s.F_wb[idx] = res
+        s.M_qs[idx] = res[:, 1]
         s.aero_res[idx] = res
 
     # ------------------------------------------------------------------ step
@@ -548,13 +547,6 @@ class Simulation:
     def with_batch(self, n: int) -> Simulation:
         """A fresh simulation over the same bundle with batch size n."""
         return replace(self, n=n)
-
-
-def _rows(X: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """Row-wise X Aᵀ for a batch X (N, k) and A (p, k) with einsum's own loops: every row's
-    result is independent of N (BLAS picks different kernels for different batch sizes,
-    which would make a vector env differ from single envs in the last bits)."""
-    return np.einsum("nk,pk->np", X, A)
 
 
 def _check_flight(fc: FlightCondition, cfg) -> None:

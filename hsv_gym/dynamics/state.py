@@ -23,15 +23,17 @@ class SimState:
 
     Fields (SI units, angles in rad): ``act`` (δ, δ̇), ``cmd`` δ_cmd, ``a`` thermal POD
     coordinates, ``d_n``/``d_nm1`` Ritz coordinates at levels n and n−1, ``q_n``/
-    ``q_nm1`` driver coordinates (z, δ), ``f_n``/``f_nm1`` and ``g_n``/``g_nm1`` past
-    loads, ``F_wb`` F^{W/B} on (z, δ), ``F_w`` F^W, ``M_qs`` quasi-static moment,
+    ``q_nm1`` driver coordinates (z, δ), ``f_n``/``f_nm1`` past generalised loads and
+    ``r_n``/``r_nm1`` past aerodynamic resultants (F_z, M_y), ``F_wb`` F^{W/B} on (z, δ),
+    ``F_w`` F^W (both by force summation, :mod:`hsv_gym.rom.structural`), ``M_qs``
+    quasi-static moment,
     ``aero_res`` aerodynamic resultants (F_z, M_y); held between Δt_AT refreshes:
     ``g_th`` thermal increment, ``tau`` skin-friction shear per panel [Pa] and its
-    projections ``ftau``, ``gtau``, ``rtau`` (generalised, driver, resultant), ``k`` k*(T),
+    projections ``ftau``, ``rtau`` (generalised, resultant), ``k`` k*(T),
     ``fH`` Φᵀ F^H, ``gH`` Gᵀ F^H_r; episode: ``mach``, ``altitude``, ``alpha``, ``pulse``
     (t_start, duration, amplitude), ``fus_mass``, ``fus_stiffness``, ``fs`` (U, p∞, a∞),
     ``fs_thermo`` (T∞, ρ∞, M∞, γ, R); derived at each refresh: ``H1inv``, ``kinv``,
-    ``dT``, ``dz``, ``wqs``, ``Fz``, ``cqs``; ints: ``step``, ``secant_updates``,
+    ``dz``, ``Fz``, ``Fwz`` (responses per unit z⁽ⁿ⁺¹⁾); ints: ``step``, ``secant_updates``,
     ``status`` (layout.STATUS_*).
     """
 

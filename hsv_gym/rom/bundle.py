@@ -64,7 +64,8 @@ from hsv_gym.structure.model import StructuralModel, build_structure
 __all__ = ["RomBundle", "build_bundle", "load_or_build", "artifact_path", "FORMAT_VERSION",
            "StiffnessSample"]
 
-FORMAT_VERSION = 5  # bump whenever the artifact layout or the build changes (5: npz, no pickle)
+FORMAT_VERSION = 6  # bump whenever the artifact layout or the build changes (5: npz, no pickle;
+#                    6: force-summation interface operators)
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,13 +17,31 @@ coordinates q = (z, δ)):
 
 * ``C_q = Φᵀ(−M_uu U G − M_ur G)`` (m × 2): the Eq. (17) coupling term (U G the
   constraint modes, Eq. 6);
-* interface load (Eq. 24, generalised on q): ``F_r^W = −[A_qq q̈ + A_qd d̈ + B_qq q̄ + B_qd d̄]
-  + Gᵀ F_r,ext`` with A_qq = Gᵀ(M_rr + M_ru U)G, A_qd = Gᵀ M_ru Φ, B_qq = Gᵀ(K*_rr + K*_ru U)G,
-  B_qd = Gᵀ K*_ru Φ. We keep the control surface's own restrained-partition terms
-  (M_rr, K*_rr) and the external loads on the restrained DOFs in F_r^W, i.e. the whole
-  first row of Eq. (3): the attachment's mass and loads are then not lost, and the thermal
-  load is self-equilibrated so it exerts no net force on the fuselage — consistent with
-  Eq. (25), which removes the thermal part from F_r^{W/B}.
+* interface loads by force summation (the rigid-body equilibrium of the whole surface,
+  Craig & Bampton's boundary row): with R the exact rigid field (n_dof × 2, unit z and δ
+  about the hinge line) and the accelerations ẍ = [U G q̈ + Φ d̈; G q̈] of the reduced
+  kinematics,
+
+      F_r^W     = R̄ᵀ F̄_ext − A_qq q̈ − A_qd d̈,   A_qq = Rᵀ M [U G; G],  A_qd = Rᵀ M [Φ; 0],
+      F_r^{W/B} = R̄ᵀ F̄_ext − A_wq q̈ − A_wd d̈,   A_wq = R_uᵀ(M_uu U G + M_ur G),
+                                                 A_wd = R_uᵀ M_uu Φ,
+
+  Rᵀ F_ext the aerodynamic resultants (F_z, M_y about the hinge) on every DOF. F_r^W is
+  the whole first row of Eq. (3) (the attachment's own inertia included), F_r^{W/B} its
+  Eq. (25) part: the load carried by the unrestrained structure into the attachment,
+  −K*_ru(x_u^E − x_{u,T}^E) = R_uᵀ K*_uu (x_u^E − x_{u,T}^E) = R_uᵀ(F_u,ext − M_u· ẍ)
+  at full order (Rᵀ K* = 0, and the thermal load is self-equilibrated, Rᵀ F^H = 0). The
+  stiffness form Gᵀ K*_ru Φ d of Eq. (24)-(25) is exact at full order but converges
+  slowly in the modes (mode-displacement recovery) and, with k*(T) kriged at the actual
+  state while K*_ru Φ stays at T_ref, is inconsistent with the reduced equilibrium
+  (the paper config's VI.B equilibrium: F_z −11 %, M_y −17 % vs the aerodynamic
+  resultant they must balance); the force-summation form is exact at static
+  equilibrium for any basis, carries the exact rigid mass Rᵀ M R of the z motion
+  (U G z = R_u z to round-off) and is symmetric with the Eq. (17) coupling term
+  (A_qd,z = −C_q,zᵀ). No interface stiffness term: a rigid motion of the free surface
+  carries no elastic load (the linearised geometric stiffness of the thermal stresses
+  gives the Schur complement Gᵀ(K*_rr + K*_ru U)G a spurious −10⁷ N·m/rad in δ, the
+  non-invariance of K_G under rotation, which this form does not see).
 * probe rows: z displacement of the paper's nodes per unit d and per unit q.
 """
 
@@ -201,33 +219,38 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
 class ReducedOperators:
     """Everything a reduced step needs at one (frozen) stiffness state. Units SI.
 
-    k (m, m) generalised stiffness Φᵀ K*_uu Φ; C_q (m, 2); A_qq, B_qq (2, 2);
-    A_qd, B_qd (2, m); UG (n_u, 2) only kept for full-field reconstruction.
+    k (m, m) generalised stiffness Φᵀ K*_uu Φ [N/m per unit coordinate]; C_q (m, 2) the
+    Eq. (17) coupling Φᵀ(−M_uu U G − M_ur G) [kg]; the force-summation interface
+    operators (module doc) A_qq, A_wq (2, 2) and A_qd, A_wd (2, m) [kg, kg·m].
     """
 
     k: np.ndarray
     C_q: np.ndarray
     A_qq: np.ndarray
     A_qd: np.ndarray
-    B_qq: np.ndarray
-    B_qd: np.ndarray
+    A_wq: np.ndarray
+    A_wd: np.ndarray
 
 
 def reduce_operators(model: StructuralModel, Kstar, Phi: np.ndarray,
                      UG: np.ndarray | None = None) -> tuple[ReducedOperators, np.ndarray]:
-    """Project the partitioned full-order operators on Φ (and the rigid map G)."""
+    """Project the partitioned full-order operators on Φ, the constraint modes U G
+    (at ``Kstar`` unless given) and the rigid field (module doc)."""
     Mb = model.partition(model.M)
-    Kb = model.partition(Kstar)
     G = model.G
     UG = model.constraint_modes(Kstar) if UG is None else UG
-    k = Phi.T @ (Kb["uu"] @ Phi)
+    Kuu = model.partition(Kstar)["uu"]
+    k = Phi.T @ (Kuu @ Phi)
     k = 0.5 * (k + k.T)
-    C_q = Phi.T @ (-(Mb["uu"] @ UG) - Mb["ur"] @ G)
-    A_qq = G.T @ (Mb["rr"] @ G + Mb["ru"] @ UG)
-    A_qd = G.T @ (Mb["ru"] @ Phi)
-    B_qq = G.T @ (Kb["rr"] @ G + Kb["ru"] @ UG)
-    B_qd = G.T @ (Kb["ru"] @ Phi)
-    return ReducedOperators(k=k, C_q=C_q, A_qq=A_qq, A_qd=A_qd, B_qq=B_qq, B_qd=B_qd), UG
+    inertia_q = Mb["uu"] @ UG + Mb["ur"] @ G  # M_u· [U G; G] (n_u, 2)
+    C_q = -(Phi.T @ inertia_q)
+    R = model.rigid_field()
+    Ru, Rr = R[model.u_dofs], R[model.r_dofs]
+    A_wq = Ru.T @ inertia_q
+    A_wd = Ru.T @ (Mb["uu"] @ Phi)
+    A_qq = A_wq + Rr.T @ (Mb["ru"] @ UG + Mb["rr"] @ G)
+    A_qd = A_wd + Rr.T @ (Mb["ru"] @ Phi)
+    return ReducedOperators(k=k, C_q=C_q, A_qq=A_qq, A_qd=A_qd, A_wq=A_wq, A_wd=A_wd), UG
 
 
 def probe_rows(model: StructuralModel, Phi: np.ndarray, UG: np.ndarray,

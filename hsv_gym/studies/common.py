@@ -349,8 +349,10 @@ def record_run(sim, n_steps: int, command=None) -> dict:
     return out
 
 
-def rom_quasistatic_mass(bundle, k: np.ndarray) -> float:
-    """z mass the reduced control surface presents to the fuselage below its modes:
-    A_qq,zz + B_qd,z k⁻¹ C_q,z (the static elastic response to the inertia load) [kg]."""
-    o = bundle.ops_ref
-    return float(o.A_qq[0, 0] + o.B_qd[0] @ np.linalg.solve(k, o.C_q[:, 0]))
+def rom_quasistatic_mass(bundle) -> float:
+    """z mass the reduced control surface presents to the fuselage below its modes [kg]:
+    A_qq,zz = (Rᵀ M [U G; G])_zz of the force-summation interface load
+    (:mod:`hsv_gym.rom.structural`; the elastic accelerations vanish quasi-statically).
+    Equal to the full-order rigid mass 1ᵀ M 1 to round-off (U G z is the rigid
+    translation)."""
+    return float(bundle.ops_ref.A_qq[0, 0])

@@ -1,0 +1,78 @@
+"""Interface loads of the reduced models (issue 17 §1): force summation.
+
+* at static equilibrium the interface load F^{W/B} balances the aerodynamic resultant
+  (E3 and E2) — the tolerance the issue asks is 1 %, force summation gives round-off;
+* the fuselage's free oscillation with the reduced control surface matches the one with
+  the full-order surface (the P2 black box of Table 6, not produced by the ROM) — the
+  ROM passes the surface's inertia to the fuselage correctly;
+* ``hsv-gym validate loads --json`` reports the figures.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from hsv_gym.materials import MaterialRangeWarning
+from hsv_gym.validation import heated_state, validate_loads
+
+FLIGHTS = ((6.5, 35000.0, math.radians(2.0)), (5.0, 25000.0, math.radians(4.0)),
+           (8.0, 45000.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def loads(test_bundle):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MaterialRangeWarning)
+        return validate_loads(test_bundle, FLIGHTS, exact=True, free_oscillation=False)
+
+
+def test_static_interface_load_balances_the_aerodynamic_resultant(loads):
+    assert not loads["skipped"]
+    assert len(loads["flights"]) == len(FLIGHTS)
+    for row in loads["flights"]:
+        for case in ("E3", "E2"):
+            r = row[case]
+            assert r["fz_rel_err"] <= 1e-9, (row["mach"], case, r)
+            assert r["my_rel_err"] <= 1e-9, (row["mach"], case, r)
+            assert abs(r["resultant_F_z_N"]) > 0 and abs(r["resultant_M_y_Nm"]) > 0
+    assert loads["fz_rel_err"] <= 1e-2 and loads["my_rel_err"] <= 1e-2
+
+
+def test_rom_carries_the_rigid_mass_and_hinge_inertia(loads, test_bundle):
+    assert loads["cs_mass_rigid_kg"] == pytest.approx(test_bundle.structure.mass_kg,
+                                                      rel=1e-12)
+    assert loads["cs_mass_rel_err"] <= 1e-8
+    assert loads["hinge_inertia_rel_err"] <= 1e-2
+
+
+def test_free_fuselage_oscillation_rom_matches_full_order(test_bundle):
+    """A light fuselage (M_f = the surface mass, K_f for 10 Hz uncoupled): the coupled
+    frequency is set by the inertia the surface passes through the interface. The E3
+    ROM must give the full-order frequency within 0.5 % (issue 17); a rigid surface would
+    give 10/√2 = 7.07 Hz, the flexible one a little less."""
+    from hsv_gym.studies.vib import free_oscillation_hz
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MaterialRangeWarning)
+        a = heated_state(test_bundle, duration=50.0)
+        f = free_oscillation_hz(test_bundle, a, test_bundle.structure.mass_kg,
+                                n_steps=1024)
+    assert f["full_order"] == pytest.approx(10.0 / math.sqrt(2.0), rel=0.05)
+    assert f["rom"] == pytest.approx(f["full_order"], rel=5e-3)
+
+
+def test_cli_validate_loads_json(test_bundle, capsys):
+    from hsv_gym.cli import main
+
+    assert main(["validate", "loads", "--config", "test", "--no-exact",
+                 "--no-vib", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("fz_rel_err", "my_rel_err", "cs_mass_seen_kg", "cs_mass_rigid_kg",
+                "hinge_inertia_rel_err"):
+        assert np.isfinite(out[key]), key
+    assert out["cases"] == ["E3"]
