@@ -53,8 +53,10 @@ __all__ = ["PitchState", "StateMismatchError", "STATE_FORMAT_VERSION", "capture"
            "rom_identity", "settings_fingerprint"]
 
 #: bumped whenever the meaning of a stored field changes (a state of another format is
-#: refused, never reinterpreted)
-STATE_FORMAT_VERSION = 1
+#: refused, never reinterpreted). 2: the force-summation interface loads (issue 17) —
+#: ``r_n``/``r_nm1`` hold past aerodynamic resultants, ``Fwz`` added; ``g_n``, ``gtau``,
+#: ``dT``, ``wqs``, ``cqs`` gone
+STATE_FORMAT_VERSION = 2
 
 #: env-arena fields whose length is the schedule capacity (padding: +inf / last level)
 _CAPACITY_PAD = {"ref_t": "inf", "ref_v": "last"}
