@@ -4,9 +4,11 @@ ECSW (Farhat, Avery, Chapman & Cortial, IJNME 98, 2014; Farhat, Chapman & Avery,
 102, 2015): the generalised pressure loads of the compiled step are sums over the P skin
 panels,
 
-    f = Ψ_dᵀ w,  g = Γᵀ w,  res = Rᵀ w,  w_p = −Δp_p A_p,
+    f = Ψ_dᵀ w,  res = Rᵀ w,  w_p = −Δp_p A_p,
 
-so each panel contributes a vector c_p = (Ψ_d[p], Γ[p], R[p]) w_p ∈ R^(m+4). ECSW keeps a
+(the generalised elastic forces and the rigid resultants, from which the force-summation
+interface loads follow), so each panel contributes a vector c_p = (Ψ_d[p], R[p]) w_p ∈
+R^(m+2). ECSW keeps a
 subset E of the panels with positive weights ξ_p so that Σ_{p∈E} ξ_p c_p ≈ Σ_p c_p over
 training snapshots: with the snapshot × component rows stacked into C (n_rows, P) and
 b = C 1, the sparse non-negative least-squares problem min ‖C ξ − b‖, ξ ≥ 0, is solved
@@ -76,8 +78,9 @@ __all__ = [
     "report",
 ]
 
-#: version of the training recipe / selection / validation (part of the cache key)
-VERSION = "ecsw-1"
+#: version of the training recipe / selection / validation (part of the cache key;
+#: ecsw-2: targets f and the rigid resultants of the force-summation step)
+VERSION = "ecsw-2"
 
 #: greedy-path tolerances tried by :func:`build_hyperreduction` (loosest first); the
 #: path (one NNLS per added panel) stops at the tightest, ~half the panels on the paper
@@ -129,13 +132,13 @@ class Snapshots:
 
 
 def _targets(aero) -> np.ndarray:
-    """(n_t, P) per-unit-panel-force maps of the targets [f (m), g (2), res (2)]."""
-    return np.vstack([aero.Psi_d.T, aero.Gam.T, aero.Rig.T])
+    """(n_t, P) per-unit-panel-force maps of the targets [f (m), res (2)]."""
+    return np.vstack([aero.Psi_d.T, aero.Rig.T])
 
 
 def panel_contributions(aero, v: np.ndarray, p_inf, a_inf) -> np.ndarray:
-    """Contribution of each panel to the targets [f, g, res] (S, m + 4, P):
-    c_p = (Ψ_d[p], Γ[p], R[p]) · (−Δp_p A_p), Δp from :meth:`BatchedPiston.pressure_jump`."""
+    """Contribution of each panel to the targets [f, res] (S, m + 2, P):
+    c_p = (Ψ_d[p], R[p]) · (−Δp_p A_p), Δp from :meth:`BatchedPiston.pressure_jump`."""
     v = np.atleast_2d(np.asarray(v, float))
     dp = aero.pressure_jump(v, np.atleast_1d(p_inf), np.atleast_1d(a_inf))
     w = -dp * aero.area[None, :]
@@ -374,7 +377,7 @@ def snapshot_matrix(bundle, snaps: Snapshots, *, increments: float = 1.0,
     """The ECSW training matrix, already compressed: R (k, P) with ‖R ξ − R 1‖ = ‖C ξ − C 1‖
     for the stacked scaled rows C (see :func:`compress`).
 
-    Rows per snapshot: the m + 4 target components of the panel contributions, each
+    Rows per snapshot: the m + 2 target components of the panel contributions, each
     divided by its RMS over the snapshots (so every component has comparable weight),
     after dividing the snapshot by its free-stream dynamic pressure q∞ = γ p∞ M∞²/2
     (``normalize_q``: every flight condition counts alike). With ``increments`` > 0 a
@@ -876,7 +879,13 @@ def _cache_path(bundle: Any, stem: str, version: str) -> Path:
 
 
 def _cache_key(bundle: Any, version: str) -> dict[str, str]:
-    return {"config_hash": str(bundle.config_hash), "version": version}
+    """The config hash, the recipe version and the ROM's own fingerprint (its format and
+    bases): a ROM rebuilt with another basis under the same config never reuses a
+    sample trained on the old one."""
+    from hsv_gym.rom.bundle import FORMAT_VERSION
+
+    return {"config_hash": str(bundle.config_hash), "version": version,
+            "rom_format": str(FORMAT_VERSION), "rom_fingerprint": bundle.fingerprint}
 
 
 def cached(bundle: Any) -> bool:

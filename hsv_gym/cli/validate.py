@@ -1,7 +1,8 @@
 """``hsv-gym validate coupling|loads`` (see :mod:`hsv_gym.validation`).
 
-``coupling``: cases P1/P2/P3 of Table 6. Prints ``p1_vs_p2_max_rel_diff`` (max |P1 − P2| / max |P1| over the fuselage and probe
-z displacements), ``p2_vs_p3_nrmse`` (max over the probes of RMS(P3 − P2)/RMS(P2)),
+``coupling``: cases P1/P2/P3 of Table 6. Prints ``p1_vs_p2_max_rel_diff`` (max
+|P1 − P2| / max |P1| over the fuselage and probe z displacements), ``p2_vs_p3_nrmse``
+(max over the probes of RMS(P3 − P2)/RMS(P2)),
 ``max_secant_updates``, ``fuselage_freq_hz`` (from the P2 response, sub-bin FFT peak);
 ``--plot DIR`` writes the Fig. 14 analogue.
 

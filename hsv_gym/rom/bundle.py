@@ -34,6 +34,7 @@ file triggers a rebuild (a corrupt or foreign file with a one-line warning).
 from __future__ import annotations
 
 import functools
+import hashlib
 import sys
 import time
 import warnings
@@ -118,6 +119,17 @@ class RomBundle:
     @property
     def n_modes(self) -> int:
         return int(self.basis.Phi.shape[1])
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """SHA-256 (16 hex digits) of the structural and thermal bases: identifies the
+        ROM that derived artifacts (hyper-reduction samples) were trained on."""
+        h = hashlib.sha256()
+        for arr in (self.basis.Phi, self.thermal.Psi):
+            a = np.ascontiguousarray(arr, dtype=np.float64)
+            h.update(str(a.shape).encode())
+            h.update(a.tobytes())
+        return h.hexdigest()[:16]
 
     @property
     def structure(self) -> StructuralModel:
