@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -90,6 +91,69 @@ def _full_order_setup(bundle: RomBundle, a):
     FHu, FHr = st.FH[sm.u_dofs], st.FH[sm.r_dofs]
     xT = lu.solve(FHu)
     return sm, st, Mb, Kb, UG, FHu, FHr, xT
+
+
+@dataclass(frozen=True, eq=False)
+class FullOrderStatic:
+    """Full-order model at a thermal state and its static aeroelastic equilibrium
+    (:func:`full_order_static`): partitioned M, K*(T), constraint modes U G, thermal
+    loads, the thermal deformation x_T = K*_uu⁻¹ F^H_u, the full-order piston theory
+    ``lin`` and the equilibrium elastic displacement x_E (attachment at rest, δ = 0)."""
+
+    sm: Any
+    Mb: dict
+    Kb: dict
+    UG: np.ndarray
+    FHu: np.ndarray
+    FHr: np.ndarray
+    xT: np.ndarray
+    lin: LinearizedPiston
+    xE: np.ndarray
+
+    def interface_load(self) -> tuple[np.ndarray, np.ndarray]:
+        """(F^{W/B} by Eq. 25 plus the aerodynamic load on the attachment, the
+        aerodynamic resultants Rᵀ F_A) at the equilibrium [N, N·m]; pressure loads only
+        (the full-order path carries no skin friction)."""
+        sm = self.sm
+        full = np.zeros(sm.n_dof)
+        full[sm.u_dofs] = self.xE
+        FA = self.lin.generalized_force(full, None)
+        eq25 = sm.G.T @ FA[sm.r_dofs] - sm.G.T @ (self.Kb["ru"] @ (self.xE - self.xT))
+        return eq25, sm.rigid_field().T @ FA
+
+
+def full_order_static(bundle: RomBundle, a: np.ndarray, mach: float, altitude: float,
+                      alpha_net: float) -> FullOrderStatic:
+    """Full-order static aeroelastic equilibrium K*_uu x = F^H_u + F_A,u(x) at the thermal
+    state of POD coordinates ``a`` (fixed point on the piston-theory loads; raises
+    FloatingPointError when it does not converge: no stable equilibrium)."""
+    sm, _st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
+    fs = freestream(mach, altitude)
+    flow = PistonFlow(p_inf=fs.p, rho_inf=fs.rho, a_inf=fs.a, U=fs.U, gamma=fs.gamma,
+                      alpha=alpha_net)
+    mesh = sm.mesh
+    lin = LinearizedPiston(panel_set(mesh.nodes, mesh.quads[mesh.skin_elements]), flow,
+                           hinge_point=mesh.hinge_point)
+    u = sm.u_dofs
+    xE = xT.copy()
+    full = np.zeros(sm.n_dof)
+    lu_uu = spla.splu(Kb["uu"].tocsc())
+    for _ in range(100):
+        full[:] = 0.0
+        full[u] = xE
+        FA = lin.generalized_force(full, None)
+        x_new = lu_uu.solve(FHu + FA[u])
+        # 1e-7: the iteration stagnates at the sparse solve's round-off (~1e-11 relative on
+        # the test mesh, 4e-9 to 2e-8 on the paper mesh); converged states agree to it
+        converged = np.max(np.abs(x_new - xE)) <= 1e-7 * np.max(np.abs(x_new))
+        xE = x_new
+        if converged:
+            break
+    else:
+        raise FloatingPointError(
+            "E1: the full-order static aeroelastic equilibrium did not converge in 100 "
+            f"fixed-point iterations at M {mach}, h {altitude:.0f} m (no stable equilibrium)")
+    return FullOrderStatic(sm, Mb, Kb, UG, FHu, FHr, xT, lin, xE)
 
 
 def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
@@ -205,6 +269,7 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         sim = Simulation(bundle, n=1, cs_model=model, fuselage="prescribed",
                          base_motion=_base_motion, freeze_thermal=True, panels=panels)
         sim.reset(fc, thermal_state=a[None, :])
+        load0 = sim.state.F_wb[0].copy()
         tot0 = [float(v[0]) for v in sim.probe_z("total").values()]
         el0 = [float(v[0]) for v in sim.probe_z("elastic").values()]
         sim.warm_up()
@@ -219,37 +284,17 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
                                          sim.probe_history(rec, "total").values()]).tolist()
         el = [el0] + np.column_stack([v[:, 0] for v in
                                        sim.probe_history(rec, "elastic").values()]).tolist()
-        out[case] = {"total": tot, "elastic": el, "wall_time_s": wall}
+        loads = np.vstack([load0, np.column_stack([rec["F_z"][:, 0], rec["M_y"][:, 0]])])
+        out[case] = {"total": tot, "elastic": el, "wall_time_s": wall,
+                     "loads": loads.tolist()}
 
     # E1: full order, same schedule (aero from the previous elastic state, Fig. 3)
-    sm, st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
-    fs = freestream(mach, altitude)
-    flow = PistonFlow(p_inf=fs.p, rho_inf=fs.rho, a_inf=fs.a, U=fs.U, gamma=fs.gamma,
-                      alpha=alpha_net)
-    mesh = sm.mesh
-    lin = LinearizedPiston(panel_set(mesh.nodes, mesh.quads[mesh.skin_elements]), flow,
-                           hinge_point=mesh.hinge_point)
+    fo = full_order_static(bundle, a, mach, altitude, alpha_net)
+    sm, Mb, Kb, UG, FHu, xT, lin, xE = (fo.sm, fo.Mb, fo.Kb, fo.UG, fo.FHu, fo.xT, fo.lin,
+                                        fo.xE)
     n_dof = sm.n_dof
     u, r = sm.u_dofs, sm.r_dofs
-    # start: static aeroelastic equilibrium (fixed point; the Simulation uses Newton)
-    xE = xT.copy()
     full = np.zeros(n_dof)
-    lu_uu = spla.splu(Kb["uu"].tocsc())
-    for _ in range(100):
-        full[:] = 0.0
-        full[u] = xE
-        FA = lin.generalized_force(full, None)
-        x_new = lu_uu.solve(FHu + FA[u])
-        # 1e-7: the iteration stagnates at the sparse solve's round-off (~1e-11 relative on
-        # the test mesh, 4e-9 to 2e-8 on the paper mesh); converged states agree to it
-        converged = np.max(np.abs(x_new - xE)) <= 1e-7 * np.max(np.abs(x_new))
-        xE = x_new
-        if converged:
-            break
-    else:
-        raise FloatingPointError(
-            "E1: the full-order static aeroelastic equilibrium did not converge in 100 "
-            f"fixed-point iterations at M {mach}, h {altitude:.0f} m (no stable equilibrium)")
     cs = FullOrderCS(Mb, Kb, sm.G, UG, dt, n_interface=1)
     cs.initialise(xE, np.array([_base_motion(0.0), 0.0]), np.zeros(2),
                   q_prev=np.array([_base_motion(-dt), 0.0]))  # as the Simulation does
@@ -258,6 +303,15 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
     t0 = time.perf_counter()
     tot, el = [[*(UG[pidx] @ cs.state.q_n + xE[pidx])]], [list(xE[pidx])]
     x_prev = xE.copy()
+    # F^{W/B} of the full-order model, Eq. (25) plus the aerodynamic load on the
+    # attachment, in the three-level form of Eq. (24) (centred at level n like the
+    # scheme): −Gᵀ K*_ru (x̄_u^E − x_{u,T}^E) + Gᵀ F̄_A,r. Levels: x_u^E and Gᵀ F_A,r.
+    full[:] = 0.0
+    full[u] = xE
+    GKru = sm.G.T @ Kb["ru"]
+    x_lev = [xE.copy(), xE.copy()]
+    g_lev = [sm.G.T @ lin.generalized_force(full, None)[r]] * 2
+    loads_fo = [GKru @ (xT - xE) + g_lev[-1]]
     for k in range(n):
         xn = cs.state.d_n
         full[:] = 0.0
@@ -271,10 +325,15 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         cs.accept()
         x_prev = xn
         xE1 = cs.state.d_n
+        x_lev.append(xE1.copy())
+        g_lev.append(sm.G.T @ FA[r])
+        xbar = (x_lev[-1] + x_lev[-2] + x_lev[-3]) / 3.0
+        loads_fo.append(GKru @ (xT - xbar) + (g_lev[-1] + g_lev[-2] + g_lev[-3]) / 3.0)
+        del x_lev[0], g_lev[0]
         tot.append(list(UG[pidx] @ cs.state.q_n + xE1[pidx]))
         el.append(list(xE1[pidx]))
-    out["E1"] = {"total": tot, "elastic": el, "wall_time_s": time.perf_counter() - t0}
-    del r
+    out["E1"] = {"total": tot, "elastic": el, "wall_time_s": time.perf_counter() - t0,
+                 "loads": np.array(loads_fo).tolist()}
 
     def per_probe(case: str, kind: str) -> np.ndarray:
         ref = np.array(out["E1"][kind])
@@ -285,6 +344,12 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
     def nrmse(case: str, kind: str) -> float:
         return float(np.max(per_probe(case, kind)))
 
+    def load_nrmse(case: str) -> list[float]:
+        """NRMSE of (F_z, M_y) of F^{W/B} against E1's Eq. (25) loads."""
+        ref, x = np.array(out["E1"]["loads"]), np.array(out[case]["loads"])
+        return (np.sqrt(np.mean((x - ref) ** 2, 0))
+                / np.maximum(np.sqrt(np.mean(ref**2, 0)), 1e-300)).tolist()
+
     out.update({
         "probes": names,
         "e2_vs_e1_nrmse": nrmse("E2", "total"),
@@ -292,6 +357,9 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
         "e2_vs_e1_nrmse_elastic": nrmse("E2", "elastic"),
         "e3_vs_e1_nrmse_elastic": nrmse("E3", "elastic"),
         "e2_vs_e1_nrmse_per_probe": dict(zip(names, per_probe("E2", "total").tolist())),
+        # interface load F^{W/B} (F_z, M_y) of the reduced models vs full order
+        "e2_vs_e1_load_nrmse": load_nrmse("E2"),
+        "e3_vs_e1_load_nrmse": load_nrmse("E3"),
         "e3_vs_e1_nrmse_per_probe": dict(zip(names, per_probe("E3", "total").tolist())),
         "speedup_e3_vs_e1": out["E1"]["wall_time_s"] / max(out["E3"]["wall_time_s"], 1e-12),
     })
@@ -314,7 +382,8 @@ LOAD_CHECK_FLIGHTS: tuple[tuple[float, float, float], ...] = (
 
 def validate_loads(bundle: RomBundle,
                    flights: tuple[tuple[float, float, float], ...] = LOAD_CHECK_FLIGHTS,
-                   *, exact: bool = True, free_oscillation: bool = True) -> dict:
+                   *, exact: bool = True, free_oscillation: bool = True,
+                   full_order: bool = True) -> dict:
     """Interface-load consistency of the reduced models (issue 17 §1).
 
     For each flight (pre-heat 400 s from 293 K, elastic equilibrium at rest, rigid
@@ -325,8 +394,13 @@ def validate_loads(bundle: RomBundle,
     modes (A_qq) against the full-order rigid-body values Rᵀ M R, and, with
     ``free_oscillation``, the Sec. VI.B fuselage frequency (M_f g = CS lift, K_f for
     10 Hz, no aero, released from the unstretched spring) with the full-order and the E3
-    control surface (:func:`hsv_gym.studies.vib.free_oscillation_hz`). Flights whose
-    equilibrium does not exist (thermally buckled) are listed under ``skipped``.
+    control surface (:func:`hsv_gym.studies.vib.free_oscillation_hz`). With
+    ``full_order``, the first flight's loads are also compared with the full-order
+    model's (Eq. 25 at its own static equilibrium, :func:`full_order_static`; pressure
+    loads only, the reduced ones without their skin-friction part): ``full_order``
+    holds them and the relative differences ``e3_fz_rel_err`` … — the error of the
+    reduced static deformation, not of the load recovery. Flights whose equilibrium
+    does not exist (thermally buckled) are listed under ``skipped``.
     """
     from hsv_gym.dynamics.simulation import SimulationError
     from hsv_gym.studies.vib import free_oscillation_hz
@@ -347,9 +421,11 @@ def validate_loads(bundle: RomBundle,
                 F = sim.state.F_wb[0]
                 res = sim.state.aero_res[0]
                 err = np.abs(F - res) / np.maximum(np.abs(res), 1e-300)
+                tau = sim.state.rtau[0]
                 row[case] = {"F_z_N": float(F[0]), "M_y_Nm": float(F[1]),
                              "resultant_F_z_N": float(res[0]),
                              "resultant_M_y_Nm": float(res[1]),
+                             "friction_F_z_N": float(tau[0]), "friction_M_y_Nm": float(tau[1]),
                              "fz_rel_err": float(err[0]), "my_rel_err": float(err[1])}
                 worst["fz_rel_err"] = max(worst["fz_rel_err"], float(err[0]))
                 worst["my_rel_err"] = max(worst["my_rel_err"], float(err[1]))
@@ -371,6 +447,22 @@ def validate_loads(bundle: RomBundle,
         "hinge_inertia_rel_err": float(abs(A[1, 1] - rigid[1, 1]) / rigid[1, 1]),
         "flights": per_flight, "skipped": skipped,
     }
+    if full_order and per_flight:
+        row = per_flight[0]
+        fl = flights[0]
+        fo = full_order_static(bundle, heated_state(bundle, *fl), *fl)
+        eq25, res_fo = fo.interface_load()
+        cmp: dict = {"mach": fl[0], "altitude_km": fl[1] / 1e3,
+                     "alpha_net_deg": math.degrees(fl[2]),
+                     "F_z_N": float(eq25[0]), "M_y_Nm": float(eq25[1]),
+                     "resultant_F_z_N": float(res_fo[0]), "resultant_M_y_Nm": float(res_fo[1])}
+        for case in out["cases"]:
+            r = row[case]
+            p = np.array([r["F_z_N"] - r["friction_F_z_N"], r["M_y_Nm"] - r["friction_M_y_Nm"]])
+            e = np.abs(p - eq25) / np.maximum(np.abs(eq25), 1e-300)
+            cmp[f"{case.lower()}_fz_rel_err"] = float(e[0])
+            cmp[f"{case.lower()}_my_rel_err"] = float(e[1])
+        out["full_order"] = cmp
     if free_oscillation:  # the Sec. VI.B setup: M 6.5, 35 km, α_net 2°, M_f g = CS lift
         a = heated_state(bundle)
         sim = Simulation(bundle, n=1, cs_model="rom", fuselage="rigid", freeze_thermal=True)

@@ -28,7 +28,8 @@ FLIGHTS = ((6.5, 35000.0, math.radians(2.0)), (5.0, 25000.0, math.radians(4.0)),
 def loads(test_bundle):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MaterialRangeWarning)
-        return validate_loads(test_bundle, FLIGHTS, exact=True, free_oscillation=False)
+        return validate_loads(test_bundle, FLIGHTS, exact=True, free_oscillation=False,
+                              full_order=True)
 
 
 def test_static_interface_load_balances_the_aerodynamic_resultant(loads):
@@ -41,6 +42,17 @@ def test_static_interface_load_balances_the_aerodynamic_resultant(loads):
             assert r["my_rel_err"] <= 1e-9, (row["mach"], case, r)
             assert abs(r["resultant_F_z_N"]) > 0 and abs(r["resultant_M_y_Nm"]) > 0
     assert loads["fz_rel_err"] <= 1e-2 and loads["my_rel_err"] <= 1e-2
+
+
+def test_full_order_eq25_balances_its_resultant_and_matches_the_rom_lift(loads):
+    """Independent of the ROM: the full-order model's own Eq. (25) interface load at its
+    static equilibrium equals its aerodynamic resultant (Rᵀ K* = 0 up to the geometric
+    stiffness' rotation term), and the reduced models' lift matches it (the hinge moment
+    of the coarse test basis does not: its static deformation is too far off)."""
+    fo = loads["full_order"]
+    assert fo["F_z_N"] == pytest.approx(fo["resultant_F_z_N"], rel=1e-6)
+    assert fo["M_y_Nm"] == pytest.approx(fo["resultant_M_y_Nm"], rel=1e-2)
+    assert fo["e3_fz_rel_err"] <= 1e-2 and fo["e2_fz_rel_err"] <= 1e-2
 
 
 def test_rom_carries_the_rigid_mass_and_hinge_inertia(loads, test_bundle):
@@ -70,7 +82,7 @@ def test_cli_validate_loads_json(test_bundle, capsys):
     from hsv_gym.cli import main
 
     assert main(["validate", "loads", "--config", "test", "--no-exact",
-                 "--no-vib", "--json"]) == 0
+                 "--no-vib", "--no-full-order", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("fz_rel_err", "my_rel_err", "cs_mass_seen_kg", "cs_mass_rigid_kg",
                 "hinge_inertia_rel_err"):

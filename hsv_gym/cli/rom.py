@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
         "n_pooled_states": bundle.basis.n_pooled_states,
         **{k: res[k] for k in ("e2_vs_e1_nrmse", "e3_vs_e1_nrmse", "e2_vs_e1_nrmse_elastic",
                                "e3_vs_e1_nrmse_elastic", "e2_vs_e1_nrmse_per_probe",
-                               "e3_vs_e1_nrmse_per_probe", "speedup_e3_vs_e1")},
+                               "e3_vs_e1_nrmse_per_probe", "e2_vs_e1_load_nrmse",
+                               "e3_vs_e1_load_nrmse", "speedup_e3_vs_e1")},
         # E3 with the envs' hyper-reduced pressure loads (absent if the guard failed)
         **{k: res[k] for k in ("e3hr_vs_e1_nrmse", "e3hr_panels", "speedup_e3hr_vs_e1")
            if k in res},

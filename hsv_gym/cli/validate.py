@@ -12,8 +12,10 @@ Table 3 flights (:data:`hsv_gym.validation.LOAD_CHECK_FLIGHTS`). Prints ``fz_rel
 resultant| / |resultant|), ``cs_mass_seen_kg`` / ``cs_mass_rigid_kg`` (z mass the ROM's
 interface load carries below the CS modes vs the full-order rigid mass),
 ``hinge_inertia_rel_err``, and the Sec. VI.B free fuselage oscillation with the
-full-order and the E3 control surface (``vib_fuselage_freq_*``); ``--no-exact`` skips
-E2 (full-order assembly per flight), ``--no-vib`` the oscillation.
+full-order and the E3 control surface (``vib_fuselage_freq_*``), and the reduced static
+loads at the first flight against the full-order model's own equilibrium
+(``full_order``); ``--no-exact`` skips E2 (full-order assembly per flight), ``--no-vib``
+the oscillation, ``--no-full-order`` the full-order comparison.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-exact", action="store_true", help="loads: skip E2")
     p.add_argument("--no-vib", action="store_true",
                    help="loads: skip the Sec. VI.B free-oscillation check")
+    p.add_argument("--no-full-order", action="store_true",
+                   help="loads: skip the full-order static comparison")
     add_json_option(p)
 
 
@@ -53,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", MaterialRangeWarning)
             out_l = validate_loads(bundle, exact=not args.no_exact,
-                                   free_oscillation=not args.no_vib)
+                                   free_oscillation=not args.no_vib,
+                                   full_order=not args.no_full_order)
         emit(out_l, args.json, 28)
         return 0
     with warnings.catch_warnings():
