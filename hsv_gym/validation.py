@@ -414,7 +414,9 @@ def validate_loads(bundle: RomBundle,
         a = heated_state(bundle, mach, alt, an)
         row: dict = {"mach": mach, "altitude_km": alt / 1e3, "alpha_net_deg": math.degrees(an)}
         try:
-            for case, model in (("E3", "rom"), ("E2", "rom_exact"))[: 2 if exact else 1]:
+            models: tuple[tuple[str, Literal["rom", "rom_exact"]], ...] = (
+                ("E3", "rom"), ("E2", "rom_exact"))
+            for case, model in models[: 2 if exact else 1]:
                 sim = Simulation(bundle, n=1, cs_model=model, fuselage="rigid",
                                  freeze_thermal=True)
                 sim.reset(fc, thermal_state=a[None, :])
