@@ -254,7 +254,12 @@ class ThermalConfig(_Frozen):
     n_insulation: int = Field(4, ge=1, le=40, description="elements through the insulation")
     n_skin: int = Field(1, ge=1, le=20, description="elements through the skin")
     transition_reynolds: float = Field(1.0e6, gt=0.0, le=1e9)
-    n_snapshot_runs: int = Field(10, ge=2, le=200)
+    n_snapshot_runs: int = Field(10, ge=2, le=200, description="Latin-hypercube snapshot "
+                                 "runs over (M, alpha_net, h, T0)")
+    cold_start_runs: Literal["none", "corners", "corners_edges"] = Field(
+        "none", description="further snapshot runs from 293 K (the envs' pre-heat start) at "
+        "the 8 corners ('corners') or the corners and 12 edge mid-points ('corners_edges') "
+        "of the (M, alpha_net, h) box")
     snapshot_duration: float = Field(400.0, gt=0.0, le=5000.0, description="[s]")
     snapshot_dt: float = Field(1.0, gt=0.0, le=50.0, description="[s]")
     pod_energy: float = Field(0.999999, gt=0.9, lt=1.0)
@@ -277,6 +282,34 @@ class RomConfig(_Frozen):
     pool_modes_per_state: int = Field(
         6, ge=1, le=50, description="modes per thermal state pooled by vibration_basis="
         "'pooled'")
+    pool_weighting: Literal["equal", "flexibility"] = Field(
+        "equal", description="weights of the pooled modes: 'equal' (unit mass norm) or "
+        "'flexibility' (1/omega: the softened and buckling modes of hot states rank "
+        "first)")
+    design_grid: tuple[int, int, int] = Field(
+        (0, 0, 0), description="(n_mach, n_alpha, n_altitude) grid of envelope design "
+        "flights over the Table 3 box: their pre-heated states (thermal ROM, "
+        "time.preheat from 293 K, as the envs) join the kriging box bounds, the pooled "
+        "vibration basis, the LDRV thermal loads and the full-order buckling map; "
+        "(0, 0, 0) none")
+    reference_state: Literal["snapshot_mean", "envelope_mean"] = Field(
+        "snapshot_mean", description="reference thermal state T_ref of the modes, the "
+        "frozen E3 right-hand-side operators and the kriging trend: the mean of the "
+        "thermal snapshots (the paper's) or the mean of the design flights' pre-heated "
+        "states (needs design_grid)")
+    buckling_margin: float = Field(
+        0.0, ge=0.0, le=0.9, description="flights whose full-order lowest heated "
+        "eigenvalue on the buckling map interpolates below buckling_margin x the "
+        "envelope's median are treated as buckled (refused / redrawn by the envs)")
+
+    @model_validator(mode="after")
+    def _design(self) -> RomConfig:
+        g = self.design_grid
+        if any(v < 0 or v > 9 for v in g) or (any(v == 0 for v in g) and any(g)):
+            raise ValueError(f"design_grid = {g}: all three entries in 1..9, or (0, 0, 0)")
+        if self.reference_state == "envelope_mean" and not any(g):
+            raise ValueError("reference_state = 'envelope_mean' needs a design_grid")
+        return self
 
 
 class CouplingConfig(_Frozen):
@@ -416,7 +449,23 @@ def load_config(path: str | Path | None = None) -> HsvConfig:
     return _validate(data, source=str(p))
 
 
+#: fields added after artifacts were cached whose default reproduces the earlier build:
+#: left out of :func:`config_hash` while at that default, so a config that does not use
+#: them keeps its hash (and its cached ROM)
+HASH_NEUTRAL_DEFAULTS: dict[str, dict[str, Any]] = {
+    "thermal": {"cold_start_runs": "none"},
+    "rom": {"design_grid": [0, 0, 0], "reference_state": "snapshot_mean",
+            "buckling_margin": 0.0, "pool_weighting": "equal"},
+}
+
+
 def config_hash(cfg: HsvConfig) -> str:
-    """Stable SHA-256 (16 hex chars) of the physics-relevant configuration."""
-    blob = json.dumps(cfg.model_dump(mode="json"), sort_keys=True).encode()
+    """Stable SHA-256 (16 hex chars) of the physics-relevant configuration (the fields
+    of :data:`HASH_NEUTRAL_DEFAULTS` count only where they differ from that default)."""
+    data = cfg.model_dump(mode="json")
+    for section, fields in HASH_NEUTRAL_DEFAULTS.items():
+        for key, default in fields.items():
+            if data[section].get(key) == default:
+                del data[section][key]
+    blob = json.dumps(data, sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()[:16]

@@ -18,9 +18,11 @@ from hsv_gym.thermal.pod import (
     ThermalROM,
     build_pod,
     build_thermal_rom,
+    cold_start_cases,
     collect_snapshots,
     rom_check,
     sample_envelope,
+    snapshot_cases,
 )
 
 FLIGHT = (6.5, 35000.0, math.radians(2.0))
@@ -40,6 +42,25 @@ def model(cfg):
 def snapshots(cfg, model):
     cases = sample_envelope(cfg, 12, seed=1)
     return collect_snapshots(model, cases, 100.0, 1.0, 2.0, n_workers=2, progress=False)
+
+
+def test_cold_start_cases(cfg):
+    env = cfg.envelope
+    corners = cold_start_cases(cfg, "corners")
+    assert corners.shape == (8, 4) and np.all(corners[:, 3] == 293.0)
+    for j, name in enumerate(("mach", "alpha_net", "altitude")):
+        assert set(np.round(corners[:, j], 9)) == set(np.round(getattr(env, name), 9))
+    both = cold_start_cases(cfg, "corners_edges")
+    assert both.shape == (20, 4)
+    centre = [0.5 * sum(env.mach), 0.5 * sum(env.alpha_net), 0.5 * sum(env.altitude)]
+    # every edge mid-point has exactly one coordinate at the centre; none is the centre
+    n_mid = np.isclose(both[:, :3], centre).sum(1)
+    assert sorted(n_mid.tolist()) == [0] * 8 + [1] * 12
+    assert cold_start_cases(cfg, "none").shape == (0, 4)
+    with pytest.raises(ValueError, match="cold_start_runs"):
+        cold_start_cases(cfg, "faces")
+    assert np.array_equal(snapshot_cases(cfg)[:cfg.thermal.n_snapshot_runs],
+                          sample_envelope(cfg, cfg.thermal.n_snapshot_runs, 0))
 
 
 def test_sample_envelope_lhs(cfg):
@@ -103,7 +124,9 @@ def test_errors_decrease_with_modes(model, snapshots):
 
 def test_build_rom_check_and_speed(cfg, model):
     rom, info = build_thermal_rom(cfg, progress=False, model=model)
-    assert info["n_snapshots"] == cfg.thermal.n_snapshot_runs * (
+    n_runs = cfg.thermal.n_snapshot_runs + len(cold_start_cases(cfg))
+    assert len(info["cases"]) == n_runs
+    assert info["n_snapshots"] == n_runs * (
         round(cfg.thermal.snapshot_duration / cfg.thermal.snapshot_dt) + 1)
     assert 1 <= info["n_modes"] <= cfg.thermal.max_pod_modes
     chk = rom_check(cfg, rom, model=model)

@@ -9,6 +9,16 @@ Table 5 study (Eq. 33 base excitation, 1 s): ``e2_vs_e1_nrmse``, ``e3_vs_e1_nrms
 ``speedup_e3_vs_e1`` (wall time per simulated second), and the same for E3 with the envs'
 hyper-reduced pressure loads (``e3hr_vs_e1_nrmse``, ``speedup_e3hr_vs_e1``,
 ``e3hr_panels``); ``--plot DIR`` writes the Fig. 13 analogue.
+
+``check`` also runs the envelope audit (:mod:`hsv_gym.rom.envelope`, issue 17 §2) on a
+``--envelope-grid`` (default 4 × 3 × 5 flights over Table 3, 400 s pre-heat from 293 K):
+``envelope_validated_fraction`` (flights inside the validated region among those whose
+full-order surface is not buckled; the target is 1), ``envelope_worst_freq_rel_error``
+(the largest relative error of the ROM's lowest three heated frequencies, kriged k*, vs
+full order over the validated flights; ``_exact``: the exact projection) and where,
+the full-order-buckled count and the flights an env would serve although the full-order
+surface is buckled (should be none). ``--envelope-grid 0`` skips it. ``envelope``
+prints the audit alone, flight by flight.
 """
 
 from __future__ import annotations
@@ -25,12 +35,48 @@ from hsv_gym.paper_data import TABLE7_HZ
 
 def register(subparsers: Any) -> None:
     p = add_command(subparsers, "rom", run, help="build or check the cached ROM artifact")
-    p.add_argument("action", choices=["build", "check"])
+    p.add_argument("action", choices=["build", "check", "envelope"])
     add_config_option(p)
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.add_argument("--plot", metavar="DIR", default=None, help="write the Fig. 13 analogue")
     p.add_argument("--duration", type=float, default=1.0, help="E-study length [s]")
+    p.add_argument("--envelope-grid", type=_grid, default=None, metavar="NM,NA,NH",
+                   help="envelope audit grid (Mach, alpha_net, altitude points over "
+                   "Table 3; default 4,3,5); 0 skips the audit in `check`")
     add_json_option(p)
+
+
+def _grid(text: str) -> tuple[int, ...]:
+    try:
+        vals = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give NM,NA,NH (e.g. 4,3,5) or 0") \
+            from None
+    if vals == (0,):
+        return vals
+    if len(vals) != 3 or min(vals) < 1 or max(vals) > 50:
+        raise argparse.ArgumentTypeError(f"{text!r}: three integers in 1..50 (NM,NA,NH) or 0")
+    return vals
+
+
+def _envelope(bundle, grid) -> dict:
+    """The envelope audit (:func:`hsv_gym.rom.envelope.audit_envelope`) on ``grid``."""
+    from hsv_gym.rom.envelope import DEFAULT_GRID, audit_envelope
+
+    return audit_envelope(bundle, grid=DEFAULT_GRID if grid is None else grid)
+
+
+def _envelope_summary(env: dict) -> dict:
+    """The `rom check` keys of an envelope audit."""
+    return {"envelope_validated_fraction": env["envelope_validated_fraction"],
+            "envelope_worst_freq_rel_error": env["worst_freq_rel_error_kriging"],
+            "envelope_worst_freq_rel_error_exact": env["worst_freq_rel_error_exact"],
+            "envelope_worst_flight": env["worst_flight_kriging"],
+            "envelope_grid": env["grid"], "envelope_n_flights": env["n_flights"],
+            "envelope_n_fo_buckled": env["n_fo_buckled"],
+            "envelope_fo_buckled_but_validated": env["fo_buckled_but_rom_validated"],
+            "envelope_not_validated": env["not_buckled_not_validated"],
+            "envelope_wall_s": env["wall_s"]}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,6 +95,20 @@ def run(args: argparse.Namespace) -> int:
             print_json(out)
         else:
             print(f"ROM artifact: {path} ({out['size_mb']:.1f} MB)")
+        return 0
+    if args.action == "envelope":
+        env = _envelope(bundle, args.envelope_grid if args.envelope_grid != (0,) else None)
+        if args.json:
+            print_json(env)
+        else:
+            emit({k: v for k, v in env.items() if k != "flights"}, False, 30)
+            for r in env["flights"]:
+                tag = ("FO-buckled" if r["fo_buckled"] else
+                       "validated" if r["validated"] else "outside")
+                print(f"  M {r['mach']:.2f}  alpha_net {r['alpha_net_deg']:.2f} deg  "
+                      f"h {r['altitude_km']:.1f} km  {tag:>10}  FO "
+                      f"{', '.join(f'{v:.2f}' for v in r['fo_hz'])} Hz  ROM (kriged) "
+                      f"{', '.join(f'{v:.2f}' for v in r['rom_kriging_hz'])} Hz")
         return 0
     from hsv_gym.studies.common import rom_frequencies
     from hsv_gym.validation import heated_state, rom_accuracy_study
@@ -88,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
         "kriging": bundle.info.get("kriging"),
         "build_time_s": bundle.info.get("build_time_s"),
     }
+    if args.envelope_grid != (0,):
+        out.update(_envelope_summary(_envelope(bundle, args.envelope_grid)))
     if args.plot:
         from hsv_gym.validation_plots import plot_rom_accuracy
 

@@ -545,9 +545,10 @@ class PitchCore:
         """Draw the scenario of member i and reset it.
 
         Where the pre-heated surface has no static aeroelastic equilibrium (it is
-        thermally buckled: the hot, high-q∞ corner of Table 3, see ``hsv-gym stability``)
-        a *sampled* flight is redrawn, at most 20 times; a flight given explicitly
-        (kwargs or ``options['flight']``) raises ValueError naming it. With
+        thermally buckled: the hot, high-q∞ corner of Table 3, see ``hsv-gym stability``),
+        and where the bundle's full-order buckling map marks the flight buckled
+        (:meth:`_map_buckled`), a *sampled* flight is redrawn, at most 20 times; a flight
+        given explicitly (kwargs or ``options['flight']``) raises ValueError naming it. With
         ``flight_sampling="uniform_validated"`` flights whose pre-heated state is outside
         the ROM's validated region (:meth:`_validated`) are redrawn too (at most 50).
         """
@@ -557,6 +558,10 @@ class PitchCore:
         err: SimulationError | None = None
         for _ in range(50 if validated else 20 if sampled else 1):
             scenario = self.draw_scenario(rng, options)
+            if self._map_buckled(scenario[0]):
+                err = SimulationError("the full-order surface is thermally buckled after "
+                                      "the pre-heat at this flight (the ROM's buckling map)")
+                continue
             try:
                 self.reset_member(i, scenario)
             except SimulationError as e:
@@ -577,6 +582,17 @@ class PitchCore:
             f"{where}: {err}. The pre-heated surface is thermally buckled there; use a higher "
             "altitude, a lower Mach number or a shorter pre-heat"
             + (" (20 sampled flights in a row)" if sampled else "")) from err
+
+    def _map_buckled(self, flight: FlightSpec) -> bool:
+        """The flight lies in the region where the full-order surface is buckled after the
+        pre-heat, by the bundle's buckling map (:func:`hsv_gym.rom.envelope.map_buckled`;
+        False without a map for this pre-heat). The envs refuse such a flight given
+        explicitly and redraw a sampled one, whatever the ROM (which may not buckle
+        there) would do."""
+        from hsv_gym.rom.envelope import map_buckled
+
+        return bool(map_buckled(self.bundle, flight.mach, flight.alpha, flight.altitude,
+                                preheat=self.s.preheat_s))
 
     def _validated(self, i: int) -> bool:
         """Member i starts inside the ROM's validated region: its thermal state is inside

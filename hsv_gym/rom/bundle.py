@@ -3,24 +3,40 @@
 Order (each step depends on the ones before):
 
 1. POD thermal ROM from full-order snapshots over the Table 3 envelope
-   (:func:`hsv_gym.thermal.pod.build_thermal_rom`).
-2. Reference thermal state T_ref = mean of the snapshots (the paper's choice); K*(T_ref).
-3. Kriging training states: Latin hypercube over the first ``n_kriging_dims`` POD
-   coordinates inside the bounds the snapshot trajectories reach (other coordinates at
-   their snapshot mean, 0), plus central-difference states along every POD coordinate
-   for the linear trend. At each: K*(T), F^H(T) (full order). Temperatures beyond a
-   material table (the Table 3 envelope reaches T0 = 1500 K, above TIMETAL's 873 K) are
-   clamped to the table end; the count is reported in ``info["kriging"]``.
-4. Ritz basis Φ: ``n_modes`` free-vibration modes at T_ref (or, with
-   ``rom.vibration_basis = "pooled"``, the POD of the first modes at T_ref and at the
-   snapshot runs' final states) + ``n_ldrv`` LDRVs: first the
-   static responses to the base-excitation inertia loads (unit z and δ acceleration of
-   the attachment), then the POD of the responses to the other representative loads
-   (those thermal loads and aerodynamic pressure shapes).
-5. Reduced operators at T_ref (E3 keeps K*_uu, K*_ur of the right-hand sides frozen
+   (:func:`hsv_gym.thermal.pod.build_thermal_rom`: the T0 Latin hypercube and, with
+   ``thermal.cold_start_runs``, cold starts from 293 K at the corners / edges of the
+   flight box).
+2. Envelope design states (``rom.design_grid``, :func:`_design_states`): the pre-heated
+   states the envs start from (thermal ROM, ``time.preheat`` from 293 K) on a grid over
+   (M, α_net, h), with full-order K*(T), F^H(T) and the lowest full-order eigenpairs
+   (signed: a thermally buckled state is kept and marked). The grid point at the
+   configured (validation) flight is kept for the map only.
+3. Reference thermal state T_ref: the mean of the snapshots (the paper's choice) or,
+   ``rom.reference_state = "envelope_mean"``, the mean of the design states (the states
+   the envs actually run at); K*(T_ref).
+4. Kriging training states: Latin hypercube over the first ``n_kriging_dims`` POD
+   coordinates inside the bounds the snapshot trajectories and the design states reach
+   (other coordinates at T_ref's), plus central-difference states along every POD
+   coordinate about T_ref for the linear trend. At each: K*(T), F^H(T) (full order).
+   Temperatures beyond a material table (the Table 3 envelope reaches T0 = 1500 K, above
+   TIMETAL's 873 K) are clamped to the table end; the count is reported in
+   ``info["kriging"]``.
+5. Ritz basis Φ: ``n_modes`` free-vibration modes at T_ref (or, with
+   ``rom.vibration_basis = "pooled"``, the POD of the first modes at T_ref, at the
+   snapshot runs' final states and at the design states, buckled ones included, weighted
+   equally or by their flexibility 1/ω, ``rom.pool_weighting``) + ``n_ldrv`` LDRVs: first
+   the static responses to the base-excitation inertia loads (unit z and δ acceleration
+   of the attachment), then the POD of the responses to the other representative loads
+   (the thermal loads of all those states and aerodynamic pressure shapes).
+6. Reduced operators at T_ref (E3 keeps K*_uu, K*_ur of the right-hand sides frozen
    there), probe rows, batched piston-theory maps, skin-friction maps.
-6. Universal kriging (linear trend + GP residual) of k*_uu, Φᵀ F^H_u and Gᵀ F^H_r over
-   the POD coordinates; held-out error on states from the snapshot trajectories.
+7. Universal kriging (linear trend + GP residual) of k*_uu, Φᵀ F^H_u and Gᵀ F^H_r over
+   the POD coordinates; held-out error on states from the snapshot trajectories and on
+   the design states (``design_max_rel_error_*``).
+8. The full-order buckling map ``info["envelope_map"]`` (:func:`_envelope_map`): the
+   lowest full-order eigenvalue at every design grid point, which the envs interpolate
+   to refuse or redraw flights where the heated surface itself is buckled
+   (:func:`hsv_gym.rom.envelope.map_buckled`).
 
 :func:`load_or_build` keeps one artifact per config hash in the cache directory
 (``$HSV_GYM_CACHE`` or ``~/.cache/hsv_gym``): ``rom_<name>_<config hash>_v<FORMAT_VERSION>
@@ -219,6 +235,137 @@ def _snapshot_coordinate_bounds(thermal, cfg: HsvConfig, cases
     return A.min(0), A.max(0), A, finals
 
 
+def _reachable_samples(thermal, a_ref: np.ndarray, lo: np.ndarray, hi: np.ndarray, nd: int,
+                       n: int, reached: np.ndarray, seed: int) -> np.ndarray:
+    """Kriging training states over the physically reachable part of the box: Latin
+    hypercube points over the first ``nd`` POD coordinates in [lo, hi] (the others at
+    a_ref's), kept where every node's reconstructed temperature lies within the range
+    that node takes over the ``reached`` states (snapshot trajectories, design states),
+    widened by 10 % of it and 5 K; the box corners a 4-D box over a thin manifold of
+    reachable fields adds are otherwise far from any temperature field the structure
+    meets (and can be below 0 K). Candidates are drawn in growing Latin hypercubes until
+    ``n`` are kept, which are then thinned to ``n`` by greedy max-min distance (in the
+    box-scaled coordinates) from the one nearest a_ref. (n, r) states."""
+    sub = reached[:: max(1, reached.shape[0] // 800)]
+    T = thermal.reconstruct(sub)
+    pad = 0.1 * (T.max(0) - T.min(0)) + 5.0
+    t_lo, t_hi = T.min(0) - pad, T.max(0) + pad
+    span = hi[:nd] - lo[:nd]
+    for k in (2, 4, 8, 16, 32):
+        u = qmc.LatinHypercube(d=nd, seed=seed + k).random(k * n)
+        A = np.tile(a_ref, (u.shape[0], 1))
+        A[:, :nd] = lo[:nd] + u * span
+        ok = np.ones(A.shape[0], bool)
+        for j in range(0, A.shape[0], 256):
+            Tj = thermal.reconstruct(A[j:j + 256])
+            ok[j:j + 256] = np.all((Tj >= t_lo) & (Tj <= t_hi), axis=1)
+        if ok.sum() >= n:
+            break
+    A = A[ok]
+    if A.shape[0] < n:
+        raise ValueError(f"rom.n_kriging_samples = {n}: only {A.shape[0]} of {u.shape[0]} "
+                         f"Latin-hypercube states over the first {nd} thermal POD coordinates "
+                         "reconstruct reachable temperatures; allowed: fewer samples or "
+                         "fewer kriging dims")
+    X = (A[:, :nd] - lo[:nd]) / span
+    x_ref = (a_ref[:nd] - lo[:nd]) / span
+    pick = [int(np.argmin(np.linalg.norm(X - x_ref, axis=1)))]
+    dmin = np.linalg.norm(X - X[pick[0]], axis=1)
+    while len(pick) < n:
+        j = int(np.argmax(dmin))
+        pick.append(j)
+        dmin = np.minimum(dmin, np.linalg.norm(X - X[j], axis=1))
+    return A[np.sort(pick)]
+
+
+def _fd_steps(thermal, a_ref: np.ndarray, h0: np.ndarray, traj: np.ndarray) -> np.ndarray:
+    """Central-difference steps of the kriging trend: ``h0`` per POD coordinate, halved
+    (at most 6 times) while a_ref ± h e_i reconstructs temperatures outside the range the
+    snapshot trajectories span, widened by 10 % of it (a step of a quarter of the
+    coordinate's range from a reference state near one end of it can leave the physical
+    temperatures, e.g. below 0 K)."""
+    sub = traj[:: max(1, traj.shape[0] // 400)]
+    T = thermal.reconstruct(sub)
+    t_lo, t_hi = float(T.min()), float(T.max())
+    pad = 0.1 * (t_hi - t_lo)
+    t_lo, t_hi = t_lo - pad, t_hi + pad
+    base = thermal.reconstruct(a_ref)
+    h = np.array(h0, float)
+    for i in range(h.size):
+        for _ in range(6):
+            col = thermal.Psi[:, i] * h[i]
+            if min((base - col).min(), (base + col).min()) >= t_lo and \
+                    max((base - col).max(), (base + col).max()) <= t_hi:
+                break
+            h[i] *= 0.5
+    return h
+
+
+def _design_states(cfg: HsvConfig, thermal, sm: StructuralModel, *, progress: bool = True
+                   ) -> dict[str, Any] | None:
+    """The envelope design flights (``cfg.rom.design_grid`` over the Table 3 box,
+    :func:`hsv_gym.rom.envelope.envelope_grid`): their pre-heated thermal coordinates
+    (thermal ROM, ``time.preheat`` from 293 K: the envs' start states), the full-order
+    thermal states there and the lowest ``pool_modes_per_state`` full-order eigenpairs
+    (signed eigenvalues; a non-positive first one marks a buckled state). None without a
+    design grid. A grid point at the configured flight (``cfg.flight``, the validation
+    flight of the E- and P-studies, the box centre of Table 3 on the paper config) is
+    kept for the buckling map only: it stays out of the bounds, T_ref, the pool and the
+    loads (``use``)."""
+    if not any(cfg.rom.design_grid):
+        return None
+    from tqdm.auto import tqdm
+
+    from hsv_gym.rom.envelope import envelope_grid, full_order_modes, preheated_states
+
+    flights = envelope_grid(cfg.envelope, cfg.rom.design_grid)
+    f = cfg.flight
+    held_out = np.all(np.isclose(flights, [f.mach, f.alpha + f.delta0, f.altitude],
+                                 rtol=1e-9, atol=1e-9), axis=1)
+    A = preheated_states(_Thermal(cfg, thermal), flights)
+    states, shapes, lams = [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MaterialRangeWarning)
+        for a in tqdm(A, desc="envelope design states (K*, modes)", disable=not progress,
+                      leave=False):
+            st = sm.thermal_state(thermal.layer_temperatures(a))
+            lam, vec = full_order_modes(sm, st.Kstar, cfg.rom.pool_modes_per_state)
+            states.append(st)
+            shapes.append(vec)
+            lams.append(lam)
+    use = ~held_out
+    return {"flights": flights, "a": A, "states": states, "shapes": shapes,
+            "eigenvalues": np.array(lams), "use": use,
+            # the members of the design proper (the map keeps every grid point)
+            "a_use": A[use], "states_use": [s for s, u in zip(states, use) if u],
+            "modes_use": [(v, lam) for v, lam, u in zip(shapes, lams, use) if u]}
+
+
+@dataclass
+class _Thermal:
+    """The two attributes :func:`hsv_gym.rom.envelope.preheated_states` reads of a
+    bundle (during the build there is no bundle yet)."""
+
+    cfg: HsvConfig
+    thermal: Any
+
+
+def _envelope_map(cfg: HsvConfig, design: dict[str, Any]) -> dict[str, Any]:
+    """The full-order buckling map of the design grid (``info["envelope_map"]``): the
+    grid axes (mach, alpha_net [rad], altitude [m]), the lowest full-order eigenvalue of
+    K*_uu at each design flight's pre-heated state (shape of the grid; ≤ 0 buckled) and
+    the pre-heat it holds for (:func:`hsv_gym.rom.envelope.map_buckled`)."""
+    from hsv_gym.rom.envelope import grid_axes
+
+    axes = grid_axes(cfg.envelope, cfg.rom.design_grid)
+    lam1 = design["eigenvalues"][:, 0].reshape(tuple(cfg.rom.design_grid))
+    return {"mach": axes[0].tolist(), "alpha_net": axes[1].tolist(),
+            "altitude": axes[2].tolist(), "lowest_eigenvalue": lam1.tolist(),
+            "preheat_s": float(cfg.time.preheat), "T0": 293.0,
+            "margin": float(cfg.rom.buckling_margin),
+            "n_buckled": int(np.sum(lam1 <= 0.0))}
+
+
 def build_bundle(cfg: HsvConfig, progress: bool = True, n_workers: int = 2,
                  seed: int = 0) -> RomBundle:
     """Run the whole offline pipeline (see module doc). Prints nothing unless ``progress``."""
@@ -245,17 +392,36 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     info = {"thermal": info["thermal"]}
     tinfo = info["thermal"]
     sm = build_structure(cfg)
-    ref = sm.thermal_state(thermal.layer_temperatures(np.zeros(thermal.n_modes)))
+    r_th = thermal.n_modes
 
     lo, hi, traj, finals = _snapshot_coordinate_bounds(thermal, cfg, tinfo["cases"])
-    r_th = thermal.n_modes
+    design = _design_states(cfg, thermal, sm, progress=progress)
+    if design is not None and design["a_use"].size:
+        # a cold-start snapshot run of preheat length ends where a design flight starts
+        # its episode: that final state is already a design state (same K*, modes, F^H)
+        dist = np.linalg.norm(finals[:, None, :] - design["a_use"][None, :, :], axis=2)
+        scale = max(float(np.linalg.norm(hi - lo)), 1e-300)
+        finals = finals[dist.min(1) > 1e-9 * scale]
+    if design is not None:  # the envs' start states join the bounds (kriging box)
+        lo = np.minimum(lo, design["a_use"].min(0))
+        hi = np.maximum(hi, design["a_use"].max(0))
+    if cfg.rom.reference_state == "envelope_mean":
+        assert design is not None  # (the config validator requires a design grid)
+        a_ref = design["a_use"].mean(0)
+    else:
+        a_ref = np.zeros(r_th)
+    ref = sm.thermal_state(thermal.layer_temperatures(a_ref))
     nd = min(cfg.rom.n_kriging_dims, r_th)
-    lhs = qmc.LatinHypercube(d=nd, seed=seed).random(cfg.rom.n_kriging_samples)
-    A_train = np.zeros((lhs.shape[0], r_th))
-    A_train[:, :nd] = lo[:nd] + lhs * (hi[:nd] - lo[:nd])
+    if design is None:  # (the LHS-only box of the earlier builds, unchanged)
+        lhs = qmc.LatinHypercube(d=nd, seed=seed).random(cfg.rom.n_kriging_samples)
+        A_train = np.tile(a_ref, (lhs.shape[0], 1))
+        A_train[:, :nd] = lo[:nd] + lhs * (hi[:nd] - lo[:nd])
+    else:
+        A_train = _reachable_samples(thermal, a_ref, lo, hi, nd, cfg.rom.n_kriging_samples,
+                                     np.concatenate([traj, design["a_use"]]), seed)
     # trend: central differences along every POD coordinate at the reference state
-    h = 0.25 * (hi - lo)
-    A_fd = np.concatenate([np.diag(h), -np.diag(h)])
+    h = _fd_steps(thermal, a_ref, 0.25 * (hi - lo), traj)
+    A_fd = a_ref + np.concatenate([np.diag(h), -np.diag(h)])
     # held-out: real trajectory states (all coordinates), subsampled
     rng = np.random.default_rng(seed)
     A_test = traj[rng.choice(traj.shape[0], size=min(12, traj.shape[0]), replace=False)]
@@ -279,15 +445,23 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
         fd_states = states(A_fd, "kriging trend (K*, F^H)")
         final_states = states(finals, "representative thermal loads")
     u, r = sm.u_dofs, sm.r_dofs
-    FH_u = np.column_stack([s.FH[u] for s in train_states + final_states] + [ref.FH[u]])
+    design_states = [] if design is None else design["states_use"]
+    FH_u = np.column_stack([s.FH[u] for s in train_states + final_states + design_states]
+                           + [ref.FH[u]])
     Mb = sm.partition(sm.M)
     UG_ref = sm.constraint_modes(ref.Kstar)
     inertia = -(Mb["uu"] @ UG_ref) - Mb["ur"] @ sm.G
     loads = np.column_stack([FH_u, _aero_load_shapes(sm)])
-    pool = ([s.Kstar for s in final_states] if cfg.rom.vibration_basis == "pooled" else [])
+    pooled = cfg.rom.vibration_basis == "pooled"
+    pool = [s.Kstar for s in final_states] if pooled else []
+    # the design states' modes (computed once, for the buckling map too), buckled states
+    # included: their divergent modes are what lets the ROM buckle where the full-order
+    # surface does (with the flexibility weighting they rank first)
+    pool_shapes = [] if design is None or not pooled else design["modes_use"]
     basis = build_ritz_basis(sm, ref, loads, cfg.rom.n_modes, cfg.rom.n_ldrv,
                              priority_loads_u=inertia, pool_stiffnesses=pool,
-                             pool_modes_per_state=cfg.rom.pool_modes_per_state)
+                             pool_modes_per_state=cfg.rom.pool_modes_per_state,
+                             pool_shapes=pool_shapes, pool_weighting=cfg.rom.pool_weighting)
     Phi = basis.Phi
     ops_ref, _ = reduce_operators(sm, ref.Kstar, Phi, UG_ref)
 
@@ -303,9 +477,10 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     Y_fd = outputs(fd_states)
     S = ((Y_fd[:r_th] - Y_fd[r_th:]) / (2 * h)[:, None]).T
     Y_train = outputs(train_states)
-    trend = Y_ref + A_train @ S.T
+    trend = Y_ref + (A_train - a_ref) @ S.T
     gp = fit_kriging(A_train[:, :nd], Y_train - trend, lo[:nd], hi[:nd], seed=seed)
-    sur = TrendKriging(y_ref=Y_ref, S=S, gp=gp)
+    # the trend about T_ref as y_ref + S a (TrendKriging's form): y_ref = Y(a_ref) − S a_ref
+    sur = TrendKriging(y_ref=Y_ref - S @ a_ref, S=S, gp=gp)
     with warnings.catch_warnings(record=True) as caught2:
         warnings.simplefilter("always", MaterialRangeWarning)
         Y_test = outputs(states(A_test, "kriging held-out states"))
@@ -323,6 +498,16 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
         "train_max_rel_error_k": rel(sur.predict(A_train), Y_train, slice(0, n_t)),
         "material_table_clamps": len(caught) + len(caught2),
     }
+    if design is not None:  # (kriging held-out: the design states are not its samples)
+        ok = [i for i, lam in enumerate(design["eigenvalues"]) if lam[0] > 0.0]
+        if ok:
+            Y_d = outputs([design["states"][i] for i in ok])
+            P_d = sur.predict(design["a"][ok])
+            info["kriging"]["design_max_rel_error_k"] = rel(P_d, Y_d, slice(0, n_t))
+            info["kriging"]["design_max_rel_error_fH"] = rel(P_d, Y_d, slice(n_t, n_t + m))
+        info["envelope_map"] = _envelope_map(cfg, design)
+    info["reference_state"] = {"kind": cfg.rom.reference_state,
+                               "a_ref_norm": float(np.linalg.norm(a_ref))}
     mesh = sm.mesh
     aero = build_batched_piston(mesh.nodes, mesh.quads[mesh.skin_elements], u, r, sm.G, Phi,
                                 sm.rigid_field(), mesh.hinge_point)
@@ -334,6 +519,10 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
                      "vibration_basis": cfg.rom.vibration_basis,
                      "n_pooled_states": basis.n_pooled_states,
                      "n_buckled_skipped": basis.n_buckled_skipped,
+                     "pool_weighting": cfg.rom.pool_weighting,
+                     "n_design_states": 0 if design is None else int(design["use"].sum()),
+                     "n_buckled_pooled": 0 if design is None else int(sum(
+                         lam[0] <= 0 for _, lam in design["modes_use"])),
                      "pool_energy": basis.pool_energy}
     info["structure"] = {"n_dof": sm.n_dof, "n_restrained": sm.n_r, "mass_kg": sm.mass_kg}
     info["build_time_s"] = time.perf_counter() - t0

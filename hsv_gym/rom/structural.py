@@ -109,27 +109,49 @@ class PooledModes:
 
 
 def pooled_vibration_basis(model: StructuralModel, stiffnesses: Sequence, n_vectors: int,
-                           modes_per_state: int) -> PooledModes:
+                           modes_per_state: int, shapes: Sequence = (),
+                           weighting: str = "equal") -> PooledModes:
     """Global vibration basis over several thermal states.
 
     The first ``modes_per_state`` mass-normalised free-vibration modes of the unrestrained
     partition are computed at every stiffness K* in ``stiffnesses`` (thermally buckled
     states, K*_uu indefinite, are skipped and counted) and pooled; the basis is the
     ``n_vectors`` dominant components of the pool in the mass inner product (method of
-    snapshots on the Gram matrix VᵀM V). Every state's modes enter with unit M-norm, so
-    the POD weighs the states equally. Raises ValueError when the pool has fewer
+    snapshots on the Gram matrix VᵀM V). ``shapes``: ``(shapes (n_u, k), eigenvalues
+    (k,))`` of further states computed by the caller (mass-normalised, eigenvalues
+    signed: a buckled state's divergent modes may be among them), pooled as they are.
+
+    ``weighting``: ``"equal"`` — every mode enters with unit M-norm, the POD weighs the
+    states and modes equally; ``"flexibility"`` — each mode is scaled by 1/√|λ| = 1/ω, so
+    the pool's energy is its modal flexibility Σ φφᵀ/|λ| and the POD ranks the softest
+    directions first: thermally softened and (near-)buckling modes, often local skin-bay
+    modes of a single hot state, then dominate over the many near-copies of the global
+    modes (|λ| is floored at 1 % of the pool's median, so a state at the buckling point
+    itself does not take the whole basis). Raises ValueError when the pool has fewer
     independent vectors than requested, FloatingPointError when every state is buckled.
     """
+    if weighting not in ("equal", "flexibility"):
+        raise ValueError(f"weighting = {weighting!r}; allowed: 'equal', 'flexibility'")
     Muu = model.partition(model.M)["uu"]
-    cols, n_ok, n_bad = [], 0, 0
+    cols = [np.asarray(v, float) for v, _ in shapes]
+    lams = [np.asarray(lam, float).reshape(-1) for _, lam in shapes]
+    n_ok, n_bad = len(shapes), 0
     for K in stiffnesses:
         try:
-            cols.append(model.modes(K, modes_per_state).shapes_u)
-            n_ok += 1
+            md = model.modes(K, modes_per_state)
         except FloatingPointError:
             n_bad += 1
+            continue
+        cols.append(md.shapes_u)
+        lams.append((2 * np.pi * md.frequencies_hz) ** 2)
+        n_ok += 1
     if not cols:
         raise FloatingPointError("every pooled thermal state is buckled (K*_uu indefinite)")
+    if weighting == "flexibility":
+        lam_all = np.abs(np.concatenate(lams))
+        floor = 0.01 * float(np.median(lam_all))
+        cols = [v / np.sqrt(np.maximum(np.abs(lam), floor))[None, :]
+                for v, lam in zip(cols, lams)]
     V = np.column_stack(cols)
     lam, U = np.linalg.eigh(V.T @ (Muu @ V))
     order = np.argsort(lam)[::-1]
@@ -153,12 +175,15 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
                      n_modes: int, n_ldrv: int,
                      priority_loads_u: np.ndarray | None = None,
                      pool_stiffnesses: Sequence = (),
-                     pool_modes_per_state: int = 6) -> RitzBasis:
+                     pool_modes_per_state: int = 6,
+                     pool_shapes: Sequence = (),
+                     pool_weighting: str = "equal") -> RitzBasis:
     """Vibration modes at T_ref + LDRVs of representative loads (n_u, k).
 
-    With ``pool_stiffnesses`` (K* at further thermal states), the vibration part is
+    With ``pool_stiffnesses`` (K* at further thermal states) and/or ``pool_shapes``
+    (their ``(mode shapes, eigenvalues)``, computed by the caller), the vibration part is
     instead the pooled basis of :func:`pooled_vibration_basis` over T_ref and those states
-    (``pool_modes_per_state`` modes each).
+    (``pool_modes_per_state`` modes each, weighted by ``pool_weighting``).
 
     ``priority_loads_u`` (n_u, j) are loads whose static responses enter the basis first
     (Wilson's classic start vector: the load distribution of the base excitation, here
@@ -171,9 +196,10 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
     Kuu = model.partition(ref.Kstar)["uu"].tocsc()
     Phi = modes.shapes_u
     pooled = None
-    if len(pool_stiffnesses) > 0:
+    if len(pool_stiffnesses) > 0 or len(pool_shapes) > 0:
         pooled = pooled_vibration_basis(model, [ref.Kstar, *pool_stiffnesses], n_modes,
-                                        pool_modes_per_state)
+                                        pool_modes_per_state, shapes=pool_shapes,
+                                        weighting=pool_weighting)
         Phi = pooled.Phi
     n_added = 0
     if n_ldrv > 0:

@@ -23,6 +23,12 @@ chordwise position moves with M and h: 6–13 % with the paper's 10 runs (25–2
 three LHS seeds), 1.3–2.1 % with 20 runs and 0.9–1.6 % with 40 runs (32 modes). Raise
 ``cfg.thermal.n_snapshot_runs`` for the paper's < 3 %.
 
+Cold-start runs (``cfg.thermal.cold_start_runs``, :func:`cold_start_cases`): the envs
+always pre-heat from 293 K, and the Latin hypercube's T0 ∈ [293, 1500] K misses the
+cold-start corners of the flight box (a cold start at M 8 / 25 km / 4° ends hotter, one at
+M 5 / 45 km / 0° colder than any LHS run), so the corners (and edge mid-points) of
+(M, α_net, h) are run from 293 K as well.
+
 No file I/O here: callers persist the ROM (it is a plain picklable object).
 """
 
@@ -59,6 +65,8 @@ __all__ = [
     "PODBasis",
     "ThermalROM",
     "sample_envelope",
+    "cold_start_cases",
+    "snapshot_cases",
     "collect_snapshots",
     "build_pod",
     "build_thermal_rom",
@@ -81,6 +89,44 @@ def sample_envelope(cfg: HsvConfig, n: int, seed: int = 0) -> Array:
     hi = np.array([env.mach[1], env.alpha_net[1], env.altitude[1], env.initial_temperature[1]])
     u = qmc.LatinHypercube(d=4, seed=seed).random(int(n))
     return qmc.scale(u, lo, hi)
+
+
+def cold_start_cases(cfg: HsvConfig, kind: str | None = None) -> Array:
+    """Cold-start snapshot runs over the (M, α_net, h) box of Table 3, T0 = 293 K (the
+    envs' pre-heat start): ``"corners"`` the 8 corners, ``"corners_edges"`` those and the
+    12 edge mid-points (20 runs), ``"none"`` none. Default kind:
+    ``cfg.thermal.cold_start_runs``. Rows ``(mach, alpha_net [rad], altitude [m], T0)``.
+
+    The box centre (the paper's condition, the held-out case of :func:`rom_check`) and
+    the face centres are never members."""
+    kind = cfg.thermal.cold_start_runs if kind is None else kind
+    if kind == "none":
+        return np.zeros((0, 4))
+    if kind not in ("corners", "corners_edges"):
+        raise ValueError(f"cold_start_runs = {kind!r}; allowed: 'none', 'corners', "
+                         "'corners_edges'")
+    env = cfg.envelope
+    T0 = float(max(293.0, env.initial_temperature[0]))
+    rows = []
+    for i in (0, 1, 2):
+        for j in (0, 1, 2):
+            for k in (0, 1, 2):
+                n_mid = (i == 1) + (j == 1) + (k == 1)
+                if n_mid == 0 or (n_mid == 1 and kind == "corners_edges"):
+                    rows.append([0.5 * i * (env.mach[1] - env.mach[0]) + env.mach[0],
+                                 0.5 * j * (env.alpha_net[1] - env.alpha_net[0])
+                                 + env.alpha_net[0],
+                                 0.5 * k * (env.altitude[1] - env.altitude[0])
+                                 + env.altitude[0], T0])
+    return np.array(rows)
+
+
+def snapshot_cases(cfg: HsvConfig, seed: int = 0) -> Array:
+    """All snapshot runs of :func:`build_thermal_rom`: the ``n_snapshot_runs``
+    Latin-hypercube cases (:func:`sample_envelope`) followed by the cold-start runs
+    (:func:`cold_start_cases`)."""
+    return np.concatenate([sample_envelope(cfg, cfg.thermal.n_snapshot_runs, seed),
+                           cold_start_cases(cfg)], axis=0)
 
 
 def paper_case(cfg: HsvConfig) -> tuple[float, float, float, float]:
@@ -452,9 +498,10 @@ def build_thermal_rom(
 ) -> tuple[ThermalROM, dict]:
     """Snapshots over the envelope → POD → Galerkin ROM.
 
-    Runs ``cfg.thermal.n_snapshot_runs`` LHS cases of ``snapshot_duration`` s from uniform
-    T0, time step ``dt`` (default ``cfg.time.preheat_dt``), flux refresh ``cfg.time.dt_at``
-    (every step when dt_at ≤ dt), snapshots every ``snapshot_dt``.
+    Runs ``cfg.thermal.n_snapshot_runs`` LHS cases and the ``cold_start_runs`` (293 K
+    corners / edges of the flight box, :func:`snapshot_cases`) of ``snapshot_duration`` s
+    from uniform T0, time step ``dt`` (default ``cfg.time.preheat_dt``), flux refresh
+    ``cfg.time.dt_at`` (every step when dt_at ≤ dt), snapshots every ``snapshot_dt``.
 
     Returns (rom, info) with info keys ``n_snapshots, n_modes, build_time_s, energy,
     cases, singular_values``.
@@ -464,7 +511,7 @@ def build_thermal_rom(
     if model is None:
         model = build_thermal_model(cfg)
     dt = cfg.time.preheat_dt if dt is None else dt
-    cases = sample_envelope(cfg, th.n_snapshot_runs, seed)
+    cases = snapshot_cases(cfg, seed)
     X = collect_snapshots(model, cases, th.snapshot_duration, dt, th.snapshot_dt,
                           n_workers=n_workers, progress=progress)
     basis = build_pod(X, th.pod_energy, th.max_pod_modes)
