@@ -104,8 +104,10 @@ class CoupledPitchEnv(PitchEnv):
     ``altitude_km``, ``alpha_deg``), ``reference`` and ``disturbance`` (see
     :mod:`hsv_gym.envs.scenarios`); bad values raise ``ValueError`` naming the key and the
     allowed range. All randomness comes from ``np_random``. Where the pre-heated surface
-    has no static equilibrium (thermally buckled: M ≳ 7 at 25-29 km after 400 s, see
-    ``hsv-gym stability``) a sampled flight is redrawn and an explicit one raises
+    has no static equilibrium, or the ROM's full-order buckling map marks the flight
+    buckled (on the paper config after 400 s: the hot, high-q corner around M 8 /
+    α_net 4° / 25 km, where a skin bay buckles; see ``hsv-gym rom envelope`` and
+    ``hsv-gym stability``), a sampled flight is redrawn and an explicit one raises
     ``ValueError``; ``info["rom_extrapolating"]`` flags thermal states outside the
     surrogate's training box, where the ROM is not validated.
 
@@ -143,7 +145,7 @@ class CoupledPitchEnv(PitchEnv):
     | `fuselage_frequency_hz` | float or None | `10.0` | K_f = M_f (2πf)²; None → config K_f |
     | `control_period` | int | `10` | Δt_AE steps per action |
     | `episode_duration_s` | float | `2.0` | episode length [s] |
-    | `flight_sampling` | `"fixed"`, `"uniform"`, `"uniform_validated"` | `"fixed"` | flight condition per episode (`uniform_validated`: uniform in Table 3, redrawn until the pre-heated state is inside the kriging box with k* positive definite, ~58 % of Table 3) |
+    | `flight_sampling` | `"fixed"`, `"uniform"`, `"uniform_validated"` | `"fixed"` | flight condition per episode (`uniform_validated`: uniform in Table 3, redrawn until the pre-heated state is inside the kriging box with k* positive definite: on the paper config every Table 3 flight outside the full-order-buckled corner, `hsv-gym rom envelope`) |
     | `mach`, `altitude_km`, `alpha_deg` | float | 6.5, 35, 2.0 | fixed flight condition |
     | `preheat_s` | float or None | config (400 s) | pre-heat duration |
     | `reference` | str, dict, ReferenceSchedule | `"zero"` | δ_ref schedule |

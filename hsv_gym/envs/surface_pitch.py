@@ -79,14 +79,16 @@ class SurfacePitchEnv(PitchEnv):
     Flight condition fixed (default M 6.5, h 35 km, α = 0.1°) or ``flight_sampling=
     "uniform"`` (M, h uniform in Table 3, α so that α + δ_ref stays in [0°, 4°]) or
     ``"uniform_validated"`` (the same, redrawn until the pre-heated state is inside the
-    kriging box with k* positive definite, ~58 % of Table 3).
+    kriging box with k* positive definite: on the paper config every Table 3 flight
+    outside the full-order-buckled corner, ``hsv-gym rom envelope``).
     ``reset(options=...)`` accepts ``flight``, ``reference`` and ``disturbance``
     (validated; errors name the key and range). Pre-heated thermal states are cached per
     flight condition with ``thermal_reset_cache=True``. Where the pre-heated surface has
-    no static equilibrium (thermally buckled: M ≳ 7 at 25-29 km after 400 s, see
-    ``hsv-gym stability``) a sampled flight is redrawn and an explicit one raises
-    ``ValueError``; ``info["rom_extrapolating"]`` flags thermal states outside the
-    surrogate's training box, where the ROM is not validated.
+    no static equilibrium, or the ROM's full-order buckling map marks the flight buckled
+    (on the paper config after 400 s: the hot, high-q corner around M 8 / α_net 4° /
+    25 km, where a skin bay buckles; see ``hsv-gym rom envelope`` and ``hsv-gym
+    stability``), a sampled flight is redrawn and an explicit one raises ``ValueError``;
+    ``info["rom_extrapolating"]`` flags thermal states outside the surrogate's training box, where the ROM is not validated.
 
     ## Episode End
     ### Termination
