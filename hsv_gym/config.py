@@ -90,23 +90,28 @@ class GeometryConfig(_Frozen):
 
     root_chord: float = Field(5.2, gt=0.5, le=20.0, description="root chord [m]")
     span: float = Field(gt=0.2, le=20.0, description="semi-span of the surface [m]")
-    le_sweep: float = Field(math.radians(34.0), ge=0.0, lt=math.radians(80.0))
-    te_sweep: float = Field(math.radians(18.0), ge=-math.radians(60.0), lt=math.radians(80.0))
+    le_sweep: float = Field(math.radians(34.0), ge=0.0, lt=math.radians(80.0),
+                            description="leading-edge sweep to the y axis [rad]")
+    te_sweep: float = Field(math.radians(18.0), ge=-math.radians(60.0), lt=math.radians(80.0),
+                            description="trailing-edge sweep to the y axis [rad]")
     thickness_ratio: float = Field(0.04, gt=0.0, le=0.2,
-                                   description="max skin-to-skin depth / chord")
+                                   description="max skin-to-skin depth / chord [-]")
     section: Literal["double_wedge", "hexagonal", "biconvex"] = Field(
         "double_wedge", description="section shape: double wedge (ridge at mid-chord), "
         "hexagonal (flat mid part between ramps of section_ramp_fraction) or biconvex "
         "(parabolic arcs)")
     section_ramp_fraction: float = Field(
         0.25, gt=0.0, lt=0.5, description="hexagonal section: chord fraction of each of "
-        "the leading- and trailing-edge ramps")
-    hinge_chord_fraction: float = Field(0.5, gt=0.0, lt=1.0, description="hinge line position")
+        "the leading- and trailing-edge ramps [-]")
+    hinge_chord_fraction: float = Field(
+        0.5, gt=0.0, lt=1.0, description="hinge line position, fraction of the root chord [-]")
     spar_chord_fractions: tuple[float, ...] = Field(
-        (0.25, 0.5, 0.75), description="chordwise stations of spanwise stiffeners (spars)"
+        (0.25, 0.5, 0.75),
+        description="chordwise stations of spanwise stiffeners (spars), chord fractions [-]"
     )
     rib_span_fractions: tuple[float, ...] = Field(
-        (0.0, 0.5, 1.0), description="spanwise stations of chordwise stiffeners (ribs)"
+        (0.0, 0.5, 1.0),
+        description="spanwise stations of chordwise stiffeners (ribs), span fractions [-]"
     )
     attachment_radius: float = Field(
         0.4, gt=0.0, le=3.0, description="chordwise semi-axis of the torque-tube region [m]")
@@ -115,6 +120,8 @@ class GeometryConfig(_Frozen):
 
     @model_validator(mode="after")
     def _check(self) -> GeometryConfig:
+        """Tip chord > 5 % of the root chord; stiffener stations strictly increasing in
+        [0, 1], spars strictly inside (0, 1)."""
         tip = self.tip_chord
         if tip <= 0.05 * self.root_chord:
             raise ValueError(
@@ -170,17 +177,20 @@ class LayupConfig(_Frozen):
     insulation_thickness: float = Field(0.0038, gt=0.0, le=0.1, description="Min-K [m]")
     skin_thickness: float = Field(0.00635, gt=0.0, le=0.05, description="TIMETAL 834 [m]")
     stiffener_thickness: float = Field(0.0254, gt=0.0, le=0.1, description="webs [m]")
-    emissivity: float = Field(0.85, gt=0.0, le=1.0)
-    stress_free_temperature: float = Field(293.0, gt=0.0, le=1000.0, description="[K]")
+    emissivity: float = Field(0.85, gt=0.0, le=1.0, description="heat-shield emissivity ε [-]")
+    stress_free_temperature: float = Field(
+        293.0, gt=0.0, le=1000.0, description="reference temperature of the thermal strain [K]")
 
 
 class FlightConfig(_Frozen):
     """Default flight condition (Sec. VI: M 6.5, h 35 km)."""
 
-    mach: float = Field(6.5, ge=5.0, le=8.0)
-    altitude: float = Field(35000.0, ge=25000.0, le=45000.0, description="[m]")
-    alpha: float = Field(math.radians(2.0), ge=-math.radians(2.0), le=math.radians(4.0))
-    delta0: float = Field(0.0, ge=-math.radians(5.0), le=math.radians(5.0))
+    mach: float = Field(6.5, ge=5.0, le=8.0, description="free-stream Mach number [-]")
+    altitude: float = Field(35000.0, ge=25000.0, le=45000.0, description="altitude [m]")
+    alpha: float = Field(math.radians(2.0), ge=-math.radians(2.0), le=math.radians(4.0),
+                         description="vehicle angle of attack α [rad]")
+    delta0: float = Field(0.0, ge=-math.radians(5.0), le=math.radians(5.0),
+                          description="initial deflection δ0 (α_net = α + δ0 at the start) [rad]")
     initial_temperature: float = Field(293.0, ge=293.0, le=1500.0, description="T0 [K]")
 
 
@@ -195,13 +205,16 @@ ENVELOPE_LIMIT_NOTES = {"mach": "piston theory is supersonic", "alpha_net": "rad
 class EnvelopeConfig(_Frozen):
     """ROM envelope, Table 3."""
 
-    mach: tuple[float, float] = (5.0, 8.0)
-    alpha_net: tuple[float, float] = (0.0, math.radians(4.0))
-    altitude: tuple[float, float] = (25000.0, 45000.0)
-    initial_temperature: tuple[float, float] = (293.0, 1500.0)
+    mach: tuple[float, float] = Field((5.0, 8.0), description="Mach number range [-]")
+    alpha_net: tuple[float, float] = Field((0.0, math.radians(4.0)),
+                                           description="net angle α + δ range [rad]")
+    altitude: tuple[float, float] = Field((25000.0, 45000.0), description="altitude range [m]")
+    initial_temperature: tuple[float, float] = Field(
+        (293.0, 1500.0), description="uniform initial temperature T0 range [K]")
 
     @model_validator(mode="after")
     def _ordered(self) -> EnvelopeConfig:
+        """Each range is (low, high) with low < high inside :data:`ENVELOPE_LIMITS`."""
         for name in ("mach", "alpha_net", "altitude", "initial_temperature"):
             lo, hi = getattr(self, name)
             a, b = ENVELOPE_LIMITS[name]
@@ -222,23 +235,27 @@ class FuselageConfig(_Frozen):
 class ActuatorConfig(_Frozen):
     """Second-order actuator, Eq. (36): δ̈ = −2ζωδ̇ − ω²δ + ω δ_cmd."""
 
-    zeta: float = Field(1.0, gt=0.0, le=10.0)
-    omega: float = Field(20.0, gt=0.0, le=1000.0, description="[rad/s]")
-    delta_limit: float = Field(math.radians(10.0), gt=0.0, le=math.radians(30.0))
-    rate_limit: float = Field(math.radians(200.0), gt=0.0, le=math.radians(2000.0))
+    zeta: float = Field(1.0, gt=0.0, le=10.0, description="damping ratio ζ_δ [-]")
+    omega: float = Field(20.0, gt=0.0, le=1000.0, description="natural frequency ω_δ [rad/s]")
+    delta_limit: float = Field(math.radians(10.0), gt=0.0, le=math.radians(30.0),
+                               description="position limit |δ| [rad]")
+    rate_limit: float = Field(math.radians(200.0), gt=0.0, le=math.radians(2000.0),
+                              description="rate limit |δ̇| [rad/s]")
 
 
 class TimeConfig(_Frozen):
     """Multi-rate schedule (Fig. 3): Δt_AE = Δt_HT = 1 ms, Δt_AT = 0.1 s, 400 s pre-heat."""
 
-    dt_ae: float = Field(0.001, ge=1e-6, le=0.05)
-    dt_ht: float = Field(0.001, gt=0.0, le=1.0)
-    dt_at: float = Field(0.1, gt=0.0, le=10.0)
-    preheat: float = Field(400.0, ge=0.0, le=5000.0, description="[s]")
+    dt_ae: float = Field(0.001, ge=1e-6, le=0.05, description="aeroelastic step Δt_AE [s]")
+    dt_ht: float = Field(0.001, gt=0.0, le=1.0, description="heat-transfer step Δt_HT [s]")
+    dt_at: float = Field(0.1, gt=0.0, le=10.0,
+                         description="aerothermal (flux refresh) interval Δt_AT [s]")
+    preheat: float = Field(400.0, ge=0.0, le=5000.0, description="pre-heat duration [s]")
     preheat_dt: float = Field(0.5, gt=0.0, le=10.0, description="thermal step in pre-heat [s]")
 
     @model_validator(mode="after")
     def _multiples(self) -> TimeConfig:
+        """``dt_ht`` and ``dt_at`` are positive integer multiples of ``dt_ae``."""
         for name in ("dt_ht", "dt_at"):
             ratio = getattr(self, name) / self.dt_ae
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -253,23 +270,26 @@ class ThermalConfig(_Frozen):
     n_shield: int = Field(2, ge=1, le=20, description="elements through the heat shield")
     n_insulation: int = Field(4, ge=1, le=40, description="elements through the insulation")
     n_skin: int = Field(1, ge=1, le=20, description="elements through the skin")
-    transition_reynolds: float = Field(1.0e6, gt=0.0, le=1e9)
-    n_snapshot_runs: int = Field(10, ge=2, le=200)
-    snapshot_duration: float = Field(400.0, gt=0.0, le=5000.0, description="[s]")
-    snapshot_dt: float = Field(1.0, gt=0.0, le=50.0, description="[s]")
-    pod_energy: float = Field(0.999999, gt=0.9, lt=1.0)
-    max_pod_modes: int = Field(32, ge=1, le=500)
+    transition_reynolds: float = Field(1.0e6, gt=0.0, le=1e9,
+                                       description="laminar-turbulent transition Re_x [-]")
+    n_snapshot_runs: int = Field(10, ge=2, le=200, description="full-order snapshot runs")
+    snapshot_duration: float = Field(400.0, gt=0.0, le=5000.0,
+                                     description="duration of each snapshot run [s]")
+    snapshot_dt: float = Field(1.0, gt=0.0, le=50.0, description="snapshot interval [s]")
+    pod_energy: float = Field(0.999999, gt=0.9, lt=1.0,
+                              description="POD energy fraction kept [-]")
+    max_pod_modes: int = Field(32, ge=1, le=500, description="cap on the POD modes kept")
 
 
 class RomConfig(_Frozen):
     """Structural ROM (Sec. V): 10 free-vibration modes + 5 load-dependent Ritz vectors."""
 
-    n_modes: int = Field(10, ge=1, le=100)
-    n_ldrv: int = Field(5, ge=0, le=50)
-    n_kriging_samples: int = Field(40, ge=4, le=2000)
+    n_modes: int = Field(10, ge=1, le=100, description="free-vibration modes in the Ritz basis")
+    n_ldrv: int = Field(5, ge=0, le=50, description="load-dependent Ritz vectors in the basis")
+    n_kriging_samples: int = Field(40, ge=4, le=2000, description="kriging training states")
     n_kriging_dims: int = Field(4, ge=1, le=64, description="thermal POD coords fed to kriging")
     structural_damping: float = Field(
-        0.0, ge=0.0, le=0.2, description="modal viscous damping ratio ζ (paper: 0)")
+        0.0, ge=0.0, le=0.2, description="modal viscous damping ratio ζ (paper: 0) [-]")
     vibration_basis: Literal["reference", "pooled"] = Field(
         "reference", description="vibration part of the Ritz basis: the modes at T_ref "
         "(the paper's) or the POD of the first modes at T_ref and at the final states of "
@@ -282,8 +302,8 @@ class RomConfig(_Frozen):
 class CouplingConfig(_Frozen):
     """Secant iteration of Table 2."""
 
-    tol: float = Field(1e-6, gt=0.0, le=1.0, description="|R| tolerance relative to M_f g")
-    max_iter: int = Field(20, ge=1, le=1000)
+    tol: float = Field(1e-6, gt=0.0, le=1.0, description="|R| tolerance relative to M_f g [-]")
+    max_iter: int = Field(20, ge=1, le=1000, description="secant iterations per step at most")
 
 
 class HsvConfig(_Frozen):
