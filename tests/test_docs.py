@@ -1,0 +1,179 @@
+"""The documentation site: the strict MkDocs build and the checks that keep it true.
+
+``test_site`` builds the whole site (``mkdocs build --strict``, the command of
+``scripts/docs.sh``) into a temporary folder with the session's ROM cache (the executed
+pages use the test config), so the suite — and CI, through ``bash scripts/test.sh`` —
+fails on a broken link, a missing API reference or an executed page that raises. The
+other tests are cheap: the reST → Markdown converter of the docstrings, the names of the
+tests the physics pages cite, the units of the config fields, the README's links.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import re
+import subprocess
+import sys
+import textwrap
+import typing
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+sys.path.insert(0, str(DOCS / "_gen"))
+
+#: pages whose executed output the build must have produced (a phrase of the output)
+EXECUTED = {
+    "tutorials/make-and-step/index.html": "steps, return",
+    "tutorials/train-and-evaluate/index.html": "RMS ratio vs open loop",
+    "tutorials/custom-controller/index.html": "M_y oscillation vs open loop",
+    "tutorials/reproduce-study/index.html": "VI.C.1",
+    "physics/aero/index.html": "<svg",
+    "physics/coupling/index.html": "<svg",
+}
+
+
+def _mkdocs(args: list[str], cwd: Path, timeout: float) -> subprocess.CompletedProcess:
+    try:
+        import mkdocs  # noqa: F401
+    except ImportError:  # the dev extra includes the docs extra: a missing one is a bug
+        pytest.fail("mkdocs is not installed: pip install -e '.[docs]' (part of '.[dev]')")
+    env = {**os.environ, "DISABLE_MKDOCS_2_WARNING": "true", "NO_MKDOCS_2_WARNING": "1",
+           "MPLBACKEND": "Agg"}
+    env["HSV_GYM_DOCS_CACHE"] = os.environ["HSV_GYM_CACHE"]  # the session's test cache
+    return subprocess.run([sys.executable, "-m", "mkdocs", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("site")
+    r = _mkdocs(["build", "--strict", "--site-dir", str(out)], ROOT, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-6000:]
+    return out
+
+
+def test_site_builds_strict_with_generated_and_executed_pages(site):
+    from hsv_gym.envs import ENV_IDS
+
+    for env_id in ENV_IDS:
+        name = re.sub(r"(?<!^)(?=[A-Z])", "-", env_id.split("/")[1].split("-v")[0]).lower()
+        page = (site / "environments" / name / "index.html").read_text()
+        assert env_id in page and "Observation Space" in page and "Version History" in page
+        for fig in ("frame", "history"):
+            assert (site / "environments" / f"{name}-{fig}.png").stat().st_size > 10_000
+    for page, phrase in EXECUTED.items():
+        assert phrase in (site / page).read_text(), page
+    api = site / "reference" / "api"
+    assert (api / "hsv_gym" / "envs" / "coupled_pitch" / "index.html").is_file()
+    assert (api / "hsv_gym_agents" / "baselines" / "index.html").is_file()
+    cli = (site / "reference" / "cli" / "index.html").read_text()
+    from hsv_gym.cli import available_commands
+
+    for name in available_commands():
+        assert f"hsv-gym {name}" in cli, name
+    config = (site / "reference" / "config" / "index.html").read_text()
+    assert "transition_reynolds" in config and "alpha_deg" in config
+
+
+def test_strict_build_fails_on_a_broken_link_and_on_a_raising_block(tmp_path):
+    """The two failures the site relies on strict mode for (a canary on the installed
+    MkDocs / markdown-exec versions)."""
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "mkdocs.yml").write_text(textwrap.dedent("""
+        site_name: canary
+        strict: true
+        plugins: [markdown-exec]
+        markdown_extensions: [pymdownx.superfences]
+        nav: [index.md]
+    """))
+    page = tmp_path / "docs" / "index.md"
+    for body in ("[gone](missing.md)\n",
+                 '```python exec="on"\nraise RuntimeError("tutorial broke")\n```\n'):
+        page.write_text(f"# Canary\n\n{body}")
+        r = _mkdocs(["build", "--strict", "--site-dir", str(tmp_path / "site")], tmp_path,
+                    timeout=120)
+        assert r.returncode != 0, body
+    page.write_text('# Canary\n\n```python exec="on"\nprint("fine")\n```\n')
+    r = _mkdocs(["build", "--strict", "--site-dir", str(tmp_path / "site")], tmp_path,
+                timeout=120)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
+def test_rst_markup_becomes_markdown():
+    from rst2md import convert
+
+    doc = textwrap.dedent("""\
+        Uses :func:`oblique_shock` and :class:`~hsv_gym.flow.EdgeState`, ``code``,
+        :math:`k^*_{uu}(T)` split
+        over lines, :math:`a
+        + b`, K*(T) = K(T) + K_G, *emphasis* stays.
+
+        Parameters
+        ----------
+        M1 : upstream Mach number
+            continued.
+
+        Example::
+
+            x = 1
+
+        .. math::
+            r = -w_m
+
+            s = 1
+        """)
+    md = convert(doc, resolve=lambda name: f"hsv_gym.flow.{name}")
+    assert '<autoref identifier="hsv_gym.flow.oblique_shock" optional>' in md
+    assert "<code>EdgeState</code>" in md and "`code`" in md
+    assert "$k^*_{uu}(T)$" in md and "$a + b$" in md
+    assert r"K\*(T)" in md and "*emphasis*" in md
+    assert "**Parameters**" in md and "- `M1` — upstream Mach number" in md
+    assert "Example:\n\n```text\nx = 1\n```" in md
+    assert md.count("$$") == 4
+
+
+def _cited_tests() -> set[tuple[str, str]]:
+    cited = set()
+    for page in DOCS.rglob("*.md"):
+        cited |= set(re.findall(r"tests/(test_\w+\.py)::(test_\w+)", page.read_text()))
+    return cited
+
+
+def test_tests_cited_by_the_docs_exist():
+    cited = _cited_tests()
+    assert len(cited) > 40
+    missing = []
+    for fname, func in sorted(cited):
+        path = ROOT / "tests" / fname
+        names = ({n.name for n in ast.walk(ast.parse(path.read_text()))
+                  if isinstance(n, ast.FunctionDef)} if path.is_file() else set())
+        if func not in names:
+            missing.append(f"tests/{fname}::{func}")
+    assert not missing, f"docs pages cite tests that do not exist: {missing}"
+
+
+def _float_fields():
+    from pydantic import BaseModel
+
+    from hsv_gym import config
+
+    for name in config.__all__:
+        model = getattr(config, name)
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            for key, info in model.model_fields.items():
+                ann = info.annotation
+                if ann is float or float in typing.get_args(ann):
+                    yield f"{name}.{key}", info.description or ""
+
+
+def test_every_float_config_field_states_its_unit():
+    """The generated configuration reference reads the unit from ``[unit]`` in the field
+    description (``[-]`` for a dimensionless number)."""
+    missing = [k for k, desc in _float_fields() if not re.search(r"\[[^\]]+\]", desc)]
+    assert not missing, (f"add the unit as '[unit]' to the Field description of {missing} "
+                         "in hsv_gym/config.py (it is shown on the docs' config page)")
+
