@@ -86,6 +86,8 @@ def test_write_results_merges(tmp_path):
     assert data["b"]["y"]["ours"] is None
     md = (tmp_path / "results.md").read_text()
     assert "## A" in md and "## B" in md and "| x | 2 | 1 | Hz |" in md
+    write_results(tmp_path, "c", {"z": quantity(1.0, 2.0, "-", "max |x|")}, {"title": "C"})
+    assert r"| max \|x\| | 2 | 1 | - |" in (tmp_path / "results.md").read_text()
 
 
 # ---------------------------------------------------------------------------- studies

@@ -276,8 +276,10 @@ def render_markdown(results: dict) -> str:
         lines += ["", "| quantity | paper | ours | unit | note |", "|---|---|---|---|---|"]
         for key, q in results[name].items():
             desc = q.get("description") or key
-            lines.append(f"| {desc} | {_fmt(q.get('paper'))} | {_fmt(q.get('ours'))} | "
-                         f"{q.get('unit', '')} | {q.get('note', '')} |")
+            cells = (desc, _fmt(q.get("paper")), _fmt(q.get("ours")), q.get("unit", ""),
+                     q.get("note", ""))
+            # a '|' inside a cell (|x| in a description) would split the table row
+            lines.append("| " + " | ".join(str(c).replace("|", r"\|") for c in cells) + " |")
         exp = meta.get("explanations", [])
         if exp:
             lines += ["", "**Differences we understand**", ""]
