@@ -104,7 +104,7 @@ from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -115,7 +115,9 @@ __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "PO
            "convolve_impulses",
            "residual_vibration", "discrete_shaper", "notch_biquad", "LinearModel",
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
-           "NotchCommand", "LQRController", "BASELINES", "make_baseline"]
+           "NotchCommand", "LQRController", "BASELINES", "make_baseline", "BASELINE_KINDS",
+           "lqr_gain", "observed_state", "lqr_action", "GridDesign", "design_on_grid",
+           "design_flights", "DESIGN_GRIDS", "FixedShaper", "ScheduledLQR"]
 
 
 class Controller(Protocol):
@@ -466,6 +468,65 @@ def _modes(model: LinearModel) -> list[ModeEstimate]:
     return sorted(out, key=lambda m: -m.weight)
 
 
+# ---------------------------------------------------------------------------- LQR design
+def lqr_gain(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
+             control_reg: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """LQR gain ``K`` (nx + 1,) on the augmented state ξ = [x − x_ss(u_ss); u_prev − u_ss]
+    and the steady-state map x_ss(1) (nx,) of ``mdl`` (module doc, "LQR"); stage-cost
+    weights from the env settings ``s`` times ``scales`` (moment, tracking, effort)."""
+    from scipy.linalg import solve_discrete_are
+
+    nx = mdl.A.shape[0]
+    k = mdl.Cm.shape[0]
+    wm = s.weights.moment * scales[0] / (k * s.moment_ref_nm ** 2)
+    wt = s.weights.tracking * scales[1] / (k * s.delta_max ** 2)
+    we = s.weights.effort * scales[2]
+    # augmented state ξ = [e; u_prev - u_ss], input v = u - u_ss
+    Aa = np.zeros((nx + 1, nx + 1))
+    Aa[:nx, :nx] = mdl.A
+    Ba = np.zeros((nx + 1, 1))
+    Ba[:nx, 0] = mdl.B
+    Ba[nx, 0] = 1.0
+    Q = np.zeros((nx + 1, nx + 1))
+    S = np.zeros((nx + 1, 1))
+    R = np.array([[we + control_reg]])
+    for Cj, Dj, w in ((mdl.Cm, mdl.Dm, wm), (mdl.Cd, mdl.Dd, wt)):
+        Ca = np.hstack([Cj, np.zeros((k, 1))])
+        Q += w * Ca.T @ Ca
+        S[:, 0] += w * Ca.T @ Dj
+        R[0, 0] += w * float(Dj @ Dj)
+    Q[nx, nx] += we
+    S[nx, 0] -= we
+    Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(nx + 1) * max(np.trace(Q), 1e-30) / (nx + 1)
+    P = solve_discrete_are(Aa, Ba, Q, R, s=S)
+    K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa + S.T)[0]
+    return K, mdl.steady_state(1.0)
+
+
+def observed_state(obs: np.ndarray, structure, s, has_fuselage: bool) -> np.ndarray:
+    """The LQR state x = [d, ḋ, δ, δ̇ (, z − z_eq(start), ż)] in physical units, unscaled
+    from one raw observation (``structure`` = the env's ``observation_structure``)."""
+    from hsv_gym.envs.pitch_base import D_REF, DDOT_REF, Z_REF, ZDOT_REF
+
+    dmax, omega = s.delta_max, s.cfg.actuator.omega
+    act = obs[structure["actuator"]]
+    parts = [obs[structure["modal_d"]] * D_REF, obs[structure["modal_ddot"]] * DDOT_REF,
+             [act[0] * dmax, act[1] * omega * dmax]]
+    if has_fuselage:
+        fz = obs[structure["fuselage"]]
+        parts.append([fz[0] * Z_REF, fz[1] * ZDOT_REF])
+    return np.concatenate([np.asarray(p, dtype=float) for p in parts])
+
+
+def lqr_action(obs: np.ndarray, x_dev: np.ndarray, structure, K: np.ndarray,
+               ss_gain: np.ndarray) -> float:
+    """u = u_ss − K ξ for the deviation ``x_dev`` from the start equilibrium."""
+    u_ss = float(obs[structure["reference"]][0])
+    e = x_dev - ss_gain * u_ss
+    u_prev = float(obs[structure["last_action"]][0])
+    return float(u_ss - K @ np.concatenate([e, [u_prev - u_ss]]))
+
+
 # ---------------------------------------------------------------------------- controllers
 class _BaseController(abc.ABC):
     """Shared plumbing: observation slices, action shape, env binding."""
@@ -654,61 +715,314 @@ class LQRController(_BaseController):
         self.K: np.ndarray | None = None
 
     def _design(self) -> None:
-        from scipy.linalg import solve_discrete_are
-
-        from hsv_gym.envs.pitch_base import D_REF, DDOT_REF, Z_REF, ZDOT_REF
-
-        mdl, s = self.model, self.env.settings
-        nx = mdl.A.shape[0]
-        k = mdl.Cm.shape[0]
-        wm = s.weights.moment * self.scales[0] / (k * s.moment_ref_nm ** 2)
-        wt = s.weights.tracking * self.scales[1] / (k * s.delta_max ** 2)
-        we = s.weights.effort * self.scales[2]
-        # augmented state ξ = [e; u_prev - u_ss], input v = u - u_ss
-        Aa = np.zeros((nx + 1, nx + 1))
-        Aa[:nx, :nx] = mdl.A
-        Ba = np.zeros((nx + 1, 1))
-        Ba[:nx, 0] = mdl.B
-        Ba[nx, 0] = 1.0
-        Q = np.zeros((nx + 1, nx + 1))
-        S = np.zeros((nx + 1, 1))
-        R = np.array([[we + self.control_reg]])
-        for Cj, Dj, w in ((mdl.Cm, mdl.Dm, wm), (mdl.Cd, mdl.Dd, wt)):
-            Ca = np.hstack([Cj, np.zeros((k, 1))])
-            Q += w * Ca.T @ Ca
-            S[:, 0] += w * Ca.T @ Dj
-            R[0, 0] += w * float(Dj @ Dj)
-        Q[nx, nx] += we
-        S[nx, 0] -= we
-        Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(nx + 1) * max(np.trace(Q), 1e-30) / (nx + 1)
-        P = solve_discrete_are(Aa, Ba, Q, R, s=S)
-        self.K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa + S.T)[0]
-        self._ss_gain = mdl.steady_state(1.0)
-        self._dmax = s.delta_max
-        self._omega = s.cfg.actuator.omega
-        self._scales = (D_REF, DDOT_REF, Z_REF, ZDOT_REF)
+        assert self.model is not None
+        self.K, self._ss_gain = lqr_gain(self.model, self.env.settings, self.scales,
+                                         self.control_reg)
 
     def _state(self, obs: np.ndarray) -> np.ndarray:
-        S, (dref, ddref, zref, zdref) = self.structure, self._scales
-        act = obs[S["actuator"]]
-        parts = [obs[S["modal_d"]] * dref, obs[S["modal_ddot"]] * ddref,
-                 [act[0] * self._dmax, act[1] * self._omega * self._dmax]]
-        if self.model.has_fuselage:
-            fz = obs[S["fuselage"]]
-            # observation holds z − z_eq(start) → add the start value back
-            parts.append([fz[0] * zref + self.model.x0[-2], fz[1] * zdref])
-        return np.concatenate([np.asarray(p, dtype=float) for p in parts]) - self.model.x0
+        x = observed_state(obs, self.structure, self.env.settings, self.model.has_fuselage)
+        if self.model.has_fuselage:  # observation holds z − z_eq(start): add it back
+            x[-2] += self.model.x0[-2]
+        return x - self.model.x0
 
     def _act(self, obs):
-        u_ss = self._ref(obs)
-        e = self._state(obs) - self._ss_gain * u_ss
-        u_prev = float(obs[self.structure["last_action"]][0])
-        xi = np.concatenate([e, [u_prev - u_ss]])
-        return float(u_ss - self.K @ xi)
+        return lqr_action(obs, self._state(obs), self.structure, self.K, self._ss_gain)
 
     def describe(self):
         return {"name": self.name, "scales": list(self.scales),
                 "gain_norm": None if self.K is None else float(np.linalg.norm(self.K))}
+
+
+# ---------------------------------------------------------------------------- fixed designs
+#: version of the grid design (part of its cache key)
+GRID_DESIGN_VERSION = 1
+#: design grids: ``"train"`` = every flight ``train_v1`` draws; ``"coarse"`` = its
+#: Mach 5.5/6.5/7.5 × 28/35/42 km sub-lattice (all α), for CI-sized runs
+DESIGN_GRIDS = ("train", "coarse")
+
+
+@dataclass
+class GridDesign:
+    """Baseline designs at every flight of a training grid, computed once
+    (:func:`design_on_grid`): per flight ``i``
+
+    * ``flight_obs[i]``: the observation's ``flight`` block at that flight (what a
+      scheduled controller compares its own first observation with),
+    * ``K[i]``, ``ss_gain[i]``: the LQR gain and steady-state map (:func:`lqr_gain`) of
+      the linear model identified at the flight's episode start (training pre-heat),
+    * ``mode_*[i, j]``: the model's flexible modes (frequency, damping, weight, identity:
+      the index of the nearest ROM modal frequency, −1 for the fuselage mode; NaN/−2
+      padding).
+    """
+
+    flights: np.ndarray  # (n, 3) mach, altitude_km, alpha_deg
+    flight_obs: np.ndarray  # (n, 3)
+    K: np.ndarray  # (n, nx + 1)
+    ss_gain: np.ndarray  # (n, nx)
+    mode_freq: np.ndarray  # (n, M)
+    mode_zeta: np.ndarray
+    mode_weight: np.ndarray
+    mode_id: np.ndarray  # int
+    dt: float
+    has_fuselage: bool
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(getattr(self, k)) for k in
+                ("flights", "flight_obs", "K", "ss_gain", "mode_freq", "mode_zeta",
+                 "mode_weight", "mode_id")} | {"dt": np.array(self.dt),
+                                               "has_fuselage": np.array(self.has_fuselage)}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> GridDesign:
+        return cls(**{k: np.asarray(a[k]) for k in ("flights", "flight_obs", "K", "ss_gain",
+                                                      "mode_freq", "mode_zeta",
+                                                      "mode_weight")},
+                   mode_id=np.asarray(a["mode_id"]).astype(np.int64), dt=float(a["dt"]),
+                   has_fuselage=bool(a["has_fuselage"]))
+
+    def nearest(self, flight_obs: np.ndarray) -> int:
+        """Index of the grid flight nearest to an observed ``flight`` block, distances in
+        grid steps per coordinate (coordinates the grid does not vary are ignored); a
+        flight outside the grid takes the nearest edge point."""
+        f = np.asarray(flight_obs, dtype=float).reshape(-1)
+        d2 = np.zeros(self.flight_obs.shape[0])
+        for j in range(self.flight_obs.shape[1]):
+            vals = np.unique(np.round(self.flight_obs[:, j], 9))
+            if vals.size < 2:
+                continue
+            step = float(np.min(np.diff(vals)))
+            d2 += ((self.flight_obs[:, j] - f[j]) / step) ** 2
+        return int(np.argmin(d2))
+
+    def median_poles(self, n_modes: int) -> list[tuple[complex, dict[str, Any]]]:
+        """The ``n_modes`` mode identities of largest total M_y weight over the grid, each
+        as the discrete pole of its median (over the grid) frequency and damping."""
+        ids = [int(i) for i in np.unique(self.mode_id) if i >= -1]
+        if not ids:
+            raise BaselineUnsupported("no flexible mode at any flight of the design grid")
+        weight = {i: float(np.nansum(np.where(self.mode_id == i, self.mode_weight, 0.0)))
+                  for i in ids}
+        out = []
+        for i in sorted(ids, key=lambda j: -weight[j])[:max(int(n_modes), 1)]:
+            sel = self.mode_id == i
+            f, z = float(np.median(self.mode_freq[sel])), float(np.median(self.mode_zeta[sel]))
+            w = 2 * math.pi * f / math.sqrt(max(1.0 - z * z, 1e-12))
+            lam = complex(np.exp((-z * w + 1j * 2 * math.pi * f) * self.dt))
+            out.append((lam, {"mode_id": i, "freq_hz": f, "zeta": z,
+                              "grid_weight": weight[i] / self.flights.shape[0],
+                              "freq_range_hz": [float(np.min(self.mode_freq[sel])),
+                                                float(np.max(self.mode_freq[sel]))]}))
+        return out
+
+
+def _family_of(env) -> str:
+    u = env.unwrapped
+    return "surface" if u.settings.fuselage == "rigid" else "coupled"
+
+
+def design_flights(env, grid: str = "train") -> list[dict[str, float]]:
+    """The flights of design grid ``grid`` (:data:`DESIGN_GRIDS`) for ``env``'s family."""
+    from .scenarios import TrainingDistribution
+
+    if grid not in DESIGN_GRIDS:
+        raise ValueError(f"design grid {grid!r} is unknown; available: {list(DESIGN_GRIDS)}")
+    dist = TrainingDistribution(f"hsv_gym/{_family_of(env).capitalize()}Pitch-v1")
+    flights = dist.flights()
+    if grid == "coarse":
+        flights = [f for f in flights if f["mach"] in (5.5, 6.5, 7.5)
+                   and f["altitude_km"] in (28.0, 35.0, 42.0)]
+    return flights
+
+
+def _design_env(env, preheat_s: float | None):
+    """A fresh env of ``env``'s class and kwargs with the design pre-heat."""
+    u = env.unwrapped
+    kw = dict(getattr(u, "_ezpickle_kwargs", {}))
+    kw["preheat_s"] = preheat_s
+    kw["render_mode"] = None
+    return type(u)(**kw)
+
+
+def _mode_identity(model: LinearModel, m: ModeEstimate) -> int:
+    if m.kind == "fuselage" or model.rom_freqs_hz.size == 0:
+        return -1
+    return int(np.argmin(np.abs(model.rom_freqs_hz - m.freq_hz)))
+
+
+def _build_grid_design(env, flights: Sequence[Mapping[str, float]], preheat_s: float | None,
+                       progress: bool) -> GridDesign:
+    from tqdm.auto import tqdm
+
+    denv = _design_env(env, preheat_s)
+    try:
+        structure = denv.observation_structure
+        s = denv.settings
+        rows: list[dict[str, Any]] = []
+        for f in tqdm(list(flights), desc="baseline designs on the training grid",
+                      disable=not progress, leave=False):
+            obs, _ = denv.reset(seed=0, options={"flight": dict(f), "reference": "zero",
+                                                 "disturbance": None})
+            mdl = identify_linear_model(denv)
+            K, ss = lqr_gain(mdl, s)
+            rows.append({"obs": np.asarray(obs[structure["flight"]], dtype=float),
+                         "K": K, "ss": ss, "modes": [
+                             (m.freq_hz, m.zeta, m.weight, _mode_identity(mdl, m))
+                             for m in mdl.modes], "dt": mdl.dt, "fus": mdl.has_fuselage})
+    finally:
+        denv.close()
+    M = max((len(r["modes"]) for r in rows), default=0)
+    n = len(rows)
+    freq, zeta, wgt = (np.full((n, M), np.nan) for _ in range(3))
+    mid = np.full((n, M), -2, dtype=np.int64)
+    for i, r in enumerate(rows):
+        for j, (fq, z, w, k) in enumerate(r["modes"]):
+            freq[i, j], zeta[i, j], wgt[i, j], mid[i, j] = fq, z, w, k
+    return GridDesign(np.array([[f["mach"], f["altitude_km"], f["alpha_deg"]] for f in flights]),
+                      np.array([r["obs"] for r in rows]), np.array([r["K"] for r in rows]),
+                      np.array([r["ss"] for r in rows]), freq, zeta, wgt, mid,
+                      float(rows[0]["dt"]), bool(rows[0]["fus"]))
+
+
+_GRID_DESIGNS: dict[str, GridDesign] = {}
+
+
+def design_on_grid(env, grid: str = "train", *, preheat_s: float | None = None,
+                   progress: bool = False, cache: bool = True) -> GridDesign:
+    """The :class:`GridDesign` of ``env``'s settings on design grid ``grid``, at the
+    training pre-heat ``preheat_s`` (None: the config's). Computed once per process and
+    cached on disk (``baselinegrid_*.npz`` in the hsv_gym cache, keyed by the config hash,
+    the ROM operators, the env settings and the grid); a fresh env of the same kwargs is
+    used, ``env`` itself is not touched."""
+    import hashlib
+    import json
+
+    from hsv_gym.cache import cache_dir, cached_build
+    from hsv_gym.config import config_hash
+    from hsv_gym.envs.env_state import rom_identity, settings_fingerprint
+
+    u = env.unwrapped
+    flights = design_flights(env, grid)
+    fp = [kv for kv in settings_fingerprint(u._core) if kv[0] != "preheat_s"]
+    key = {"version": GRID_DESIGN_VERSION, "config_hash": config_hash(u.settings.cfg),
+           "rom_id": rom_identity(u._core), "settings": [list(kv) for kv in fp],
+           "env_class": type(u).__name__, "preheat_s": preheat_s, "flights": flights}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    if digest in _GRID_DESIGNS:
+        return _GRID_DESIGNS[digest]
+
+    def build() -> GridDesign:
+        return _build_grid_design(env, flights, preheat_s, progress)
+
+    if cache:
+        name = getattr(u.settings.cfg, "name", "config")
+        design = cached_build(cache_dir() / f"baselinegrid_{name}_{digest}.npz",
+                              kind="baseline_grid", key=key, build=build,
+                              encode=lambda d: (d.arrays(), {"grid": grid}),
+                              decode=lambda a, meta: GridDesign.from_arrays(a))
+    else:
+        design = build()
+    _GRID_DESIGNS[digest] = design
+    return design
+
+
+class _GridDesignMixin:
+    """For controllers designed once on the training grid (no per-episode
+    identification): :meth:`reset` only binds the env's observation layout and settings
+    and fetches the grid design (:func:`design_on_grid`), computed at the first reset and
+    cached, then calls ``_design()`` once."""
+
+    kind = "fixed"
+    needs_model = False
+    env: Any
+    structure: dict[str, slice] | None
+    _first: bool
+
+    def _grid_init(self, grid: str, design_preheat_s: float | None) -> None:
+        if grid not in DESIGN_GRIDS:
+            raise ValueError(f"design grid {grid!r} is unknown; available: "
+                             f"{list(DESIGN_GRIDS)}")
+        self.grid = grid
+        self.design_preheat_s = design_preheat_s
+        self.design: GridDesign | None = None
+
+    def reset(self, env=None) -> None:
+        if env is not None:
+            self.check_env(env)
+            self.env = env.unwrapped
+            self.structure = dict(self.env.observation_structure)
+            if self.design is None:
+                self.design = design_on_grid(env, self.grid, preheat_s=self.design_preheat_s)
+                self._design()
+        self._first = True
+        self._reset_memory()
+
+
+class FixedShaper(_GridDesignMixin, InputShaperController):
+    """ZV / ZVD sampled input shaper designed once on the training grid: it cancels the
+    ``n_modes`` mode identities with the largest M_y weight summed over the grid, each at
+    its median frequency and damping over the grid (:meth:`GridDesign.median_poles`), the
+    same taps for every episode (a practitioner's fixed shaper)."""
+
+    def __init__(self, order: int = 1, n_modes: int = 1, grid: str = "train",
+                 design_preheat_s: float | None = None) -> None:
+        InputShaperController.__init__(self, order, n_modes)
+        self._grid_init(grid, design_preheat_s)
+        self.name += "_fixed"
+        self.poles: list[tuple[complex, dict[str, Any]]] = []
+
+    def _design(self) -> None:
+        self.poles = self.design.median_poles(self.n_modes)
+        self.taps = discrete_shaper([lam for lam, _ in self.poles], self.order)
+
+    def describe(self):
+        return {"name": self.name, "kind": self.kind, "grid": self.grid,
+                "taps": self.taps.tolist(), "modes": [m for _, m in self.poles]}
+
+
+class ScheduledLQR(_GridDesignMixin, _BaseController):
+    """Gain-scheduled LQR designed once on the training grid: at each grid flight the
+    LQR of :class:`LQRController` on the model identified there (training pre-heat); in
+    an episode the gain and steady-state map of the grid flight nearest to the observed
+    flight condition (the observation's ``flight`` block: Mach, altitude, α — which fix
+    the dynamic pressure; :meth:`GridDesign.nearest`), held for the episode, and the
+    equilibrium taken from the episode's first observation (the env starts at rest).
+
+    What it uses: only the observation (modal d and ḋ, actuator, fuselage, reference,
+    previous action, flight block). What it does not know: the episode's thermal state
+    (the ``thermal`` block is not scheduled on: the training grid has one pre-heat) and
+    anything outside the grid (held-out flights take the nearest edge point's gain)."""
+
+    name = "lqr_sched"
+
+    def __init__(self, grid: str = "train", design_preheat_s: float | None = None) -> None:
+        super().__init__()
+        self._grid_init(grid, design_preheat_s)
+        self.index: int | None = None
+        self.K: np.ndarray | None = None
+
+    def _design(self) -> None:  # the whole grid is designed; the gain is picked per episode
+        pass
+
+    def _reset_memory(self) -> None:
+        self.index = None
+
+    def _act(self, obs):
+        S = self.structure
+        if self._first or self.index is None:
+            self.index = self.design.nearest(obs[S["flight"]])
+            self.K, self._ss_gain = self.design.K[self.index], self.design.ss_gain[self.index]
+            self._x0 = observed_state(obs, S, self.env.settings, self.design.has_fuselage)
+        x = observed_state(obs, S, self.env.settings, self.design.has_fuselage) - self._x0
+        return lqr_action(obs, x, S, self.K, self._ss_gain)
+
+    def describe(self):
+        d = {"name": self.name, "kind": self.kind, "grid": self.grid,
+             "schedule": "nearest grid flight to the observed (Mach, altitude, alpha)"}
+        if self.design is not None:
+            d["grid_flights"] = int(self.design.flights.shape[0])
+            d["gain_norm_range"] = [float(np.min(np.linalg.norm(self.design.K, axis=1))),
+                                    float(np.max(np.linalg.norm(self.design.K, axis=1)))]
+        return d
 
 
 #: name → factory of a fresh controller
@@ -719,7 +1033,19 @@ BASELINES = {
     "zvd2": lambda: InputShaperController(order=2, n_modes=2),
     "notch": NotchCommand,
     "lqr": LQRController,
+    "zv_fixed": lambda: FixedShaper(order=1),
+    "zvd_fixed": lambda: FixedShaper(order=2),
+    "zvd2_fixed": lambda: FixedShaper(order=2, n_modes=2),
+    "lqr_sched": ScheduledLQR,
 }
+
+#: how each baseline is designed: ``"oracle"`` — per episode, on the linear model
+#: identified at the episode's exact flight condition and thermal state (knowledge a
+#: deployed controller does not have); ``"fixed"`` — once, on the training grid, using in
+#: an episode only what the observation shows; ``"open_loop"`` — no design
+BASELINE_KINDS = {"open_loop": "open_loop", "zv": "oracle", "zvd": "oracle", "zvd2": "oracle",
+                  "notch": "oracle", "lqr": "oracle", "zv_fixed": "fixed",
+                  "zvd_fixed": "fixed", "zvd2_fixed": "fixed", "lqr_sched": "fixed"}
 
 
 def check_baseline(name: str, env) -> None:
@@ -728,10 +1054,16 @@ def check_baseline(name: str, env) -> None:
     make_baseline(name).check_env(env)
 
 
-def make_baseline(name: str) -> _BaseController:
-    """A fresh baseline controller by name (see :data:`BASELINES`)."""
+def make_baseline(name: str, *, design_grid: str = "train",
+                  design_preheat_s: float | None = None) -> _BaseController:
+    """A fresh baseline controller by name (see :data:`BASELINES`). The *fixed* ones
+    (:data:`BASELINE_KINDS`) are designed on ``design_grid`` (:data:`DESIGN_GRIDS`) at
+    the training pre-heat ``design_preheat_s`` (None: the config's) at their first reset."""
     try:
-        return BASELINES[name]()
+        c = BASELINES[name]()
     except KeyError:
         raise ValueError(f"baseline {name!r} is unknown; available: {sorted(BASELINES)}") \
             from None
+    if isinstance(c, _GridDesignMixin):
+        c._grid_init(design_grid, design_preheat_s)
+    return c

@@ -51,21 +51,25 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-__all__ = ["ALGOS", "load_hyperparams", "parse_env_wrappers", "residual_scale_of",
+__all__ = ["ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
+           "parse_env_wrappers", "residual_scale_of",
            "Sb3VectorAdapter", "ScenarioCycleWrapper",
            "ScenarioSampleWrapper", "ResidualAction", "ResidualActionWrapper", "make_env",
            "make_train_env", "make_eval_env", "train", "TrainResult", "progress_bar_available",
            "HYPERPARAMS_DIR"]
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
-ALGOS = ("ppo", "sac")
+#: algorithm names as RL Zoo spells them (``ppo_lstm`` = sb3-contrib's RecurrentPPO)
+ALGOS = ("ppo", "sac", "ppo_lstm", "tqc")
+#: algorithms whose policy keeps a recurrent state between steps
+RECURRENT_ALGOS = ("ppo_lstm",)
 
 #: keys of an RL Zoo hyperparameter entry that are not algorithm kwargs and that both
 #: ``hsv-gym train`` and ``python -m rl_zoo3.train`` understand
-_NON_ALGO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "env_wrapper")
+_NON_ALGO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "env_wrapper",
+                  "frame_stack")
 #: RL Zoo keys ``hsv-gym train`` does not implement (refused by name, not ignored)
-_ZOO_ONLY_KEYS = ("vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs",
-                  "noise_type", "noise_std")
+_ZOO_ONLY_KEYS = ("vec_env_wrapper", "callback", "monitor_kwargs", "noise_type", "noise_std")
 #: former hsv_gym-only keys (RL Zoo passed them to the algorithm: a TypeError) → how to
 #: say it now
 _LEGACY_KEYS = {
@@ -112,10 +116,10 @@ def _safe_eval(text: str) -> Any:
     return ev(tree)
 
 
-def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None
-                     ) -> dict[str, Any]:
-    """The hyperparameter entry of ``env_id`` in ``agents/hyperparams/<algo>.yml`` (or
-    ``path``), with ``policy_kwargs`` and string ``normalize`` parsed."""
+def hyperparams_entry(algo: str, env_id: str, path: str | os.PathLike | None = None,
+                      overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The raw (unparsed, YAML-valued) entry of ``env_id`` in ``agents/hyperparams/
+    <algo>.yml`` (or ``path``), with ``overrides`` (same YAML form) merged over it."""
     algo = _check_algo(algo)
     p = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not p.is_file():
@@ -125,6 +129,18 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
     if env_id not in data:
         raise ValueError(f"{p} has no entry for {env_id!r}; entries: {sorted(data)}")
     hp = dict(data[env_id])
+    hp.update(overrides or {})
+    return hp
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None,
+                     overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The hyperparameter entry of ``env_id`` in ``agents/hyperparams/<algo>.yml`` (or
+    ``path``), ``overrides`` merged over it (:func:`hyperparams_entry`), with
+    ``policy_kwargs`` and string ``normalize`` parsed."""
+    algo = _check_algo(algo)
+    p = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    hp = hyperparams_entry(algo, env_id, path, overrides)
     _check_keys(algo, hp, p)
     if isinstance(hp.get("policy_kwargs"), str):
         hp["policy_kwargs"] = _safe_eval(hp["policy_kwargs"])
@@ -137,7 +153,7 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
             except ValueError:
                 pass
     for key in ("n_timesteps", "buffer_size", "learning_starts", "batch_size", "n_steps",
-                "n_envs"):
+                "n_envs", "frame_stack"):
         if key in hp and isinstance(hp[key], float):
             hp[key] = int(hp[key])
     for key in _SCHEDULE_KEYS:
@@ -223,9 +239,18 @@ def _check_algo(algo: str) -> str:
 
 
 def _algo_class(algo: str):
-    from stable_baselines3 import PPO, SAC
+    """The SB3 / sb3-contrib class of an RL Zoo algorithm name."""
+    a = _check_algo(algo)
+    if a in ("ppo", "sac"):
+        from stable_baselines3 import PPO, SAC
 
-    return {"ppo": PPO, "sac": SAC}[_check_algo(algo)]
+        return {"ppo": PPO, "sac": SAC}[a]
+    try:
+        from sb3_contrib import TQC, RecurrentPPO
+    except ImportError as err:
+        raise ImportError(f"algo {algo!r} needs sb3-contrib (pip install 'hsv_gym[train]')"
+                          ) from err
+    return {"ppo_lstm": RecurrentPPO, "tqc": TQC}[a]
 
 
 # ---------------------------------------------------------------------------- actions
@@ -615,23 +640,30 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
           eval_set: str | None = "eval_v1", eval_freq: int | None = None,
           eval_preheat_s: float | None = None, checkpoint_freq: int | None = None,
           progress_bar: bool = True, tensorboard: bool = True, verbose: int = 0,
-          vectorization: str | None = None) -> TrainResult:
+          vectorization: str | None = None,
+          hyperparams_overrides: Mapping[str, Any] | None = None) -> TrainResult:
     """Train ``algo`` on ``env_id`` and save the model and its VecNormalize statistics.
 
     ``timesteps`` overrides the YAML ``n_timesteps``; ``eval_freq``/``checkpoint_freq``
     are in total env steps (divided by ``n_envs`` for SB3's per-call counters); ``None``
-    → YAML value or a tenth of the budget. ``eval_set=None`` disables the EvalCallback.
+    → YAML value or a tenth of the budget (a quarter for checkpoints), ``0`` → no
+    checkpoints. ``eval_set=None`` disables the EvalCallback. ``hyperparams_overrides``
+    (YAML-form values, e.g. ``{"n_envs": 2, "policy_kwargs": "dict(net_arch=[16])"}``) are
+    merged over the YAML entry. The RL Zoo key ``frame_stack: k`` stacks the last k
+    observations (SB3's ``VecFrameStack``, applied after VecNormalize, as RL Zoo does:
+    the statistics are those of one observation, the policy sees k normalised frames,
+    zero-filled at an episode start).
     Writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``, ``tb/``, ``checkpoints/``,
     ``eval/`` (``evaluations.npz``, ``best_model.zip``) in ``out_dir``.
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
     from .scenarios import get_scenario_set
 
     algo = _check_algo(algo)
-    hp = load_hyperparams(algo, env_id, hyperparams_file)
+    hp = load_hyperparams(algo, env_id, hyperparams_file, hyperparams_overrides)
     cfg_label = config_label(config)
     config = resolve_config(config)
     out = Path(out_dir)
@@ -662,12 +694,18 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)
     norm = hp.get("normalize", False)
     norm_kwargs = norm if isinstance(norm, dict) else ({} if norm else None)
+    vecnorm = None
     if norm_kwargs is not None:
         norm_kwargs = {"gamma": hp.get("gamma", 0.99), **norm_kwargs}
-        venv = VecNormalize(venv, **norm_kwargs)
+        venv = vecnorm = VecNormalize(venv, **norm_kwargs)
+    n_stack = int(hp.get("frame_stack") or 1)
+    if n_stack < 1:
+        raise ValueError(f"frame_stack = {n_stack} must be >= 1")
+    if n_stack > 1:
+        venv = VecFrameStack(venv, n_stack)
 
     algo_kwargs = {k: v for k, v in hp.items() if k not in _NON_ALGO_KEYS}
-    if algo == "ppo":
+    if algo in ("ppo", "ppo_lstm"):
         n_steps = int(algo_kwargs.get("n_steps", 2048))
         bs = int(algo_kwargs.get("batch_size", 64))
         if (n_steps * n_envs) % bs:
@@ -694,15 +732,18 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
             eval_env = VecNormalize(eval_env, training=False, norm_reward=False,
                                     **{k: v for k, v in norm_kwargs.items()
                                        if k not in ("norm_reward", "training")})
+        if n_stack > 1:
+            eval_env = VecFrameStack(eval_env, n_stack)
         ef = int(eval_freq or max(total // 10, n_envs))
         callbacks.append(_fixed_scenario_eval_callback(
             eval_env, len(scen), eval_freq=max(ef // n_envs, 1),
             best_model_save_path=str(out / "eval"), log_path=str(out / "eval"),
             deterministic=True, verbose=verbose))
-    cf = int(checkpoint_freq or max(total // 4, n_envs))
-    callbacks.append(CheckpointCallback(save_freq=max(cf // n_envs, 1),
-                                        save_path=str(out / "checkpoints"),
-                                        name_prefix=algo, save_vecnormalize=True))
+    cf = int(max(total // 4, n_envs) if checkpoint_freq is None else checkpoint_freq)
+    if cf > 0:
+        callbacks.append(CheckpointCallback(save_freq=max(cf // n_envs, 1),
+                                            save_path=str(out / "checkpoints"),
+                                            name_prefix=algo, save_vecnormalize=True))
     use_sb3_bar = progress_bar and progress_bar_available()
     if progress_bar and not use_sb3_bar:
         callbacks.append(TqdmProgressCallback(total))
@@ -714,9 +755,9 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     model_path = out / "model.zip"
     model.save(model_path)
     vn_path = None
-    if isinstance(venv, VecNormalize):
+    if vecnorm is not None:
         vn_path = out / "vecnormalize.pkl"
-        venv.save(vn_path)
+        vecnorm.save(vn_path)
     fps = model.num_timesteps / max(wall, 1e-9)
     run = {"algo": algo, "env_id": env_id, **cfg_label, "seed": seed,
            "timesteps": int(model.num_timesteps), "wall_s": wall, "fps": fps,
@@ -725,7 +766,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
            "hyperparams": {k: (v if isinstance(v, int | float | str | bool | type(None))
                                else repr(v)) for k, v in hp.items()},
            "eval_set": eval_set, "training_distribution": "train_v1",
-           "action_mode": mode, "residual_scale": res_scale, "ref_index": ref_index}
+           "action_mode": mode, "residual_scale": res_scale, "ref_index": ref_index,
+           "frame_stack": n_stack, "recurrent": algo in RECURRENT_ALGOS}
     (out / "run.json").write_text(json.dumps(run, indent=2, default=str))
     venv.close()
     if eval_env is not None:

@@ -56,7 +56,28 @@ def tiny_yaml(tmp_path_factory, test_bundle):
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[16, 16])"
 """)
-    return {"ppo": ppo, "sac": sac}
+    lstm = d / "ppo_lstm.yml"
+    lstm.write_text(f"""
+{SURFACE}:
+  n_envs: 2
+  n_timesteps: 128
+  policy: 'MlpLstmPolicy'
+  env_wrapper:
+    - hsv_gym_agents.train.ResidualActionWrapper:
+        scale: 1.0
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 32
+  batch_size: 32
+  n_epochs: 1
+  policy_kwargs: "dict(lstm_hidden_size=8, net_arch=dict(pi=[8], vf=[8]))"
+""")
+    tqc = d / "tqc.yml"
+    tqc.write_text(sac.read_text().replace("net_arch=[16, 16]",
+                                           "net_arch=[16, 16], n_quantiles=5"))
+    fs = d / "ppo_fs.yml"
+    fs.write_text(ppo.read_text().replace("  policy: 'MlpPolicy'\n",
+                                          "  policy: 'MlpPolicy'\n  frame_stack: 3\n", 1))
+    return {"ppo": ppo, "sac": sac, "ppo_lstm": lstm, "tqc": tqc, "ppo_fs": fs}
 
 
 def test_shipped_hyperparams_parse():
@@ -221,3 +242,45 @@ def test_training_grid_lists_every_flight_sample_can_draw(env_id):
     rng = np.random.default_rng(0)
     for _ in range(300):
         assert tuple(sorted(dist.sample(rng)["flight"].items())) in grid
+
+
+@pytest.mark.parametrize("variant", ["ppo_fs", "ppo_lstm", "tqc"])
+def test_history_and_contrib_learners_play_as_trained(variant, tiny_yaml, tmp_path):
+    """Frame stack (RL Zoo's frame_stack), RecurrentPPO and TQC: the loaded policy keeps
+    the memory the training VecEnv stack kept (the stacked normalised frames, zero-filled
+    at the start / the LSTM state), so the harness, which passes only episode_start,
+    plays exactly the trained model."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    from hsv_gym_agents.evaluate import load_policy
+    from hsv_gym_agents.train import ResidualAction, make_train_env, train
+
+    algo = "ppo" if variant == "ppo_fs" else variant
+    out = tmp_path / variant
+    train(algo, SURFACE, out, config="test", hyperparams_file=str(tiny_yaml[variant]),
+          env_kwargs=ENV_KW, eval_set="eval_v1", eval_freq=64, eval_preheat_s=5.0,
+          progress_bar=False, tensorboard=False, seed=1, checkpoint_freq=0)
+    assert not (out / "checkpoints").exists()
+    run = json.loads((out / "run.json").read_text())
+    assert run["algo"] == algo and run["frame_stack"] == (3 if variant == "ppo_fs" else 1)
+    pol = load_policy(out)
+    assert type(pol.model).__name__ == {"ppo_fs": "PPO", "ppo_lstm": "RecurrentPPO",
+                                        "tqc": "TQC"}[variant]
+    # reference: the model on the training stack (VecNormalize, then VecFrameStack)
+    venv = make_train_env(SURFACE, 1, seed=5, config="test", env_kwargs=ENV_KW)
+    vn = VecNormalize.load(str(out / "vecnormalize.pkl"), venv)
+    vn.training, vn.norm_reward = False, False
+    ref_env = VecFrameStack(vn, 3) if variant == "ppo_fs" else vn
+    tf = ResidualAction.for_env(venv.venv.observation_structure)
+    obs = ref_env.reset()
+    state, start = None, np.ones(1, dtype=bool)
+    pol.reset()
+    for _ in range(40):  # > one 30-step episode: the memory is cleared at the reset
+        raw = vn.get_original_obs()
+        expect, state = pol.model.predict(obs, state=state, episode_start=start,
+                                          deterministic=True)
+        expect = tf(raw, expect) if run["action_mode"] == "residual" else expect
+        got, _ = pol.predict(raw[0], episode_start=start)
+        np.testing.assert_allclose(got, expect[0], atol=1e-6)
+        obs, _, start, _ = ref_env.step(expect)
+    venv.close()

@@ -269,7 +269,8 @@ def test_evaluate_all_baselines_on_both_envs(tmp_path, test_bundle):
     for env_id in (SURFACE, "hsv_gym/CoupledPitch-v1"):
         out = tmp_path / env_id.split("/")[1]
         rc = main(["evaluate", "--baseline", "all", "--env", env_id, "--episodes", "1",
-                   "--config", "test", "--preheat-s", "5", "--no-replay", "--out", str(out)])
+                   "--config", "test", "--preheat-s", "5", "--no-replay", "--design-grid",
+                   "coarse", "--out", str(out)])
         assert rc == 0
         doc = json.loads((out / "metrics.json").read_text())
         assert set(doc["aggregate"]) == set(BASELINES)

@@ -60,7 +60,7 @@ __all__ = [
 
 #: Subcommand module names, in the order they are listed by ``hsv-gym --help``.
 COMMANDS = ["info", "modes", "thermal", "aero", "rom", "validate", "stability", "reproduce",
-            "train", "evaluate", "demo", "bench"]
+            "train", "evaluate", "demo", "bench", "benchmark"]
 
 PROG = "hsv-gym"
 

@@ -19,7 +19,10 @@ from typing import Any
 from hsv_gym.cli import CliError, add_command, add_config_option
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1")
-DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr")
+#: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state)
+#: and the fixed ones (designed once on the training grid; see agents/baselines.py)
+DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed",
+                     "zvd_fixed", "zvd2_fixed", "lqr_sched")
 
 
 def register(subparsers: Any) -> None:
@@ -40,6 +43,8 @@ def register(subparsers: Any) -> None:
                    help="override the scenarios' pre-heat (CI runs; not the released set)")
     p.add_argument("--no-replay", action="store_true",
                    help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
+    p.add_argument("--design-grid", default="train", choices=("train", "coarse"),
+                   help="training grid the fixed baselines are designed on (coarse: CI runs)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
@@ -48,7 +53,8 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
                     episodes: int | None = None, config: Any = "paper",
                     preheat_s: float | None = None, replay: bool = True,
                     training: Mapping[str, Any] | None = None, verbose: bool = True,
-                    policies: Mapping[str, Any] | None = None) -> dict[str, Path]:
+                    policies: Mapping[str, Any] | None = None,
+                    design_grid: str = "train") -> dict[str, Path]:
     """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
     from hsv_gym_agents.baselines import BASELINES, make_baseline
     from hsv_gym_agents.evaluate import aggregate, evaluate_controllers, load_policy
@@ -67,7 +73,8 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
         raise CliError(f"unknown baseline(s) {unknown}; available: {sorted(BASELINES)}")
     if "open_loop" not in names:
         names.insert(0, "open_loop")
-    ctrls: dict[str, Any] = {n: make_baseline(n) for n in names}
+    ctrls: dict[str, Any] = {n: make_baseline(n, design_grid=design_grid,
+                                              design_preheat_s=preheat_s) for n in names}
     learned = []
     for i, m in enumerate(models):
         p = Path(m)
@@ -104,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     paths = evaluate_to_dir(args.out, args.env, models=args.model, baselines=args.baseline,
                             scenario_set=args.scenario_set, episodes=args.episodes,
                             config=args.config, preheat_s=args.preheat_s,
-                            replay=not args.no_replay)
+                            replay=not args.no_replay, design_grid=args.design_grid)
     print(f"report: {paths['report']}")
     print(f"metrics: {paths['metrics']}")
     return 0

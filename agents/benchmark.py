@@ -1,0 +1,845 @@
+r"""Multi-seed benchmark of learned pitch controllers against the classical baselines.
+
+Protocol (:data:`PROTOCOL_VERSION`)
+-----------------------------------
+For each env id of a :class:`BenchmarkPreset` and each learner (:data:`LEARNERS`: an
+algorithm plus an RL-Zoo hyperparameter file in ``agents/hyperparams/``), ``seeds``
+independent training runs on ``train_v1`` (:class:`~hsv_gym_agents.scenarios.
+TrainingDistribution`), each evaluated with deterministic actions on every scenario of
+the held-out set (default ``heldout_v1``); the baselines (:data:`~hsv_gym_agents.
+baselines.BASELINES`: *oracle* ones re-designed per episode on the model identified at
+the episode's exact state, *fixed* ones designed once on the training grid) are played on
+the same scenarios once (they are deterministic). Learning curves come from the periodic
+evaluation on the in-distribution ``eval_v1`` set during training (``curve_points``
+evaluations per run); the baselines are played on that set too, as reference lines.
+
+Scores. Per scenario the env return R (higher is better) and the *normalised score*
+:math:`s = 1 - R / R_{open\,loop}`: the fraction of the open-loop command's cost that a
+controller removes (0 = the open-loop step, 1 = no cost at all; < 0 = worse than open
+loop). Returns of different scenarios differ by an order of magnitude, so the aggregate
+that ranks controllers is the interquartile mean (IQM) of s over runs × scenarios, with
+stratified-bootstrap 95 % intervals (:mod:`hsv_gym_agents.stats`, rliable's estimators);
+the IQM of the raw return is reported beside it. Probability of improvement
+P(learned > baseline) is per scenario over the seeds (a per-scenario ranking, so the
+same for R and s), averaged over scenarios.
+
+Trials. The work is a list of independent trials — one per (env, learner, seed) and one
+``baselines`` trial per env — each a JSON-able spec dict; :func:`run_trial` maps a spec
+to a JSON-able result dict (it writes only under the spec's ``workdir``: the model, the
+eval logs, ``trial.json``). :func:`map_trials` is the one seam where an executor plugs
+in (``backend="local"``: in this process, one trial after the other). A trial's spec
+hash covers everything its result depends on: env id, learner, algorithm, the merged
+hyperparameter entry (so editing a YAML makes its trials stale), budget, seed, physics
+(configuration hash and the ROM operators' identity), scenario sets, env kwargs, the
+protocol version. :func:`run_benchmark` skips trials whose stored ``trial.json`` has the
+current spec hash, re-runs stale or failed ones, stores each result as it finishes
+(resumable after an interruption) and writes ``benchmark.json``, ``benchmark.md`` and
+the figures (:func:`write_benchmark`).
+
+Commands: ``hsv-gym benchmark --preset full --out agents/results`` (the final run),
+``hsv-gym benchmark --smoke`` (CI-sized, in the test suite), ``hsv-gym benchmark
+export-best --out agents/results`` (ship the best policy per env, see
+:mod:`hsv_gym_agents.pretrained`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import platform
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESETS",
+           "get_preset", "physics_identity", "make_trials", "spec_hash", "run_trial",
+           "map_trials", "TrialStore", "run_benchmark", "summarize", "write_benchmark",
+           "estimate_wall_s", "EPISODE_KEYS", "BACKENDS"]
+
+PROTOCOL_VERSION = 1
+#: per-episode metrics a trial keeps (see :mod:`hsv_gym_agents.evaluate`)
+EPISODE_KEYS = ("return", "return_moment", "return_tracking", "return_effort",
+                "rms_moment_norm", "peak_moment_norm", "tracking_rmse_deg", "terminated",
+                "termination_reason", "steps")
+BACKENDS = ("local", "ray")
+
+
+# ---------------------------------------------------------------------------- learners
+@dataclass(frozen=True)
+class Learner:
+    """A learned controller of the benchmark: ``algo`` (RL Zoo name) trained with the
+    entry of ``hyperparams`` (a file in ``agents/hyperparams/``). Every learner sees only
+    the env observation (no per-episode identification, no privileged model)."""
+
+    name: str
+    algo: str
+    hyperparams: str
+    description: str
+
+    def hyperparams_path(self) -> Path:
+        from .train import HYPERPARAMS_DIR
+
+        return HYPERPARAMS_DIR / self.hyperparams
+
+
+LEARNERS: dict[str, Learner] = {l.name: l for l in (
+    Learner("ppo", "ppo", "ppo.yml", "PPO, MLP policy on the observation, residual on the "
+            "reference command"),
+    Learner("ppo_fs4", "ppo", "ppo_fs4.yml", "PPO on the last 4 observations (RL Zoo "
+            "frame_stack: 4)"),
+    Learner("ppo_lstm", "ppo_lstm", "ppo_lstm.yml", "RecurrentPPO (sb3-contrib), LSTM "
+            "policy and critic"),
+    Learner("sac", "sac", "sac.yml", "SAC, MLP policy"),
+    Learner("tqc", "tqc", "tqc.yml", "TQC (sb3-contrib), MLP policy"),
+)}
+
+
+# ---------------------------------------------------------------------------- presets
+_ALL_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed", "zvd_fixed",
+                  "zvd2_fixed", "lqr_sched")
+_ENV_IDS = ("hsv_gym/CoupledPitch-v1", "hsv_gym/SurfacePitch-v1")
+#: tiny PPO for the smoke preset (test config, 30-step episodes)
+_SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
+              "policy_kwargs": "dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]))"}
+
+
+@dataclass(frozen=True)
+class BenchmarkPreset:
+    """What a benchmark run trains and evaluates (see the module doc).
+
+    ``timesteps``: training budget per learner (env steps); ``preheat_s``: a pre-heat
+    override for training and evaluation (CI runs on the test config; the scenario set's
+    explicit pre-heats are scaled by ``preheat_s / 400``, see
+    :func:`~hsv_gym_agents.scenarios.get_scenario_set`); ``env_kwargs``: further env
+    kwargs of training and evaluation; ``eval_limit``: the first N held-out scenarios
+    only; ``design_grid``: the training grid the fixed baselines are designed on;
+    ``hp_overrides``: per learner, YAML-form values merged over its hyperparameter entry.
+    """
+
+    name: str
+    config: str
+    env_ids: tuple[str, ...]
+    learners: tuple[str, ...]
+    seeds: int
+    timesteps: Mapping[str, int]
+    baselines: tuple[str, ...] = _ALL_BASELINES
+    scenario_set: str = "heldout_v1"
+    eval_limit: int | None = None
+    preheat_s: float | None = None
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    curve_points: int = 10
+    curve_set: str = "eval_v1"
+    design_grid: str = "train"
+    hp_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    bootstrap_reps: int = 10_000
+
+    def __post_init__(self) -> None:
+        from .baselines import BASELINES, DESIGN_GRIDS
+
+        unknown = [n for n in self.learners if n not in LEARNERS]
+        if unknown:
+            raise ValueError(f"learner(s) {unknown} unknown; available: {sorted(LEARNERS)}")
+        missing = [n for n in self.learners if n not in self.timesteps]
+        if missing:
+            raise ValueError(f"preset {self.name!r}: no timesteps for learner(s) {missing}")
+        bad = [n for n in self.baselines if n not in BASELINES]
+        if bad:
+            raise ValueError(f"baseline(s) {bad} unknown; available: {sorted(BASELINES)}")
+        if "open_loop" not in self.baselines:
+            raise ValueError("the baselines must include 'open_loop' (the score's reference)")
+        if self.seeds < 1 or self.curve_points < 1:
+            raise ValueError(f"seeds = {self.seeds} and curve_points = {self.curve_points} "
+                             "must be >= 1")
+        if self.design_grid not in DESIGN_GRIDS:
+            raise ValueError(f"design_grid {self.design_grid!r}; allowed: {DESIGN_GRIDS}")
+
+    def with_options(self, **changes: Any) -> BenchmarkPreset:
+        """A validated copy with ``changes`` (``None`` values are ignored)."""
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+    def as_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(asdict(self), default=str))
+
+
+PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
+    # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
+    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v1",), ("ppo",), 2,
+                    {"ppo": 256}, baselines=("open_loop", "zvd", "lqr", "zvd_fixed",
+                                             "lqr_sched"),
+                    eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},
+                    curve_points=2, design_grid="coarse", hp_overrides={"ppo": _SMOKE_PPO},
+                    bootstrap_reps=2000),
+    # a first look on the paper config: PPO only, 2 seeds, the demo's budget
+    BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
+    # the final benchmark (see README "Benchmark" for its wall time)
+    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_fs4", "ppo_lstm"), 5,
+                    {"ppo": 1_500_000, "ppo_fs4": 1_500_000, "ppo_lstm": 500_000}),
+)}
+
+
+def get_preset(name: str) -> BenchmarkPreset:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"benchmark preset {name!r} is unknown; available: "
+                         f"{sorted(PRESETS)}") from None
+
+
+# ---------------------------------------------------------------------------- trials
+def _family(env_id: str) -> str:
+    from .scenarios import env_family
+
+    return env_family(env_id)
+
+
+def physics_identity(config: Any, env_id: str, env_kwargs: Mapping[str, Any] | None = None
+                     ) -> dict[str, str]:
+    """``{"config", "config_hash", "rom_id"}`` of ``env_id`` on ``config``: the
+    configuration hash and the identity of the ROM operators the compiled step reads
+    (:func:`hsv_gym.envs.env_state.rom_identity`; loads, or builds, the ROM once)."""
+    from hsv_gym.envs.env_state import rom_identity
+
+    from .train import config_label, make_env, resolve_config
+
+    cfg = resolve_config(config)
+    env = make_env(env_id, config=cfg, **dict(env_kwargs or {}))
+    try:
+        core: Any = getattr(env.unwrapped, "_core")  # noqa: B009 - the env's compiled core
+        return {**config_label(cfg), "rom_id": rom_identity(core)}
+    finally:
+        env.close()
+
+
+def spec_hash(spec: Mapping[str, Any]) -> str:
+    """SHA-256 (16 hex) of everything a trial's result depends on (``workdir`` and
+    ``progress`` excluded)."""
+    body = {k: v for k, v in spec.items() if k not in ("workdir", "progress", "spec_hash")}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()
+                          ).hexdigest()[:16]
+
+
+def make_trials(preset: BenchmarkPreset, physics: Mapping[str, Mapping[str, str]],
+                out: str | os.PathLike, *, progress: bool = True) -> list[dict[str, Any]]:
+    """The trial specs of ``preset`` (baselines trial first per env, then learners by
+    seed); ``physics``: :func:`physics_identity` per env id."""
+    from .train import hyperparams_entry
+
+    root = Path(out) / "trials"
+    common = {"protocol": PROTOCOL_VERSION, "config": preset.config,
+              "scenario_set": preset.scenario_set, "eval_limit": preset.eval_limit,
+              "preheat_s": preset.preheat_s, "env_kwargs": dict(preset.env_kwargs),
+              "curve_set": preset.curve_set}
+    specs: list[dict[str, Any]] = []
+    for env_id in preset.env_ids:
+        fam = _family(env_id)
+        base = {**common, "env_id": env_id, "physics": dict(physics[env_id])}
+        tid = f"{fam}-baselines"
+        specs.append({**base, "kind": "baselines", "trial_id": tid,
+                      "baselines": list(preset.baselines),
+                      "design_grid": preset.design_grid, "workdir": str(root / tid)})
+        for seed in range(preset.seeds):
+            for name in preset.learners:
+                lr = LEARNERS[name]
+                over = dict(preset.hp_overrides.get(name, {}))
+                entry = hyperparams_entry(lr.algo, env_id, lr.hyperparams_path(), over)
+                tid = f"{fam}-{name}-s{seed}"
+                specs.append({**base, "kind": "learner", "trial_id": tid, "learner": name,
+                              "algo": lr.algo, "hyperparams_file": lr.hyperparams,
+                              "hp_overrides": over, "hyperparams": entry, "seed": seed,
+                              "timesteps": int(preset.timesteps[name]),
+                              "curve_points": preset.curve_points,
+                              "workdir": str(root / tid)})
+    for s in specs:
+        s["progress"] = progress
+        s["spec_hash"] = spec_hash(s)
+    return specs
+
+
+def _episode_row(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: metrics.get(k) for k in EPISODE_KEYS}
+
+
+def _play(ctrls: Mapping[str, Any], spec: Mapping[str, Any], config, scenario_set: str,
+          limit: int | None) -> dict[str, dict[str, dict[str, Any]]]:
+    """controller → scenario → episode metrics on a scenario set (deterministic)."""
+    from .evaluate import evaluate_controllers
+    from .scenarios import get_scenario_set
+
+    scen = get_scenario_set(scenario_set, spec["env_id"], limit=limit,
+                            preheat_s=spec["preheat_s"])
+    results, _ = evaluate_controllers(ctrls, spec["env_id"], scen, config=config,
+                                      env_kwargs=spec["env_kwargs"], replay=False)
+    out: dict[str, dict[str, dict[str, Any]]] = {n: {} for n in ctrls}
+    for r in results:
+        out[r.controller][r.scenario] = _episode_row(r.metrics)
+    return out
+
+
+def _run_baselines(spec: Mapping[str, Any], config) -> dict[str, Any]:
+    from .baselines import BASELINE_KINDS, make_baseline
+
+    def fresh() -> dict[str, Any]:  # fixed designs: the training grid and pre-heat
+        return {n: make_baseline(n, design_grid=spec["design_grid"],
+                                 design_preheat_s=spec["preheat_s"])
+                for n in spec["baselines"]}
+
+    ctrls = fresh()
+    heldout = _play(ctrls, spec, config, spec["scenario_set"], spec["eval_limit"])
+    curve_set = _play(fresh(), spec, config, spec["curve_set"], None)
+    describe = {}
+    for n, c in ctrls.items():
+        try:
+            describe[n] = c.describe()
+        except Exception as err:  # informative only
+            describe[n] = {"error": str(err)}
+    return {"heldout": heldout,
+            "curve_set_return": {n: float(np.mean([e["return"] for e in eps.values()]))
+                                 for n, eps in curve_set.items()},
+            "kinds": {n: BASELINE_KINDS.get(n, "fixed") for n in ctrls},
+            "describe": describe}
+
+
+def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
+    from .evaluate import load_policy
+    from .train import HYPERPARAMS_DIR, train
+
+    work = Path(spec["workdir"])
+    model_dir = work / "model"
+    if model_dir.exists():  # a stale or interrupted run: start clean
+        shutil.rmtree(model_dir)
+    env_kwargs = dict(spec["env_kwargs"])
+    if spec["preheat_s"] is not None:
+        env_kwargs["preheat_s"] = spec["preheat_s"]
+    total = int(spec["timesteps"])
+    res = train(spec["algo"], spec["env_id"], model_dir, timesteps=total, seed=spec["seed"],
+                config=config, hyperparams_file=str(HYPERPARAMS_DIR / spec["hyperparams_file"]),
+                hyperparams_overrides=spec["hp_overrides"], env_kwargs=env_kwargs,
+                eval_set=spec["curve_set"], eval_freq=max(total // spec["curve_points"], 1),
+                eval_preheat_s=spec["preheat_s"], checkpoint_freq=0,
+                progress_bar=bool(spec.get("progress")), tensorboard=False)
+    curve: dict[str, Any] = {"timesteps": [], "returns": []}
+    ev = model_dir / "eval" / "evaluations.npz"
+    if ev.is_file():
+        with np.load(ev) as z:
+            curve = {"timesteps": z["timesteps"].astype(int).tolist(),
+                     "returns": z["results"].mean(axis=1).tolist()}
+    for extra in ("eval/best_model.zip",):  # not part of the benchmark: the final model is
+        p = model_dir / extra
+        if p.is_file():
+            p.unlink()
+    t0 = time.perf_counter()
+    heldout = _play({spec["learner"]: load_policy(model_dir, name=spec["learner"])}, spec,
+                    config, spec["scenario_set"], spec["eval_limit"])
+    return {"heldout": heldout[spec["learner"]], "curve": curve,
+            "train": {"timesteps": res.timesteps, "wall_s": res.wall_s, "fps": res.fps,
+                      "n_envs": res.hyperparams.get("n_envs")},
+            "eval_wall_s": time.perf_counter() - t0, "model_dir": "model"}
+
+
+def run_trial(spec: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one trial (see the module doc) and return its JSON-able result; never raises
+    for a failure inside the trial (``status: "failed"`` with the error), so an unattended
+    run goes on. Writes ``trial.json`` into the spec's ``workdir`` as well."""
+    from hsv_gym.jsonutil import to_jsonable
+
+    from .train import resolve_config
+
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"trial_id": spec["trial_id"], "spec_hash": spec["spec_hash"],
+                           "spec": {k: v for k, v in spec.items() if k != "progress"},
+                           "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    try:
+        config = resolve_config(spec["config"])
+        body = (_run_baselines if spec["kind"] == "baselines" else _run_learner)(spec, config)
+        out.update(body, status="ok")
+    except Exception as err:  # noqa: BLE001 - recorded, the benchmark goes on
+        out.update(status="failed", error=f"{type(err).__name__}: {err}",
+                   traceback=traceback.format_exc(limit=8))
+    out["wall_s"] = time.perf_counter() - t0
+    out["machine"] = machine_info()
+    doc = to_jsonable(out)
+    TrialStore(Path(spec["workdir"]).parent).save(doc)
+    return doc
+
+
+def _ray_map_trials() -> Callable[..., Iterable[dict[str, Any]]]:
+    """The Ray executor of issue 20, if installed (``map_trials(fn, trials, address=)``)."""
+    import importlib
+
+    for mod in ("hsv_gym_agents.distributed", "hsv_gym.distributed"):
+        try:
+            m = importlib.import_module(mod)
+        except ImportError:
+            continue
+        fn = getattr(m, "map_trials", None)
+        if callable(fn):
+            return fn
+    raise ValueError("backend 'ray' needs the Ray executor (hsv_gym_agents.distributed."
+                     "map_trials, issue 20), which is not installed here; use --backend local")
+
+
+def map_trials(fn: Callable[[dict[str, Any]], dict[str, Any]],
+               trials: Sequence[dict[str, Any]], *, backend: str = "local",
+               address: str | None = None) -> Iterator[dict[str, Any]]:
+    """Yield ``fn(trial)`` for every trial as it finishes — the executor seam.
+
+    ``backend="local"``: in this process, one after the other (a training run already
+    uses both cores of a small machine: the native vector env's threads and torch).
+    ``backend="ray"``: the Ray executor of issue 20 (``address``: the cluster), yielding
+    in completion order. ``fn`` and the trials must be picklable for remote backends:
+    :func:`run_trial` and the spec dicts are."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r}; allowed: {list(BACKENDS)}")
+    if backend == "local":
+        for t in trials:
+            yield fn(t)
+        return
+    yield from _ray_map_trials()(fn, list(trials), address=address)
+
+
+class TrialStore:
+    """``<root>/<trial_id>/trial.json`` per trial, written atomically."""
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+
+    def path(self, trial_id: str) -> Path:
+        return self.root / trial_id / "trial.json"
+
+    def load(self, trial_id: str) -> dict[str, Any] | None:
+        p = self.path(trial_id)
+        if not p.is_file():
+            return None
+        try:
+            return json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+
+    def status(self, spec: Mapping[str, Any]) -> str:
+        """``"done"`` (stored, same spec hash, ok), ``"stale"`` (another spec hash),
+        ``"failed"`` or ``"missing"``."""
+        r = self.load(spec["trial_id"])
+        if r is None:
+            return "missing"
+        if r.get("spec_hash") != spec["spec_hash"]:
+            return "stale"
+        return "done" if r.get("status") == "ok" else "failed"
+
+    def save(self, result: Mapping[str, Any]) -> Path:
+        from hsv_gym.cache import atomic_write_bytes
+
+        p = self.path(result["trial_id"])
+        p.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(p, json.dumps(result, indent=1).encode())
+        return p
+
+
+# ---------------------------------------------------------------------------- machine
+def machine_info() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = None
+    return {"platform": platform.platform(), "cpu": cpu, "cpu_count": os.cpu_count(),
+            "python": sys.version.split()[0], "load_avg": load, "host": platform.node()}
+
+
+def package_versions() -> dict[str, str | None]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out: dict[str, str | None] = {}
+    for name in ("hsv_gym", "numpy", "scipy", "numba", "torch", "gymnasium",
+                 "stable_baselines3", "sb3_contrib", "rliable"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def estimate_wall_s(specs: Sequence[Mapping[str, Any]], steps_per_s: float = 2500.0,
+                    eval_s: float = 60.0, baselines_s: float = 240.0) -> float:
+    """Rough wall time of ``specs`` on 2 cores: training at ``steps_per_s`` (PPO's rate
+    on the paper config with a busy machine; RecurrentPPO ~4× and TQC ~10× slower),
+    plus the curve and held-out evaluations; the baselines trial designs the fixed
+    baselines on the training grid."""
+    slow = {"ppo_lstm": 4.0, "tqc": 10.0, "sac": 10.0}
+    tot = 0.0
+    for s in specs:
+        if s["kind"] == "baselines":
+            tot += baselines_s
+        else:
+            tot += s["timesteps"] / steps_per_s * slow.get(s["algo"], 1.0) + eval_s
+    return tot
+
+
+# ---------------------------------------------------------------------------- driver
+def run_benchmark(preset: BenchmarkPreset, out: str | os.PathLike, *, backend: str = "local",
+                  address: str | None = None, force: bool = False, progress: bool = True,
+                  log: Callable[[str], None] = print, command: str | None = None
+                  ) -> dict[str, Any]:
+    """Run (or resume) ``preset`` into ``out`` and write the report; returns the
+    benchmark document (see the module doc)."""
+    t_start = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    from .train import resolve_config
+
+    config = resolve_config(preset.config)
+    kw = dict(preset.env_kwargs)
+    physics = {e: physics_identity(config, e, kw) for e in preset.env_ids}
+    specs = make_trials(preset, physics, out, progress=progress)
+    store = TrialStore(out / "trials")
+    status = {s["trial_id"]: store.status(s) for s in specs}
+    todo = [s for s in specs if force or status[s["trial_id"]] != "done"]
+    counts = {k: sum(v == k for v in status.values()) for k in ("done", "stale", "failed",
+                                                                 "missing")}
+    log(f"benchmark {preset.name!r} [{physics[preset.env_ids[0]]['config']} "
+        f"{physics[preset.env_ids[0]]['config_hash']}]: {len(specs)} trials "
+        f"({counts['done']} done, {counts['stale']} stale, {counts['failed']} failed, "
+        f"{counts['missing']} new); {len(todo)} to run, ~"
+        f"{estimate_wall_s(todo) / 3600:.1f} h estimated")
+    done_wall = 0.0
+    for k, res in enumerate(map_trials(run_trial, todo, backend=backend, address=address)):
+        store.save(res)  # also when a remote worker could not write the shared folder
+        done_wall += float(res.get("wall_s") or 0.0)
+        left = len(todo) - k - 1
+        eta = done_wall / (k + 1) * left
+        msg = f"[{k + 1}/{len(todo)}] {res['trial_id']}: {res['status']} in " \
+              f"{res.get('wall_s', 0):.0f} s"
+        if res["status"] == "ok" and res["spec"]["kind"] == "learner":
+            ret = np.mean([e["return"] for e in res["heldout"].values()])
+            msg += f", held-out mean return {ret:.2f}"
+        elif res["status"] != "ok":
+            msg += f" ({res.get('error')})"
+        log(msg + (f"; ~{eta / 60:.0f} min left" if left else ""))
+    results = [store.load(s["trial_id"]) for s in specs]
+    doc = summarize(preset, [r for r in results if r is not None], physics)
+    doc["meta"]["session_wall_s"] = time.perf_counter() - t_start
+    doc["meta"]["command"] = command
+    paths = write_benchmark(out, doc)
+    log(f"report: {paths['markdown']}")
+    return doc
+
+
+# ---------------------------------------------------------------------------- summary
+def _matrix(runs: Sequence[Mapping[str, Mapping[str, Any]]], scenarios: Sequence[str],
+            key: str = "return") -> np.ndarray:
+    return np.array([[float(r[s][key]) for s in scenarios] for r in runs], dtype=float)
+
+
+def _curve_summary(curves: Sequence[Mapping[str, Any]], reps: int) -> dict[str, Any] | None:
+    from .stats import mean_ci
+
+    curves = [c for c in curves if c.get("timesteps")]
+    if not curves:
+        return None
+    n = min(len(c["timesteps"]) for c in curves)
+    steps = curves[0]["timesteps"][:n]
+    per_seed = np.array([c["returns"][:n] for c in curves], dtype=float)
+    mean, lo, hi = [], [], []
+    for j in range(n):
+        ci = mean_ci(per_seed[:, j:j + 1], reps=reps, seed=j)
+        mean.append(ci["point"])
+        lo.append(ci["ci_low"])
+        hi.append(ci["ci_high"])
+    return {"timesteps": steps, "mean": mean, "ci_low": lo, "ci_high": hi,
+            "per_seed": per_seed.tolist()}
+
+
+def summarize(preset: BenchmarkPreset, results: Sequence[Mapping[str, Any]],
+              physics: Mapping[str, Mapping[str, str]]) -> dict[str, Any]:
+    """The benchmark document from the stored trial results (pure: no I/O)."""
+    from .stats import iqm_ci, mean_ci, poi_ci
+
+    reps = preset.bootstrap_reps
+    envs: dict[str, Any] = {}
+    failures = [{"trial_id": r["trial_id"], "error": r.get("error")} for r in results
+                if r.get("status") != "ok"]
+    ok = [r for r in results if r.get("status") == "ok"]
+    for env_id in preset.env_ids:
+        mine = [r for r in ok if r["spec"]["env_id"] == env_id]
+        base = next((r for r in mine if r["spec"]["kind"] == "baselines"), None)
+        if base is None:
+            envs[env_id] = {"error": "the baselines trial has no result"}
+            continue
+        scenarios = list(base["heldout"]["open_loop"])
+        r_ol = _matrix([base["heldout"]["open_loop"]], scenarios)[0]
+        runs: dict[str, list[Mapping[str, Any]]] = {n: [base["heldout"][n]]
+                                                   for n in base["heldout"]}
+        kinds = dict(base["kinds"])
+        learner_trials: dict[str, list[Mapping[str, Any]]] = {}
+        for r in mine:
+            if r["spec"]["kind"] == "learner":
+                learner_trials.setdefault(r["spec"]["learner"], []).append(r)
+        for name in preset.learners:
+            ts = sorted(learner_trials.get(name, []), key=lambda r: r["spec"]["seed"])
+            if ts:
+                runs[name] = [t["heldout"] for t in ts]
+                kinds[name] = "learned"
+        ctrl: dict[str, Any] = {}
+        scores: dict[str, np.ndarray] = {}
+        for n, rs in runs.items():
+            R = _matrix(rs, scenarios)
+            S = 1.0 - R / r_ol[None, :]
+            scores[n] = S
+            term = sum(bool(e[s]["terminated"]) for e in rs for s in scenarios)
+            ctrl[n] = {"kind": kinds.get(n, "fixed"), "runs": len(rs),
+                       "iqm_score": iqm_ci(S, reps=reps), "mean_score": mean_ci(S, reps=reps),
+                       "iqm_return": iqm_ci(R, reps=reps), "mean_return": mean_ci(R, reps=reps),
+                       "mean_rms_moment_norm": float(np.nanmean(_matrix(rs, scenarios,
+                                                                        "rms_moment_norm"))),
+                       "mean_tracking_rmse_deg": float(np.mean(_matrix(rs, scenarios,
+                                                                       "tracking_rmse_deg"))),
+                       "terminations": term, "episodes": len(rs) * len(scenarios)}
+            if kinds.get(n) == "learned":
+                ts = sorted(learner_trials[n], key=lambda r: r["spec"]["seed"])
+                ctrl[n]["seeds"] = [t["spec"]["seed"] for t in ts]
+                ctrl[n]["seed_mean_return"] = R.mean(axis=1).tolist()
+                ctrl[n]["seed_mean_score"] = S.mean(axis=1).tolist()
+                ctrl[n]["train_wall_s"] = [t["train"]["wall_s"] for t in ts]
+                ctrl[n]["timesteps"] = ts[0]["train"]["timesteps"]
+                ctrl[n]["trial_ids"] = [t["trial_id"] for t in ts]
+        learned = [n for n in ctrl if ctrl[n]["kind"] == "learned"]
+        others = [n for n in ctrl if ctrl[n]["kind"] != "learned"]
+        poi = {ln: {b: poi_ci(scores[ln], scores[b], reps=reps) for b in others}
+               for ln in learned}
+        per_scenario = {s: {n: {"mean": float(np.mean(_matrix(runs[n], [s]))),
+                                "min": float(np.min(_matrix(runs[n], [s]))),
+                                "max": float(np.max(_matrix(runs[n], [s])))}
+                            for n in ctrl} for s in scenarios}
+        curves = {n: _curve_summary([t["curve"] for t in learner_trials[n]], reps)
+                  for n in learned}
+        envs[env_id] = {"physics": dict(physics.get(env_id, {})), "scenarios": scenarios,
+                        "controllers": ctrl, "poi": poi, "per_scenario": per_scenario,
+                        "curves": curves, "curve_set_return": base["curve_set_return"],
+                        "baseline_designs": base.get("describe", {}),
+                        "targets": _targets(ctrl)}
+    wall = sum(float(r.get("wall_s") or 0.0) for r in results)
+    meta = {"protocol": PROTOCOL_VERSION, "preset": preset.as_dict(),
+            "learners": {n: asdict(LEARNERS[n]) for n in preset.learners},
+            "trials": len(results), "trials_wall_s": wall, "machine": machine_info(),
+            "trial_machines": sorted({json.dumps(r.get("machine", {}).get("cpu"))
+                                      for r in results}),
+            "versions": package_versions(), "physics": dict(physics),
+            "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "failures": failures}
+    return {"meta": meta, "envs": envs}
+
+
+def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """Issue 19's targets on one env: the best learned controller (by IQM score) vs the
+    oracle LQR (IQM return ≥) and vs every fixed baseline (intervals not overlapping)."""
+    learned = [n for n in ctrl if ctrl[n]["kind"] == "learned"]
+    if not learned:
+        return {"status": "no learned controller"}
+    best = max(learned, key=lambda n: ctrl[n]["iqm_score"]["point"])
+    b = ctrl[best]
+    out: dict[str, Any] = {"best_learned": best}
+    if "lqr" in ctrl:
+        out["oracle_lqr_iqm_return"] = ctrl["lqr"]["iqm_return"]["point"]
+        out["reaches_oracle_lqr"] = bool(b["iqm_return"]["point"]
+                                         >= ctrl["lqr"]["iqm_return"]["point"])
+    fixed = [n for n in ctrl if ctrl[n]["kind"] in ("fixed", "open_loop")]
+    out["beats_fixed"] = {n: bool(b["iqm_return"]["ci_low"] > ctrl[n]["iqm_return"]["ci_high"])
+                          for n in fixed}
+    out["beats_every_fixed"] = all(out["beats_fixed"].values())
+    return out
+
+
+# ---------------------------------------------------------------------------- report
+def _fmt(d: Mapping[str, Any] | None, f: str = "{:.3f}") -> str:
+    if not d or d.get("point") is None or not math.isfinite(d["point"]):
+        return "–"
+    s = f.format(d["point"])
+    lo, hi = d.get("ci_low"), d.get("ci_high")
+    if lo is not None and hi is not None and math.isfinite(lo) and math.isfinite(hi) \
+            and hi - lo > 1e-12:
+        s += f" [{f.format(lo)}, {f.format(hi)}]"
+    return s
+
+
+def _label(name: str, kind: str) -> str:
+    return {"learned": f"**{name}** (learned)", "oracle": f"{name} (oracle)",
+            "fixed": f"{name} (fixed)", "open_loop": f"{name}"}.get(kind, name)
+
+
+def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
+    m = doc["meta"]
+    p = m["preset"]
+    lines = ["# hsv_gym benchmark: learned pitch controllers vs classical baselines", ""]
+    if m.get("command"):
+        lines += [f"Command: `{m['command']}`", ""]
+    phys: dict[str, Any] = next(iter(m["physics"].values()), {})
+    lines += [f"Preset **{p['name']}** (protocol {m['protocol']}), physics config "
+              f"`{phys.get('config')}` (hash `{phys.get('config_hash')}`, ROM operators "
+              + ", ".join(f"{e.split('/')[-1]} `{v.get('rom_id')}`"
+                          for e, v in m["physics"].items()) + "). Held-out set "
+              f"`{p['scenario_set']}`" + (f" (first {p['eval_limit']} scenarios)"
+                                           if p.get("eval_limit") else "")
+              + (f", pre-heat override {p['preheat_s']} s" if p.get("preheat_s") else "")
+              + (f", env kwargs {p['env_kwargs']}" if p.get("env_kwargs") else "")
+              + ", deterministic actions. Training on `train_v1`.", ""]
+    lines += ["| learner | algorithm | hyperparameters | budget [env steps] | seeds |",
+              "|---|---|---|---|---|"]
+    for n, lr in m["learners"].items():
+        lines.append(f"| {n} | {lr['algo']} | agents/hyperparams/{lr['hyperparams']} | "
+                     f"{p['timesteps'][n]:,} | {p['seeds']} |")
+    v = m["versions"]
+    mach = m["machine"]
+    lines += ["", f"Wall time: {m['trials_wall_s'] / 3600:.2f} h summed over "
+              f"{m['trials']} trials. Machine: {mach['cpu']}, {mach['cpu_count']} cores, "
+              f"{mach['platform']}, Python {mach['python']}. Versions: "
+              + ", ".join(f"{k} {val}" for k, val in v.items() if val) + ".", ""]
+    lines += ["Score s = 1 − R / R_open_loop per scenario (R = env return, higher is "
+              "better; s = 0 is the open-loop step, 1 removes all cost). IQM = "
+              "interquartile mean over seeds × scenarios, [95 % stratified-bootstrap "
+              "interval] over seeds (rliable's estimators; deterministic baselines are one "
+              "run, no interval). *oracle*: re-designed every episode on the linear model "
+              "identified at the episode's exact flight condition and thermal state; "
+              "*fixed*: designed once on the training grid, in an episode using only what "
+              "the observation shows (see `agents/baselines.py`); *learned*: sees only "
+              "the env observation.", ""]
+    for env_id, e in doc["envs"].items():
+        lines += [f"## {env_id}", ""]
+        if "error" in e:
+            lines += [e["error"], ""]
+            continue
+        ctrl = e["controllers"]
+        order = sorted(ctrl, key=lambda n: -ctrl[n]["iqm_score"]["point"])
+        lines += ["| controller | runs | IQM score | IQM return | mean return | "
+                  "M_y RMS / M_step | δ RMSE [°] | terminated |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for n in order:
+            c = ctrl[n]
+            lines.append(f"| {_label(n, c['kind'])} | {c['runs']} | {_fmt(c['iqm_score'])} | "
+                         f"{_fmt(c['iqm_return'], '{:.2f}')} | "
+                         f"{_fmt(c['mean_return'], '{:.2f}')} | "
+                         f"{c['mean_rms_moment_norm']:.3f} | "
+                         f"{c['mean_tracking_rmse_deg']:.3f} | "
+                         f"{c['terminations']}/{c['episodes']} |")
+        t = e["targets"]
+        if "best_learned" in t:
+            lines += ["", f"Best learned: `{t['best_learned']}`. Reaches the oracle LQR's "
+                      f"IQM return: **{'yes' if t.get('reaches_oracle_lqr') else 'no'}**. "
+                      "Above every fixed baseline with non-overlapping intervals: "
+                      f"**{'yes' if t['beats_every_fixed'] else 'no'}** ("
+                      + ", ".join(f"{n} {'✓' if ok else '✗'}"
+                                  for n, ok in t["beats_fixed"].items()) + ")."]
+        if e["poi"]:
+            bases = [n for n in order if ctrl[n]["kind"] != "learned"]
+            lines += ["", "Probability of improvement P(learned > baseline) [95 % interval]:",
+                      "", "| learned | " + " | ".join(bases) + " |",
+                      "|---|" + "---|" * len(bases)]
+            for ln, row in e["poi"].items():
+                lines.append(f"| {ln} | " + " | ".join(_fmt(row[b], "{:.2f}") for b in bases)
+                             + " |")
+        lines += ["", "Per-scenario return (learned: mean over seeds, [min, max]):", "",
+                  "| scenario | " + " | ".join(order) + " |", "|---|" + "---|" * len(order)]
+        for s, row in e["per_scenario"].items():
+            cells = []
+            for n in order:
+                c = row[n]
+                cells.append(f"{c['mean']:.2f}" + (f" [{c['min']:.2f}, {c['max']:.2f}]"
+                                                   if ctrl[n]["kind"] == "learned" else ""))
+            lines.append(f"| {s} | " + " | ".join(cells) + " |")
+        for n, c in ctrl.items():
+            if c["kind"] == "learned":
+                lines += ["", f"`{n}`: seeds {c['seeds']}, per-seed mean return "
+                          + ", ".join(f"{x:.2f}" for x in c["seed_mean_return"])
+                          + f"; training {np.mean(c['train_wall_s']):.0f} s per seed "
+                          f"({c['timesteps']:,} steps)."]
+        fam = env_id.split("/")[-1]
+        for key in (f"curves_{fam}", f"scores_{fam}"):
+            if key in figures:
+                lines += ["", f"![{key}]({figures[key]})"]
+        lines.append("")
+    if m["failures"]:
+        lines += ["## Failed trials", ""] + [f"* `{f['trial_id']}`: {f['error']}"
+                                              for f in m["failures"]]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(out: Path, doc: Mapping[str, Any]) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs: dict[str, str] = {}
+    for env_id, e in doc["envs"].items():
+        if "error" in e:
+            continue
+        fam = env_id.split("/")[-1]
+        curves = {n: c for n, c in e["curves"].items() if c}
+        if curves:
+            fig, ax = plt.subplots(figsize=(8, 4.5))
+            for n, c in curves.items():
+                x = np.asarray(c["timesteps"], float)
+                ax.plot(x, c["mean"], lw=1.5, label=f"{n} (mean of {len(c['per_seed'])})")
+                ax.fill_between(x, c["ci_low"], c["ci_high"], alpha=0.25)
+            for j, (n, r) in enumerate(sorted(e["curve_set_return"].items(),
+                                              key=lambda kv: -kv[1])):
+                if n in ("lqr", "lqr_sched", "zvd", "zvd_fixed", "open_loop"):
+                    ax.axhline(r, ls="--", lw=0.9, color=f"C{(j + 4) % 10}", label=n)
+            ax.set_xlabel("env steps")
+            ax.set_ylabel(f"mean return on {doc['meta']['preset']['curve_set']}")
+            ax.set_title(f"{env_id}: learning curves (95 % bootstrap interval over seeds)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, ncol=2)
+            fig.tight_layout()
+            name = f"curves_{fam}.png"
+            fig.savefig(out / name, dpi=110)
+            plt.close(fig)
+            figs[f"curves_{fam}"] = name
+        ctrl = e["controllers"]
+        order = sorted(ctrl, key=lambda n: ctrl[n]["iqm_score"]["point"])
+        fig, ax = plt.subplots(figsize=(7, 0.35 * len(order) + 1.2))
+        colors = {"learned": "C0", "oracle": "C3", "fixed": "C2", "open_loop": "C7"}
+        for i, n in enumerate(order):
+            c = ctrl[n]["iqm_score"]
+            ax.plot([c["ci_low"], c["ci_high"]], [i, i], lw=5, alpha=0.5,
+                    color=colors.get(ctrl[n]["kind"], "C1"))
+            ax.plot([c["point"]], [i], "|", ms=12, color="k")
+        ax.set_yticks(range(len(order)))
+        ax.set_yticklabels([f"{n} ({ctrl[n]['kind']})" for n in order], fontsize=8)
+        ax.set_xlabel("IQM score 1 − R/R_open_loop (95 % interval)")
+        ax.set_title(env_id)
+        ax.grid(alpha=0.3, axis="x")
+        fig.tight_layout()
+        name = f"scores_{fam}.png"
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        figs[f"scores_{fam}"] = name
+    return figs
+
+
+def write_benchmark(out: str | os.PathLike, doc: Mapping[str, Any]) -> dict[str, Path]:
+    """Write ``benchmark.json``, the figures and ``benchmark.md`` into ``out``."""
+    from hsv_gym.jsonutil import to_jsonable
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = _plot(out, doc)
+    paths = {"json": out / "benchmark.json", "markdown": out / "benchmark.md"}
+    paths["json"].write_text(json.dumps(to_jsonable(doc), indent=1))
+    paths["markdown"].write_text(_markdown(doc, figs))
+    for k, v in figs.items():
+        paths[k] = out / v
+    return paths

@@ -1,0 +1,129 @@
+"""``hsv-gym benchmark``: the multi-seed benchmark of learned controllers vs baselines.
+
+Trains every learner of a preset for N seeds on ``train_v1``, evaluates each run and
+every baseline (oracle and fixed) on the held-out set, and writes ``benchmark.json``,
+``benchmark.md`` and figures (IQM with stratified-bootstrap intervals, per-scenario
+tables, learning curves, probability of improvement) into ``--out``. Resumable: every
+finished trial is stored under ``<out>/trials`` and a rerun skips the trials whose spec
+(hyperparameters, budget, physics hash ...) is unchanged. ``export-best`` copies the best
+policy per env into the package (``pretrained:<name>`` for ``hsv-gym evaluate``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from typing import Any
+
+from hsv_gym.cli import CliError, add_command
+
+ENV_IDS = ("hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1")
+
+
+def register(subparsers: Any) -> None:
+    p = add_command(subparsers, "benchmark", run,
+                    help="multi-seed benchmark of learned controllers vs baselines",
+                    description=__doc__.split("\n\n")[1].replace("\n", " "))
+    p.add_argument("action", nargs="?", default="run", choices=("run", "plan", "export-best"),
+                   help="run (or resume) the benchmark; plan: list the trials and their "
+                        "state; export-best: ship the best policy per env")
+    p.add_argument("--preset", default=None, help="smoke, quick or full (default: full)")
+    p.add_argument("--smoke", action="store_true",
+                   help="the CI preset (test config, tiny budget, 2 seeds): --preset smoke")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="physics config (default: the preset's: paper, or test for smoke)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default: benchmark_<preset>)")
+    p.add_argument("--env", action="append", choices=ENV_IDS, default=None,
+                   help="restrict to these env ids (repeatable)")
+    p.add_argument("--learner", action="append", default=None,
+                   help="restrict to these learners (repeatable; see agents/benchmark.py)")
+    p.add_argument("--seeds", type=int, default=None, help="seeds per learner")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="training budget of every learner (env steps)")
+    p.add_argument("--backend", default="local", choices=("local", "ray"),
+                   help="trial executor (ray: issue 20's cluster executor)")
+    p.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
+    p.add_argument("--force", action="store_true", help="re-run finished trials too")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--dest", default=None, metavar="DIR",
+                   help="export-best: destination (default: the package's pretrained/)")
+    p.add_argument("--pick", default="representative", choices=("representative", "best"),
+                   help="export-best: the seed closest to the learner's IQM, or the best")
+
+
+def _preset(args: argparse.Namespace):
+    from hsv_gym_agents.benchmark import get_preset
+
+    if args.smoke and args.preset not in (None, "smoke"):
+        raise CliError(f"--smoke and --preset {args.preset} contradict each other")
+    name = "smoke" if args.smoke else (args.preset or "full")
+    p = get_preset(name)
+    changes: dict[str, Any] = {"config": args.config, "seeds": args.seeds}
+    if args.env:
+        changes["env_ids"] = tuple(args.env)
+    if args.learner:
+        changes["learners"] = tuple(args.learner)
+    if args.timesteps is not None:
+        if args.timesteps < 1:
+            raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
+        changes["timesteps"] = {n: args.timesteps for n in (args.learner or p.learners)}
+    elif args.learner:
+        missing = [n for n in args.learner if n not in p.timesteps]
+        if missing:
+            raise CliError(f"preset {name!r} has no budget for learner(s) {missing}: give "
+                           "--timesteps")
+    if args.seeds is not None and args.seeds < 1:
+        raise CliError(f"--seeds = {args.seeds} must be >= 1")
+    return p.with_options(**changes)
+
+
+def _command_line(args: argparse.Namespace, preset: str, out: str) -> str:
+    """The command that reproduces this run (for the report)."""
+    parts = ["hsv-gym", "benchmark", "--preset", preset, "--out", out]
+    for flag, val in (("--config", args.config), ("--seeds", args.seeds),
+                      ("--timesteps", args.timesteps)):
+        if val is not None:
+            parts += [flag, str(val)]
+    for flag, vals in (("--env", args.env), ("--learner", args.learner)):
+        for v in vals or ():
+            parts += [flag, v]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hsv_gym_agents import benchmark as bm
+
+    preset = _preset(args)
+    out = args.out or f"benchmark_{preset.name}"
+    if args.action == "export-best":
+        from hsv_gym_agents.pretrained import export_best
+
+        for path in export_best(out, dest=args.dest, pick=args.pick):
+            print(f"exported: {path}")
+        return 0
+    if args.action == "plan":
+        from hsv_gym_agents.train import resolve_config
+
+        cfg = resolve_config(preset.config)
+        phys = {e: bm.physics_identity(cfg, e, preset.env_kwargs) for e in preset.env_ids}
+        specs = bm.make_trials(preset, phys, out)
+        store = bm.TrialStore(f"{out}/trials")
+        for s in specs:
+            what = s.get("learner", "baselines")
+            budget = f"{s['timesteps']:>9,} steps" if "timesteps" in s else " " * 15
+            print(f"{store.status(s):8s} {s['trial_id']:32s} {what:10s} {budget}")
+        todo = [s for s in specs if store.status(s) != "done"]
+        print(f"{len(todo)} of {len(specs)} trials to run, ~"
+              f"{bm.estimate_wall_s(todo) / 3600:.1f} h on 2 cores (estimate)")
+        return 0
+    command = _command_line(args, preset.name, out)
+    doc = bm.run_benchmark(preset, out, backend=args.backend, address=args.address,
+                           force=args.force, progress=not args.no_progress, command=command)
+    failed = doc["meta"]["failures"]
+    if failed:
+        print(f"{len(failed)} trial(s) failed: " + ", ".join(f["trial_id"] for f in failed),
+              file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,303 @@
+"""Multi-seed benchmark: rliable-style statistics, fixed baselines, the smoke run end to
+end (resume, stale trials, report), export of the best policy and its physics check."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+COUPLED = "hsv_gym/CoupledPitch-v1"
+SURFACE = "hsv_gym/SurfacePitch-v1"
+
+
+# ---------------------------------------------------------------------------- statistics
+def test_point_estimates_are_rliables():
+    from rliable import metrics
+
+    from hsv_gym_agents import stats
+
+    rng = np.random.default_rng(0)
+    x = np.round(rng.normal(size=(5, 7)), 1)  # rounded: ties between x and y
+    y = np.round(rng.normal(0.2, size=(3, 7)), 1)
+    assert stats.iqm(x) == pytest.approx(metrics.aggregate_iqm(x))
+    assert stats.probability_of_improvement(x, y) == pytest.approx(
+        metrics.probability_of_improvement(x, y))
+    # the vectorised replicate forms equal rliable's functions
+    assert stats._iqm_batch(x[None])[0] == pytest.approx(metrics.aggregate_iqm(x))
+    assert stats._poi_batch(x[None], y[None])[0] == pytest.approx(
+        metrics.probability_of_improvement(x, y))
+    assert stats._poi_batch(x[None], x[None])[0] == pytest.approx(0.5)
+
+
+def test_stratified_bootstrap_matches_a_plain_per_task_loop():
+    """Each replicate resamples the runs of every task independently (rliable's
+    StratifiedBootstrap, task_bootstrap=False); compared with an explicit loop."""
+    from scipy.stats import trim_mean
+
+    from hsv_gym_agents import stats
+
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(5, 9)) + np.arange(9)[None]
+    reps = 4000
+    ref = np.empty(reps)
+    r2 = np.random.default_rng(7)
+    for b in range(reps):
+        cols = [x[r2.integers(0, 5, size=5), t] for t in range(9)]
+        ref[b] = trim_mean(np.stack(cols, axis=1), 0.25, axis=None)
+    lo_ref, hi_ref = np.percentile(ref, [2.5, 97.5])
+    got = stats.iqm_ci(x, reps=reps, seed=3)
+    width = hi_ref - lo_ref
+    assert got["ci_low"] == pytest.approx(lo_ref, abs=0.08 * width)
+    assert got["ci_high"] == pytest.approx(hi_ref, abs=0.08 * width)
+    assert got["ci_low"] < got["point"] < got["ci_high"]
+    # within-task resampling never mixes tasks: one run per task has no spread
+    one = stats.iqm_ci(x[:1], reps=200)
+    assert one["ci_low"] == one["ci_high"] == pytest.approx(one["point"])
+    # a deterministic baseline (one run) against five seeds
+    p = stats.poi_ci(x, x[:1] - 10.0, reps=200)
+    assert p["point"] == p["ci_low"] == p["ci_high"] == 1.0
+
+
+# ---------------------------------------------------------------------------- baselines
+@pytest.fixture(scope="module")
+def surface_env(test_bundle):
+    import gymnasium as gym
+
+    import hsv_gym.envs  # noqa: F401
+
+    env = gym.make(SURFACE, config="test", preheat_s=4.0, episode_duration_s=0.3)
+    yield env
+    env.close()
+
+
+def test_scheduled_lqr_at_a_grid_flight_is_the_oracle(surface_env):
+    """At a flight of the design grid (and its pre-heat) the gain-scheduled LQR picks that
+    flight's design and starts from the observed equilibrium: the oracle LQR's episode."""
+    from hsv_gym_agents.baselines import make_baseline
+    from hsv_gym_agents.evaluate import run_episode
+    from hsv_gym_agents.scenarios import Scenario
+
+    sc = Scenario("grid", {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.1}, "step")
+    oracle = run_episode(surface_env, make_baseline("lqr"), sc, m_step=1.0, replay=False)
+    sched = make_baseline("lqr_sched", design_grid="coarse", design_preheat_s=4.0)
+    fixed = run_episode(surface_env, sched, sc, m_step=1.0, replay=False)
+    assert sched.describe()["grid_flights"] == 9
+    np.testing.assert_allclose(fixed.traces["action"], oracle.traces["action"], atol=1e-6)
+    # off the grid it keeps the nearest grid flight's gain (M 8 -> 7.5, 45 km -> 42 km)
+    off = Scenario("off", {"mach": 8.0, "altitude_km": 45.0, "alpha_deg": 0.1}, "step")
+    run_episode(surface_env, sched, off, m_step=1.0, replay=False)
+    assert tuple(sched.design.flights[sched.index]) == (7.5, 42.0, 0.1)
+
+
+def test_fixed_shaper_cancels_the_grid_median_modes(surface_env):
+    from hsv_gym_agents.baselines import BASELINE_KINDS, BASELINES, make_baseline
+
+    assert set(BASELINE_KINDS) == set(BASELINES)
+    c = make_baseline("zvd2_fixed", design_grid="coarse", design_preheat_s=4.0)
+    surface_env.reset(seed=0)
+    c.reset(surface_env)
+    taps = np.asarray(c.taps)
+    k = np.arange(taps.size)
+    assert np.all(taps >= 0) and taps.sum() == pytest.approx(1.0)
+    assert len(c.poles) == 2
+    for lam, info in c.poles:
+        assert abs(np.sum(taps * lam ** (-k))) < 1e-8  # S(λ) = 0
+        assert abs(np.sum(k * taps * lam ** (-k))) < 1e-6  # S'(λ) = 0 (ZVD)
+        lo, hi = info["freq_range_hz"]
+        assert lo <= info["freq_hz"] <= hi
+    # the same taps in every episode: nothing is re-designed at a reset
+    before = taps.copy()
+    surface_env.reset(seed=1, options={"flight": {"mach": 5.0, "altitude_km": 45.0}})
+    c.reset(surface_env)
+    np.testing.assert_array_equal(c.taps, before)
+    with pytest.raises(ValueError, match="design grid"):
+        make_baseline("zvd_fixed", design_grid="fine")
+
+
+# ---------------------------------------------------------------------------- smoke run
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory, test_bundle):
+    """`hsv-gym benchmark --smoke` (the CI preset) once per module."""
+    import time
+
+    from hsv_gym.cli import main
+
+    out = tmp_path_factory.mktemp("bench") / "smoke"
+    t0 = time.perf_counter()
+    assert main(["benchmark", "--smoke", "--out", str(out), "--no-progress"]) == 0
+    return out, time.perf_counter() - t0
+
+
+def test_smoke_benchmark_writes_the_report(smoke):
+    out, wall = smoke
+    doc = json.loads((out / "benchmark.json").read_text())
+    e = doc["envs"][COUPLED]
+    ctrl = e["controllers"]
+    assert ctrl["ppo"]["kind"] == "learned" and ctrl["ppo"]["runs"] == 2
+    assert ctrl["lqr"]["kind"] == "oracle" and ctrl["lqr_sched"]["kind"] == "fixed"
+    assert ctrl["open_loop"]["iqm_score"]["point"] == pytest.approx(0.0)
+    for c in ctrl.values():
+        s = c["iqm_score"]
+        assert s["ci_low"] <= s["point"] + 1e-12 and s["point"] <= s["ci_high"] + 1e-12
+    assert set(e["poi"]["ppo"]) == {"open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched"}
+    assert len(e["scenarios"]) == 2 and set(e["per_scenario"]) == set(e["scenarios"])
+    curve = e["curves"]["ppo"]
+    assert len(curve["timesteps"]) == 2 and len(curve["per_seed"]) == 2
+    meta = doc["meta"]
+    assert meta["physics"][COUPLED]["config"] == "test" and meta["physics"][COUPLED]["rom_id"]
+    assert meta["versions"]["rliable"] and meta["machine"]["cpu_count"]
+    assert meta["trials"] == 3 and not meta["failures"]
+    md = (out / "benchmark.md").read_text()
+    for text in ("IQM score", "**ppo** (learned)", "lqr (oracle)", "lqr_sched (fixed)",
+                 "Probability of improvement", "Per-scenario return",
+                 meta["physics"][COUPLED]["config_hash"], "curves_CoupledPitch-v1.png"):
+        assert text in md, text
+    assert (out / "curves_CoupledPitch-v1.png").is_file()
+    assert (out / "scores_CoupledPitch-v1.png").is_file()
+    assert wall < 120, wall  # CI budget (about 40 s on 2 cores)
+
+
+def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
+    import hsv_gym_agents.benchmark as bm
+
+    out, _ = smoke
+    preset = bm.get_preset("smoke")
+    phys = json.loads((out / "benchmark.json").read_text())["meta"]["physics"]
+    store = bm.TrialStore(out / "trials")
+    specs = bm.make_trials(preset, phys, out)
+    assert [store.status(s) for s in specs] == ["done"] * 3
+    # a changed budget makes the learner trials stale, not the baselines trial
+    more = bm.make_trials(preset.with_options(timesteps={"ppo": 128}), phys, out)
+    assert [store.status(s) for s in more] == ["done", "stale", "stale"]
+    # new physics makes every trial stale
+    other = {COUPLED: {**phys[COUPLED], "rom_id": "0" * 16}}
+    assert {store.status(s) for s in bm.make_trials(preset, other, out)} == {"stale"}
+    # a rerun runs nothing (every trial done) and rewrites the report
+    ran = []
+    monkeypatch.setattr(bm, "run_trial", lambda s: ran.append(s) or {})
+    bm.run_benchmark(preset, out, progress=False, log=lambda m: None)
+    assert ran == []
+
+
+def test_failed_trial_is_recorded_and_the_run_goes_on(tmp_path, test_bundle):
+    import hsv_gym_agents.benchmark as bm
+
+    preset = bm.get_preset("smoke")
+    phys = {COUPLED: {"config": "test", "config_hash": "x", "rom_id": "y"}}
+    spec = bm.make_trials(preset, phys, tmp_path, progress=False)[1]
+    spec = {**spec, "algo": "nope"}
+    res = bm.run_trial(spec)
+    assert res["status"] == "failed" and "nope" in res["error"]
+    assert bm.TrialStore(tmp_path / "trials").status(spec) == "failed"
+
+
+def test_map_trials_backends():
+    import hsv_gym_agents.benchmark as bm
+
+    assert list(bm.map_trials(lambda t: t * 2, [1, 2, 3])) == [2, 4, 6]
+    with pytest.raises(ValueError, match="backend"):
+        list(bm.map_trials(lambda t: t, [1], backend="dask"))
+
+
+# ---------------------------------------------------------------------------- shipping
+def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
+    from hsv_gym_agents.evaluate import evaluate_controllers
+    from hsv_gym_agents.pretrained import (
+        MAX_BYTES,
+        PretrainedMismatch,
+        available,
+        export_best,
+        load_pretrained,
+    )
+    from hsv_gym_agents.scenarios import get_scenario_set
+
+    out, _ = smoke
+    dest = tmp_path / "pretrained"
+    (path,) = export_best(out, dest=dest)
+    assert path.name == "coupled-ppo"
+    meta = available(dest)["coupled-ppo"]
+    assert meta["size_bytes"] <= MAX_BYTES and meta["config"] == "test"
+    assert {"model.zip", "vecnormalize.pkl", "run.json"} <= set(meta["files"])
+    # it reproduces its own held-out returns (deterministic)
+    pol = load_pretrained("coupled", root=dest)
+    scen = get_scenario_set("heldout_v1", COUPLED, limit=2, preheat_s=4.0)
+    res, _ = evaluate_controllers({"p": pol}, COUPLED, scen, config="test",
+                                  env_kwargs=meta["env_kwargs"], replay=False)
+    for r in res:
+        assert r.metrics["return"] == pytest.approx(
+            meta["benchmark"]["heldout_return"][r.scenario], abs=1e-9)
+    # refused on another env family, and on other physics, before any episode
+    with pytest.raises(PretrainedMismatch, match="env family coupled"):
+        evaluate_controllers({"p": load_pretrained("coupled-ppo", root=dest)}, SURFACE,
+                             scen[:1], config="test", replay=False)
+    stale = tmp_path / "stale"
+    shutil.copytree(dest, stale)
+    mp = stale / "coupled-ppo" / "meta.json"
+    mp.write_text(json.dumps({**meta, "config_hash": "0123456789abcdef"}))
+    with pytest.raises(PretrainedMismatch, match="config hash 0123456789abcdef.*re-run"):
+        evaluate_controllers({"p": load_pretrained("coupled", root=stale)}, COUPLED,
+                             scen[:1], config="test", replay=False)
+    with pytest.raises(ValueError, match="no shipped policy 'pretrained:surface'"):
+        load_pretrained("surface", root=dest)
+
+
+def test_cli_evaluate_refuses_a_stale_pretrained_policy(smoke, tmp_path, monkeypatch,
+                                                        capsys):
+    import hsv_gym_agents.pretrained as pre
+    from hsv_gym.cli import main
+
+    out, _ = smoke
+    dest = tmp_path / "pre"
+    pre.export_best(out, dest=dest)
+    mp = dest / "coupled-ppo" / "meta.json"
+    mp.write_text(json.dumps({**json.loads(mp.read_text()), "rom_id": "f" * 16}))
+    monkeypatch.setattr(pre, "PRETRAINED_DIR", dest)
+    rc = main(["evaluate", "--model", "pretrained:coupled-ppo", "--env", COUPLED,
+               "--config", "test", "--preheat-s", "4", "--episodes", "1", "--no-replay",
+               "--out", str(tmp_path / "ev")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "pretrained policy 'coupled-ppo'" in err and "ROM operators ffff" in err
+
+
+def test_shipped_policies_match_their_meta():
+    """Every policy in the package: its files are those meta.json lists, within the size
+    limit (the physics check itself runs when it is played)."""
+    import hashlib
+
+    from hsv_gym_agents.pretrained import MAX_BYTES, PRETRAINED_DIR, available
+
+    for name, meta in available().items():
+        d = PRETRAINED_DIR / name
+        assert meta["size_bytes"] <= MAX_BYTES
+        for f, digest in meta["files"].items():
+            assert hashlib.sha256((d / f).read_bytes()).hexdigest() == digest, (name, f)
+        assert math.isfinite(meta["benchmark"]["learner_iqm_return"]["point"])
+
+
+@pytest.mark.parametrize("algo,fname", [("ppo", "ppo_fs4.yml"), ("ppo_lstm", "ppo_lstm.yml"),
+                                        ("tqc", "tqc.yml")])
+@pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
+def test_benchmark_learner_yaml_is_what_rl_zoo_accepts(algo, fname, env_id):
+    """The learners' YAMLs are RL Zoo files (`-conf agents/hyperparams/<file>`): what is
+    left after RL Zoo's preprocessing binds to the algorithm class."""
+    import inspect
+
+    import yaml
+
+    from hsv_gym_agents.benchmark import LEARNERS
+    from hsv_gym_agents.train import HYPERPARAMS_DIR, _algo_class, load_hyperparams
+    from tests.test_rl_zoo import _zoo_algo_kwargs
+
+    assert any(lr.hyperparams == fname and lr.algo == algo for lr in LEARNERS.values())
+    entry = yaml.safe_load((HYPERPARAMS_DIR / fname).read_text())[env_id]
+    algo_kwargs, env_wrapper = _zoo_algo_kwargs(algo, entry)
+    inspect.signature(_algo_class(algo).__init__).bind(None, entry["policy"], None,
+                                                       **algo_kwargs)
+    assert env_wrapper is not None
+    hp = load_hyperparams(algo, env_id, HYPERPARAMS_DIR / fname)
+    assert hp.get("frame_stack", 1) == (4 if fname == "ppo_fs4.yml" else 1)
