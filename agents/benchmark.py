@@ -53,7 +53,7 @@ import shutil
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -345,65 +345,87 @@ def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
             "eval_wall_s": time.perf_counter() - t0, "model_dir": "model"}
 
 
+#: files of a learner trial's workdir that a remote worker sends back (base64)
+_RETURNED_FILES = ("model/model.zip", "model/vecnormalize.pkl", "model/run.json",
+                   "model/eval/evaluations.npz")
+
+
 def run_trial(spec: Mapping[str, Any]) -> dict[str, Any]:
     """Run one trial (see the module doc) and return its JSON-able result; never raises
     for a failure inside the trial (``status: "failed"`` with the error), so an unattended
-    run goes on. Writes ``trial.json`` into the spec's ``workdir`` as well."""
+    run goes on. With a ``workdir`` it writes the model and ``trial.json`` there; without
+    one (a remote worker: no shared filesystem assumed) it works in a temporary folder and
+    returns the model files in ``result["files"]`` (base64; :meth:`TrialStore.save`
+    writes them on the driver)."""
+    import base64
+    import tempfile
+
     from hsv_gym.jsonutil import to_jsonable
 
     from .train import resolve_config
 
     t0 = time.perf_counter()
+    remote = not spec.get("workdir")
+    work = Path(tempfile.mkdtemp(prefix="hsv_trial_")) if remote else Path(spec["workdir"])
+    run_spec = {**spec, "workdir": str(work)}
     out: dict[str, Any] = {"trial_id": spec["trial_id"], "spec_hash": spec["spec_hash"],
                            "spec": {k: v for k, v in spec.items() if k != "progress"},
                            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     try:
         config = resolve_config(spec["config"])
-        body = (_run_baselines if spec["kind"] == "baselines" else _run_learner)(spec, config)
+        body = (_run_baselines if spec["kind"] == "baselines" else _run_learner)(run_spec,
+                                                                                config)
         out.update(body, status="ok")
     except Exception as err:  # noqa: BLE001 - recorded, the benchmark goes on
         out.update(status="failed", error=f"{type(err).__name__}: {err}",
                    traceback=traceback.format_exc(limit=8))
     out["wall_s"] = time.perf_counter() - t0
     out["machine"] = machine_info()
+    if remote:
+        out["files"] = {f: base64.b64encode((work / f).read_bytes()).decode()
+                        for f in _RETURNED_FILES if (work / f).is_file()}
+        shutil.rmtree(work, ignore_errors=True)
     doc = to_jsonable(out)
-    TrialStore(Path(spec["workdir"]).parent).save(doc)
+    if not remote:
+        TrialStore(work.parent).save(doc)
     return doc
 
 
-def _ray_map_trials() -> Callable[..., Iterable[dict[str, Any]]]:
-    """The Ray executor of issue 20, if installed (``map_trials(fn, trials, address=)``)."""
-    import importlib
-
-    for mod in ("hsv_gym_agents.distributed", "hsv_gym.distributed"):
-        try:
-            m = importlib.import_module(mod)
-        except ImportError:
-            continue
-        fn = getattr(m, "map_trials", None)
-        if callable(fn):
-            return fn
-    raise ValueError("backend 'ray' needs the Ray executor (hsv_gym_agents.distributed."
-                     "map_trials, issue 20), which is not installed here; use --backend local")
+#: CPUs a Ray task of one trial reserves: the native vector env's two numba threads
+RAY_CPUS_PER_TRIAL = 2.0
 
 
 def map_trials(fn: Callable[[dict[str, Any]], dict[str, Any]],
                trials: Sequence[dict[str, Any]], *, backend: str = "local",
-               address: str | None = None) -> Iterator[dict[str, Any]]:
+               address: str | None = None, cache: Any = None,
+               chunk: int | None = None) -> Iterator[dict[str, Any]]:
     """Yield ``fn(trial)`` for every trial as it finishes — the executor seam.
 
     ``backend="local"``: in this process, one after the other (a training run already
     uses both cores of a small machine: the native vector env's threads and torch).
-    ``backend="ray"``: the Ray executor of issue 20 (``address``: the cluster), yielding
-    in completion order. ``fn`` and the trials must be picklable for remote backends:
+    ``backend="ray"``: issue 20's :func:`hsv_gym.parallel.map_trials` (``address``: the
+    cluster, ``cache``: the :class:`hsv_gym.parallel.CacheFiles` every worker installs),
+    one task of :data:`RAY_CPUS_PER_TRIAL` CPUs per trial, submitted in chunks of
+    ``chunk`` trials (default: as many as the cluster runs at once) so that results are
+    yielded, and stored, chunk by chunk. ``fn`` and the trials must be picklable:
     :func:`run_trial` and the spec dicts are."""
     if backend not in BACKENDS:
         raise ValueError(f"backend {backend!r}; allowed: {list(BACKENDS)}")
+    trials = list(trials)
     if backend == "local":
         for t in trials:
             yield fn(t)
         return
-    yield from _ray_map_trials()(fn, list(trials), address=address)
+    try:
+        from hsv_gym import parallel
+    except ImportError as err:
+        raise ValueError(f"backend 'ray' needs hsv_gym.parallel (issue 20): {err}; use "
+                         "--backend local") from None
+    with parallel.ray_session(address) as info:
+        n = chunk or max(int(info["num_cpus"] // RAY_CPUS_PER_TRIAL), 1)
+        for i in range(0, len(trials), n):
+            yield from parallel.map_trials(fn, trials[i:i + n], backend="ray",
+                                           cpus_per_trial=RAY_CPUS_PER_TRIAL, cache=cache)
 
 
 class TrialStore:
@@ -435,11 +457,21 @@ class TrialStore:
         return "done" if r.get("status") == "ok" else "failed"
 
     def save(self, result: Mapping[str, Any]) -> Path:
+        """Write ``trial.json`` (and the files a remote worker sent back, which are not
+        kept in the JSON); the spec's ``workdir`` becomes this store's folder."""
+        import base64
+
         from hsv_gym.cache import atomic_write_bytes
 
         p = self.path(result["trial_id"])
         p.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(p, json.dumps(result, indent=1).encode())
+        doc = dict(result)
+        for rel, data in (doc.pop("files", None) or {}).items():
+            f = p.parent / rel
+            f.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(f, base64.b64decode(data))
+        doc["spec"] = {**doc.get("spec", {}), "workdir": str(p.parent)}
+        atomic_write_bytes(p, json.dumps(doc, indent=1).encode())
         return p
 
 
@@ -516,8 +548,15 @@ def run_benchmark(preset: BenchmarkPreset, out: str | os.PathLike, *, backend: s
         f"({counts['done']} done, {counts['stale']} stale, {counts['failed']} failed, "
         f"{counts['missing']} new); {len(todo)} to run, ~"
         f"{estimate_wall_s(todo) / 3600:.1f} h estimated")
+    cache = None
+    if backend != "local":  # remote workers: no shared folder; the artifacts travel along
+        from hsv_gym.parallel import config_artifacts
+
+        cache = config_artifacts(config, preset.env_ids, kw)
+        todo = [{**s, "workdir": None} for s in todo]
     done_wall = 0.0
-    for k, res in enumerate(map_trials(run_trial, todo, backend=backend, address=address)):
+    for k, res in enumerate(map_trials(run_trial, todo, backend=backend, address=address,
+                                       cache=cache)):
         store.save(res)  # also when a remote worker could not write the shared folder
         done_wall += float(res.get("wall_s") or 0.0)
         left = len(todo) - k - 1
