@@ -177,3 +177,13 @@ def test_every_float_config_field_states_its_unit():
     assert not missing, (f"add the unit as '[unit]' to the Field description of {missing} "
                          "in hsv_gym/config.py (it is shown on the docs' config page)")
 
+
+def test_readme_links_resolve_and_point_to_the_site():
+    readme = (ROOT / "README.md").read_text()
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", readme)
+    local = [link for link in links if not re.match(r"[a-z]+://", link)]
+    assert any(link.startswith("docs/") for link in local)
+    for link in local:
+        assert (ROOT / link).exists(), link
+    # the two commands of the Quick start (the README's test command is what CI runs)
+    assert "bash scripts/demo.sh" in readme and "bash scripts/test.sh" in readme

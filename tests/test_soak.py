@@ -3,7 +3,7 @@
 The test ROM's validated region is empty (its kriging box, from 4 snapshot runs, holds no
 pre-heated Table 3 state: ``flight_sampling="uniform_validated"`` would redraw 50 times and
 raise), so the short soak samples the Table 3 envelope with ``"uniform"``; the 1M-step soak
-on the paper config (README) uses ``"uniform_validated"``.
+on the paper config (docs/development/robustness.md) uses ``"uniform_validated"``.
 """
 
 from __future__ import annotations
