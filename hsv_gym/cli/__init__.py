@@ -60,7 +60,7 @@ __all__ = [
 
 #: Subcommand module names, in the order they are listed by ``hsv-gym --help``.
 COMMANDS = ["info", "modes", "thermal", "aero", "rom", "validate", "stability", "reproduce",
-            "train", "evaluate", "demo", "bench", "benchmark"]
+            "train", "evaluate", "demo", "bench", "sweep", "benchmark"]
 
 PROG = "hsv-gym"
 

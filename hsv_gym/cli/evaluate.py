@@ -30,7 +30,8 @@ def register(subparsers: Any) -> None:
                     help="evaluate policies/baselines on a fixed scenario set, write a report",
                     description=__doc__.split("\n\n")[1].replace("\n", " "))
     p.add_argument("--model", action="append", default=[], metavar="PATH",
-                   help="model.zip or run directory (repeatable)")
+                   help="model.zip or run directory, exported torch policy directory "
+                        "(policy.npz) or RLlib checkpoint directory (repeatable)")
     p.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = "
                         + ", ".join(DEFAULT_BASELINES) + ")")
@@ -48,23 +49,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
-def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
-                    baselines: Sequence[str] = DEFAULT_BASELINES, scenario_set: str = "heldout_v1",
-                    episodes: int | None = None, config: Any = "paper",
-                    preheat_s: float | None = None, replay: bool = True,
-                    training: Mapping[str, Any] | None = None, verbose: bool = True,
-                    policies: Mapping[str, Any] | None = None,
-                    design_grid: str = "train") -> dict[str, Path]:
-    """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
-    from hsv_gym_agents.baselines import BASELINES, make_baseline
-    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers, load_policy
-    from hsv_gym_agents.report import write_report
-    from hsv_gym_agents.scenarios import get_scenario_set
-    from hsv_gym_agents.train import config_label, resolve_config
+def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:
+    """The baseline names of a run: ``baselines`` (``all`` expands to
+    :data:`DEFAULT_BASELINES`; none given → open loop and ZVD when there are learned
+    policies), ``open_loop`` always first when absent (the metrics' reference)."""
+    from hsv_gym_agents.baselines import BASELINES
 
-    cfg_label = config_label(config)
-    config = resolve_config(config)
-    names = list(baselines) or (["open_loop", "zvd"] if models or policies else [])
+    names = list(baselines) or (["open_loop", "zvd"] if with_learned else [])
     if "all" in names:
         names = [n for n in names if n != "all"] + [n for n in DEFAULT_BASELINES
                                                     if n not in names]
@@ -73,14 +64,36 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
         raise CliError(f"unknown baseline(s) {unknown}; available: {sorted(BASELINES)}")
     if "open_loop" not in names:
         names.insert(0, "open_loop")
+    return names
+
+
+def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
+                    baselines: Sequence[str] = DEFAULT_BASELINES, scenario_set: str = "heldout_v1",
+                    episodes: int | None = None, config: Any = "paper",
+                    preheat_s: float | None = None, replay: bool = True,
+                    training: Mapping[str, Any] | None = None, verbose: bool = True,
+                    policies: Mapping[str, Any] | None = None,
+                    design_grid: str = "train") -> dict[str, Path]:
+    """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
+    from hsv_gym_agents.baselines import make_baseline
+    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers
+    from hsv_gym_agents.report import write_report
+    from hsv_gym_agents.rllib import load_controller
+    from hsv_gym_agents.scenarios import get_scenario_set
+    from hsv_gym_agents.sweep import model_label
+    from hsv_gym_agents.train import config_label, resolve_config
+
+    cfg_label = config_label(config)
+    config = resolve_config(config)
+    names = resolve_baselines(baselines, bool(models or policies))
     ctrls: dict[str, Any] = {n: make_baseline(n, design_grid=design_grid,
                                               design_preheat_s=preheat_s) for n in names}
     learned = []
     for i, m in enumerate(models):
         p = Path(m)
-        label = (p.name if p.is_dir() else p.parent.name + "/" + p.stem) or f"model{i}"
+        label = model_label(p, i)
         try:
-            ctrls[label] = load_policy(p, name=label)
+            ctrls[label] = load_controller(p, name=label)
         except FileNotFoundError as err:
             raise CliError(str(err)) from None
         learned.append(label)

@@ -1,0 +1,169 @@
+"""Ray backend (issue 20): sweeps identical to the sequential loop, artifacts reaching
+workers without a shared cache, the RLlib example, policy formats in ``hsv-gym evaluate``.
+
+All tests share one local Ray instance of 2 CPUs (``ray_local`` in conftest.py) whose
+workers have an empty cache directory of their own; test config throughout.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ray")
+
+ROOT = Path(__file__).resolve().parents[1]
+SURFACE = "hsv_gym/SurfacePitch-v1"
+COUPLED = "hsv_gym/CoupledPitch-v1"
+GRID = "mach=5.5:7:2,altitude_km=35"  # 2 points: 1 per worker
+
+
+def _torch_policy(path: Path, obs_dim: int) -> Path:
+    """A small fixed exported policy (one tanh hidden layer)."""
+    from hsv_gym_agents.rllib import TORCH_POLICY_FILE, TORCH_POLICY_FORMAT
+
+    rng = np.random.default_rng(0)
+    path.mkdir(parents=True)
+    np.savez(path / TORCH_POLICY_FILE,
+             W0=rng.normal(0, 0.2, (8, obs_dim)).astype(np.float32),
+             b0=np.zeros(8, np.float32),
+             W1=rng.normal(0, 0.3, (1, 8)).astype(np.float32), b1=np.zeros(1, np.float32))
+    (path / "policy.json").write_text(json.dumps({"format": TORCH_POLICY_FORMAT,
+                                                  "activations": ["tanh"],
+                                                  "obs_dim": obs_dim, "act_dim": 1}))
+    return path
+
+
+def test_evaluation_sweep_identical_to_sequential(ray_local, test_cfg, test_bundle,
+                                                  tmp_path):
+    import gymnasium as gym
+
+    import hsv_gym.envs  # noqa: F401
+    from hsv_gym_agents.evaluate import evaluate_controllers
+    from hsv_gym_agents.rllib import load_controller
+    from hsv_gym_agents.sweep import grid_scenarios, parse_grid, sweep_evaluate, sweep_template
+
+    env = gym.make(SURFACE, config=test_cfg)
+    pol = _torch_policy(tmp_path / "pol", env.observation_space.shape[0])
+    env.close()
+    grid = parse_grid(GRID)
+    kw = dict(models=[str(pol)], baselines=["open_loop", "zvd"], config=test_cfg,
+              replay=True, verbose=False)
+    files = {}
+    docs = {}
+    for backend in ("local", "ray"):
+        paths = sweep_evaluate(tmp_path / backend, SURFACE, grid, backend=backend, **kw)
+        files[backend] = sorted(p.name for p in (tmp_path / backend).iterdir())
+        docs[backend] = json.loads(paths["sweep"].read_text())
+    assert files["ray"] == files["local"] == ["heatmap.png", "report.md", "sweep.json"]
+    local, remote = docs["local"]["trials"], docs["ray"]["trials"]
+    assert [t["episodes"] for t in remote] == [t["episodes"] for t in local]  # bitwise
+    assert docs["ray"]["aggregate"] == docs["local"]["aggregate"]
+    # ... and both are the harness's own sequential loop over the grid
+    scen = grid_scenarios(sweep_template(SURFACE), grid)
+    ctrls = {"open_loop": "open_loop", "zvd": "zvd", "pol": load_controller(pol, "pol")}
+    ref, _ = evaluate_controllers(ctrls, SURFACE, scen, config=test_cfg, replay=True)
+    got = [e for t in remote for e in t["episodes"]]
+    assert len(got) == len(ref) == 3 * len(scen)
+    for e, r in zip(got, ref):
+        assert (e["controller"], e["scenario"]) == (r.controller, r.scenario)
+        for k, v in r.metrics.items():
+            same = (v == e[k]) or (isinstance(v, float) and np.isnan(v) and e[k] is None)
+            assert same, (r.controller, r.scenario, k, v, e[k])
+    workers = {t["worker"]["pid"] for t in remote}
+    assert os.getpid() not in workers
+
+
+def _build_refused(cfg, env_id):
+    """On a worker: make and reset an env with every artifact builder disabled."""
+    import gymnasium as gym
+
+    import hsv_gym.envs  # noqa: F401
+    import hsv_gym.hyperreduction as hr
+    import hsv_gym.rom.bundle as rb
+    from hsv_gym.cache import cache_dir
+    from hsv_gym.parallel import worker_info
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the worker tried to build an artifact")
+
+    saved = rb.build_bundle, hr.build_hyperreduction, hr.build_flux_sample
+    rb.build_bundle = hr.build_hyperreduction = hr.build_flux_sample = refuse
+    rb._MEMORY.clear()  # load from this worker's disk cache, not from memory
+    try:
+        env = gym.make(env_id, config=cfg)
+        obs, _ = env.reset(seed=3)
+        env.close()
+    finally:
+        rb.build_bundle, hr.build_hyperreduction, hr.build_flux_sample = saved
+    return {"worker": worker_info(), "obs": obs,
+            "files": sorted(p.name for p in cache_dir().iterdir()
+                            if not p.name.startswith("."))}
+
+
+def test_rom_reaches_worker_without_shared_cache(ray_local, test_cfg, test_bundle):
+    import gymnasium as gym
+    from ray import cloudpickle
+
+    from hsv_gym.cache import cache_dir
+    from hsv_gym.parallel import config_artifacts, map_trials
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers lack tests/
+    shipped = config_artifacts(test_cfg, [COUPLED])
+    assert any(n.startswith("rom_") for n in shipped.names)
+    out = map_trials(_build_refused, [COUPLED, COUPLED], shared=test_cfg, backend="ray",
+                     cache=shipped)
+    env = gym.make(COUPLED, config=test_cfg)
+    obs, _ = env.reset(seed=3)
+    env.close()
+    wc = ray_local["worker_cache"]
+    for r in out:
+        w = r["worker"]
+        assert w["cache_dir"] == str(wc) != str(cache_dir())
+        assert w["pid"] != os.getpid()
+        assert set(r["files"]) == set(shipped.files)  # what was shipped, nothing built
+        inst = w["installed"][shipped.digest]
+        assert sorted(inst["written"] + inst["present"]) == shipped.names
+        np.testing.assert_array_equal(r["obs"], obs)
+    for name, data in shipped.files.items():  # the driver's bytes, manifests included
+        assert (wc / name).read_bytes() == data
+
+
+def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_path,
+                                          capsys):
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import rllib_ppo
+    finally:
+        sys.path.remove(str(ROOT / "examples"))
+    from hsv_gym.cli import main
+
+    out = tmp_path / "rl"
+    summary = rllib_ppo.main(["--config", "test", "--out", str(out), "--iterations", "2",
+                              "--train-batch", "200", "--minibatch", "100", "--epochs", "2",
+                              "--env-runners", "2", "--baseline", "open_loop",
+                              "--episodes", "2", "--no-replay"])
+    assert summary["env_steps"] >= 400
+    assert len(summary["history"]) == 2
+    assert set(summary["heldout_return"]) == {"open_loop", "policy"}
+    assert all(np.isfinite(v) for v in summary["heldout_return"].values())
+    assert (out / "checkpoint" / "rllib_checkpoint.json").is_file()
+    # the example evaluated the exported torch policy through the harness; hsv-gym
+    # evaluate takes the RLlib checkpoint as well, and plays it the same
+    rc = main(["evaluate", "--env", COUPLED, "--config", "test", "--model",
+               str(out / "checkpoint"), "--baseline", "open_loop", "--episodes", "2",
+               "--no-replay", "--out", str(tmp_path / "eval_ckpt")])
+    assert rc == 0
+    rows = {}
+    for name, d in (("policy", out / "eval"), ("checkpoint", tmp_path / "eval_ckpt")):
+        m = json.loads((d / "metrics.json").read_text())
+        rows[name] = [e for e in m["episodes"] if e["controller"] == name]
+    assert len(rows["policy"]) == len(rows["checkpoint"]) == 2
+    for a, b in zip(rows["policy"], rows["checkpoint"]):
+        assert a["return"] == pytest.approx(b["return"], rel=1e-6, abs=1e-9)
+    capsys.readouterr()
