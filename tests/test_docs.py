@@ -110,7 +110,8 @@ def test_rst_markup_becomes_markdown():
         Uses :func:`oblique_shock` and :class:`~hsv_gym.flow.EdgeState`, ``code``,
         :math:`k^*_{uu}(T)` split
         over lines, :math:`a
-        + b`, K*(T) = K(T) + K_G, *emphasis* stays.
+        + b`, K*(T) = K(T) + K_G, *emphasis* stays, ``x`` closed.
+        * a list item with ``y``
 
         Parameters
         ----------
@@ -131,6 +132,7 @@ def test_rst_markup_becomes_markdown():
     assert "<code>EdgeState</code>" in md and "`code`" in md
     assert "$k^*_{uu}(T)$" in md and "$a + b$" in md
     assert r"K\*(T)" in md and "*emphasis*" in md
+    assert "\n* a list item with `y`" in md  # a closed span joins no lines
     assert "**Parameters**" in md and "- `M1` — upstream Mach number" in md
     assert "Example:\n\n```text\nx = 1\n```" in md
     assert md.count("$$") == 4

@@ -82,6 +82,7 @@ def rollout(env_id: str) -> dict[str, Any]:
     frame = env.render()
     out = {"return": ret, "steps": steps, "frame": frame, "end": info["termination_reason"],
            "action_space": env.action_space, "observation_space": env.observation_space,
+           "spring_fuselage": env.unwrapped.settings.fuselage == "spring",
            **{k: np.asarray(v) for k, v in hist.items()}}
     env.close()
     return out
@@ -93,11 +94,11 @@ def png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def history_figure(r: dict[str, Any], coupled: bool) -> bytes:
+def history_figure(r: dict[str, Any], spring_fuselage: bool) -> bytes:
     import numpy as np
     from matplotlib.figure import Figure
 
-    n = 3 if coupled else 2
+    n = 3 if spring_fuselage else 2
     fig = Figure(figsize=(8, 1.9 * n + 0.6), layout="constrained")
     ax = fig.subplots(n, 1, sharex=True)
     t = r["time_s"]
@@ -107,7 +108,7 @@ def history_figure(r: dict[str, Any], coupled: bool) -> bytes:
     ax[1].plot(t, np.degrees(r["delta_rad"]), label=r"$\delta$")
     ax[1].plot(t, np.degrees(r["delta_ref_rad"]), "--", label=r"$\delta_{ref}$")
     ax[1].set_ylabel("deflection [deg]")
-    if coupled:
+    if spring_fuselage:
         ax[2].plot(t, r["fuselage_z_m"] * 1e3, label="fuselage z")
         ax[2].set_ylabel("z [mm]")
     for a in ax:
@@ -133,12 +134,12 @@ def page(env_id: str, spec: Any, cls: type, r: dict[str, Any]) -> str:
     summary = convert((module.__doc__ or "").strip().splitlines()[0])
     name = slug(cls)
     obs = r["observation_space"]
-    vec = spec.vector_entry_point
-    vec_ident = vec.replace(":", ".") if isinstance(vec, str) else ""
-    rows = [
-        ("Id", f"`{env_id}`"),
-        ("Class", f"[`{cls.__name__}`][{cls.__module__}.{cls.__qualname__}]"),
-        ("Native vector env", f"[`{vec_ident.rsplit('.', 1)[-1]}`][{vec_ident}]"),
+    rows = [("Id", f"`{env_id}`"),
+            ("Class", f"[`{cls.__name__}`][{cls.__module__}.{cls.__qualname__}]")]
+    if isinstance(spec.vector_entry_point, str):
+        vec = spec.vector_entry_point.replace(":", ".")
+        rows.append(("Native vector env", f"[`{vec.rsplit('.', 1)[-1]}`][{vec}]"))
+    rows += [
         ("Make", f'`gymnasium.make("{env_id}")`'),
         ("Action space", f"`{r['action_space']}`"),
         ("Observation space", f"`Box({obs.low.min():g}…{obs.high.max():g}, {obs.shape}, "
@@ -161,7 +162,9 @@ def page(env_id: str, spec: Any, cls: type, r: dict[str, Any]) -> str:
 coarse `test` config (`gymnasium.make("{env_id}", config="test")`,
 `reset(seed={SEED})`) under the open-loop baseline (`make_baseline("open_loop")`: the
 action follows the reference): {r['steps']} steps, return {r['return']:.2f}, ended by
-{end}. Top: the rendered frame at the end (`render_mode="rgb_array"`). The paper-config
+{end}. First the frame `render()` returns at the end (`render_mode="rgb_array"`), then
+the time history at the control instants: $M_y^{{W/B}}$ against its quasi-static value, δ
+against δ_ref{" and the fuselage z" if r["spring_fuselage"] else ""}. The paper-config
 reference returns are in *Rewards* below.
 
 {doc}
@@ -178,11 +181,10 @@ def main() -> None:
         cls = load(spec.entry_point)
         name = slug(cls)
         r = rollout(env_id)
-        coupled = r["fuselage_z_m"].any()
         with mkdocs_gen_files.open(f"environments/{name}-frame.png", "wb") as fh:
             fh.write(frame_png(r["frame"]))
         with mkdocs_gen_files.open(f"environments/{name}-history.png", "wb") as fh:
-            fh.write(history_figure(r, bool(coupled)))
+            fh.write(history_figure(r, r["spring_fuselage"]))
         with mkdocs_gen_files.open(f"environments/{name}.md", "w") as fh:
             fh.write(page(env_id, spec, cls, r))
 

@@ -129,17 +129,23 @@ def _dedent(body: list[str]) -> list[str]:
     return [ln[width:] if ln.strip() else "" for ln in body]
 
 
-_SPLIT_ROLE = re.compile(r"(:\w+:`[^`\n]*)\n[ \t]*([^`\n]*`)")
-_SPLIT_DOUBLE = re.compile(r"(``[^`\n]+)\n[ \t]*([^`\n]*``)")
+_OPEN_ROLE = re.compile(r":\w+:`[^`]*$")
+
+
+def _open_span(line: str) -> bool:
+    """Whether ``line`` leaves a ````code```` span or a role open (closed on the next line)."""
+    return line.count("``") % 2 == 1 or bool(_OPEN_ROLE.search(line))
 
 
 def _join_split_spans(doc: str) -> str:
-    """Join a role or a ````code```` span that a line break splits onto one line."""
-    for pattern in (_SPLIT_ROLE, _SPLIT_DOUBLE):
-        new = None
-        while new != doc:
-            new, doc = doc, pattern.sub(r"\1 \2", doc)
-    return doc
+    """Join the lines that a ````code```` span or a role runs across onto one line."""
+    out: list[str] = []
+    for line in doc.splitlines():
+        if out and _open_span(out[-1]):
+            out[-1] = f"{out[-1].rstrip()} {line.strip()}"
+        else:
+            out.append(line)
+    return "\n".join(out)
 
 
 def convert(doc: str, resolve: Resolver | None = None, level: int = 0) -> str:
