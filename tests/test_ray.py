@@ -167,3 +167,36 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
     for a, b in zip(rows["policy"], rows["checkpoint"]):
         assert a["return"] == pytest.approx(b["return"], rel=1e-6, abs=1e-9)
     capsys.readouterr()
+
+
+def test_grid_spec():
+    from hsv_gym_agents.sweep import grid_points, parse_grid
+
+    g = parse_grid("mach=5:8:13,altitude_km=25:45:11")
+    assert g["mach"][:3] == (5.0, 5.25, 5.5) and g["mach"][-1] == 8.0
+    assert len(g["altitude_km"]) == 11 and len(grid_points(g)) == 143
+    assert parse_grid("alpha_deg=2") == {"alpha_deg": (2.0,)}
+    for bad in ("", "mach", "speed=1:2:3", "mach=5:8", "mach=5:8:0", "mach=1,mach=2",
+                "mach=a:8:3"):
+        with pytest.raises(ValueError):
+            parse_grid(bad)
+
+
+def test_tune_space_yaml(tmp_path):
+    from ray import tune
+
+    from hsv_gym_agents.tune import _check_space_keys, load_space, tune_space
+
+    p = tmp_path / "space.yaml"
+    p.write_text("num_samples: 4\nspace:\n  learning_rate: {loguniform: [1.0e-4, 1.0e-3]}\n"
+                 "  n_steps: {choice: [128, 256]}\n  seed: {grid: [0, 1]}\n  gamma: 0.99\n")
+    doc = load_space(p)
+    space = tune_space(doc["space"])
+    assert isinstance(space["learning_rate"], tune.search.sample.Float)
+    assert space["seed"] == {"grid_search": [0, 1]} and space["gamma"] == 0.99
+    _check_space_keys("ppo", SURFACE, None, doc["space"])
+    with pytest.raises(ValueError, match="no_such_key"):
+        _check_space_keys("ppo", SURFACE, None, {"no_such_key": {"choice": [1]}})
+    for bad in ({"lr": {"uniform": [1, 0]}}, {"lr": {"normal": [0, 1]}}, {"n": {"grid": []}}):
+        with pytest.raises(ValueError):
+            tune_space(bad)
