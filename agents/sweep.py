@@ -161,6 +161,9 @@ class PolicyFiles:
         if fmt in ("torch", "rllib") and p.is_dir():
             root, chosen = p, [f for f in sorted(p.rglob("*")) if f.is_file()]
         elif p.is_dir():  # SB3 run directory
+            if not (p / "model.zip").is_file():
+                raise FileNotFoundError(f"model file {p / 'model.zip'} not found (expected a "
+                                        "model.zip from `hsv-gym train`)")
             root = p
             chosen = [p / "model.zip"] + [p / n for n in _SB3_SIDE_FILES]
         elif fmt == "torch":  # a lone exported policy file (+ its metadata)
@@ -180,20 +183,25 @@ class PolicyFiles:
             h.update(hashlib.sha256(files[name]).digest())
         return cls(label, entry, files, h.hexdigest())
 
-    def unpack(self, root: str | os.PathLike) -> Path:
-        """Write the files under ``root``; returns the path to load."""
-        base = Path(root)
+    def unpack(self, root: str | os.PathLike | None = None) -> Path:
+        """Write the files under ``root`` (default: ``hsv_gym_policy_<digest>`` in the
+        temp folder, shared by the processes of a machine; atomic writes, so concurrent
+        workers unpacking the same policy do not see half-written files); returns the
+        path to load."""
+        from hsv_gym.cache import atomic_write_bytes
+
+        base = Path(root) if root is not None else (
+            Path(tempfile.gettempdir()) / f"hsv_gym_policy_{self.digest[:16]}")
         for name, data in self.files.items():
             target = (base / name).resolve()
             if base.resolve() not in target.parents:
                 raise ValueError(f"policy file name {name!r} leaves its folder")
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(data)
+            if not (target.is_file() and target.read_bytes() == data):
+                atomic_write_bytes(target, data)
         return base / self.entry
 
 
 _LOADED: dict[str, Any] = {}
-_TMP: list[tempfile.TemporaryDirectory] = []
 
 
 def _loaded_policy(pf: PolicyFiles) -> Any:
@@ -201,9 +209,7 @@ def _loaded_policy(pf: PolicyFiles) -> Any:
     if pf.digest not in _LOADED:
         from .rllib import load_controller
 
-        tmp = tempfile.TemporaryDirectory(prefix="hsv_gym_policy_")
-        _TMP.append(tmp)  # removed when the process exits
-        _LOADED[pf.digest] = load_controller(pf.unpack(tmp.name), name=pf.label)
+        _LOADED[pf.digest] = load_controller(pf.unpack(), name=pf.label)
     return _LOADED[pf.digest]
 
 

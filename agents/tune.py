@@ -198,6 +198,10 @@ def train_trial(params: Mapping[str, Any], *, setup: Mapping[str, Any], sink: An
 
     if cache is not None:
         install_shipped(cache, cache.digest)
+    import numba
+
+    # the native vector env splits its batch over numba's threads: as many as Ray reserved
+    numba.set_num_threads(max(1, min(int(setup["cpus_per_trial"]), numba.get_num_threads())))
     params = dict(params)
     seed = int(params.pop("seed", setup["seed"]))
     entry = {**_entry(setup["algo"], setup["env_id"], setup["hyperparams"]), **params}
@@ -269,7 +273,7 @@ def tune_train(out: str | os.PathLike, algo: str, env_id: str, space: Mapping[st
     total = timesteps or space.get("timesteps")
     setup = {"algo": algo, "env_id": env_id, "config": cfg, "hyperparams": hyperparams_file,
              "timesteps": None if total is None else int(total), "seed": seed,
-             "eval_freq": space.get("eval_freq"),
+             "eval_freq": space.get("eval_freq"), "cpus_per_trial": cpus_per_trial,
              "env_kwargs": {} if preheat_s is None else {"preheat_s": preheat_s}}
     out_dir = Path(out).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
