@@ -22,6 +22,7 @@ the timing fields (``meta.wall_s``, ``trials[*].worker``) differ.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -282,7 +283,7 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
     reference); ``models`` policy paths (any format of
     :func:`hsv_gym_agents.rllib.load_controller`), labelled ``labels`` (default: the
     folder or file name)."""
-    from hsv_gym.parallel import config_artifacts, map_trials, print_progress
+    from hsv_gym.parallel import config_artifacts, map_trials, print_progress, ray_session
 
     from .train import config_label, resolve_config
 
@@ -298,17 +299,19 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
                          f"baseline names {list(baselines)}")
     packed = tuple(PolicyFiles.pack(m, n) for m, n in zip(models, names))
     job = EvalJob(env_id, cfg, tuple(baselines), packed, dict(env_kwargs or {}), replay)
-    cache = None
-    if backend == "ray":  # what a worker without this machine's cache needs
-        cache = config_artifacts(cfg, [env_id], env_kwargs)
     if verbose:
         print(f"sweep: {len(job.baselines) + len(packed)} controllers x {len(scen)} grid "
               f"points ({tmpl.name} on {env_id}) [{label['config']}], backend {backend}",
               flush=True)
     t0 = time.perf_counter()
-    trials = map_trials(eval_trial, scen, shared=job, backend=backend, address=address,
-                        num_cpus=num_cpus, cache=cache,
-                        progress=print_progress("sweep") if verbose else None)
+    session = (ray_session(address, num_cpus, preload=(__name__,)) if backend == "ray"
+               else contextlib.nullcontext())
+    with session:  # the workers import this module while the artifacts are collected
+        cache = None
+        if backend == "ray":  # what a worker without this machine's cache needs
+            cache = config_artifacts(cfg, [env_id], env_kwargs)
+        trials = map_trials(eval_trial, scen, shared=job, backend=backend, cache=cache,
+                            progress=print_progress("sweep") if verbose else None)
     meta = {"env_id": env_id, **label, "scenario_set": scenario_set, "template": tmpl.name,
             "preheat_override_s": preheat_s, "env_kwargs": dict(env_kwargs or {}),
             "replay": replay, "backend": backend, "wall_s": round(time.perf_counter() - t0, 3),

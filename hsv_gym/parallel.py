@@ -92,12 +92,24 @@ def require_ray() -> Any:
     return ray
 
 
+def _preload(modules: Sequence[str]) -> int:
+    """Body of a preload task: import ``modules`` in this worker process."""
+    import importlib
+
+    for m in modules:
+        importlib.import_module(m)
+    return os.getpid()
+
+
 @contextmanager
 def ray_session(address: str | None = None, num_cpus: int | None = None,
-                runtime_env: Mapping[str, Any] | None = None) -> Iterator[dict[str, Any]]:
+                runtime_env: Mapping[str, Any] | None = None,
+                preload: Sequence[str] = ()) -> Iterator[dict[str, Any]]:
     """Connect to (or start) the Ray instance of a call; yields ``{"address", "started",
     "num_cpus"}`` (see the module doc for the order of choice). ``num_cpus`` only sizes a
     local instance; ``runtime_env`` is passed to ``ray.init`` (e.g. ``{"env_vars": ...}``).
+    ``preload``: modules every worker imports right away (one task per CPU, not waited
+    for), so that their import overlaps with what the caller prepares before its trials.
     A local instance started here is stopped on exit; a cluster is only disconnected."""
     ray = require_ray()
     if ray.is_initialized():
@@ -120,8 +132,12 @@ def ray_session(address: str | None = None, num_cpus: int | None = None,
         ray.init(address="local", num_cpus=n, **kw)
         started = True
     try:
-        yield {"address": addr or "local", "started": started,
-               "num_cpus": int(ray.cluster_resources().get("CPU", 0))}
+        cpus = int(ray.cluster_resources().get("CPU", 0))
+        if preload:
+            task = ray.remote(num_cpus=1, max_retries=0)(_preload)
+            for _ in range(cpus):
+                task.remote(tuple(preload))
+        yield {"address": addr or "local", "started": started, "num_cpus": cpus}
     finally:
         ray.shutdown()
 
