@@ -139,11 +139,11 @@ class PolicyFiles:
     load it: ``files`` maps a path relative to a root to the content; ``entry`` is the
     path :func:`hsv_gym_agents.rllib.load_controller` is given there.
 
-    What is packed (:meth:`pack`): an SB3 run directory → its ``model.zip``,
-    ``vecnormalize.pkl`` and ``run.json``; an SB3 checkpoint file → it, the ``*.pkl`` and
-    ``run.json`` beside it and the run directory's ``vecnormalize.pkl``/``run.json`` one
-    level up; an exported torch policy or an RLlib checkpoint directory → the whole
-    directory."""
+    What is packed (:meth:`pack`; ``pretrained:<name>`` is its shipped folder): an SB3
+    run directory → its ``model.zip``, ``vecnormalize.pkl`` and ``run.json``; an SB3
+    checkpoint file → it, the ``*.pkl`` and ``run.json`` beside it and the run
+    directory's ``vecnormalize.pkl``/``run.json`` one level up; an exported torch policy
+    or an RLlib checkpoint directory → the whole directory."""
 
     label: str
     entry: str
@@ -154,6 +154,10 @@ class PolicyFiles:
     def pack(cls, path: str | os.PathLike, label: str) -> PolicyFiles:
         from .rllib import policy_format
 
+        if str(path).startswith("pretrained:"):  # a policy shipped with the package
+            from .pretrained import pretrained_dir
+
+            path = pretrained_dir(str(path))
         p = Path(path)
         if not p.exists():
             raise FileNotFoundError(f"policy {p} not found")
