@@ -200,3 +200,23 @@ def test_tune_space_yaml(tmp_path):
     for bad in ({"lr": {"uniform": [1, 0]}}, {"lr": {"normal": [0, 1]}}, {"n": {"grid": []}}):
         with pytest.raises(ValueError):
             tune_space(bad)
+
+
+def test_sweep_cli_local_backend(test_bundle, tmp_path, capsys):
+    from hsv_gym.cli import main
+
+    out = tmp_path / "sw"
+    assert main(["sweep", "evaluate", "--grid", "mach=6.5,altitude_km=35", "--baseline",
+                 "zvd", "--config", "test", "--no-replay", "--backend", "local",
+                 "--out", str(out)]) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert [e["controller"] for e in doc["trials"][0]["episodes"]] == ["open_loop", "zvd"]
+    assert (out / "heatmap.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["sweep", "rom", "--configs", "test", "--backend", "local", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["configs"][0]
+    assert row["config_hash"] == test_bundle.config_hash
+    assert any(a.startswith("rom_test_") for a in row["artifacts"])
+    assert main(["sweep"]) == 2
+    assert main(["sweep", "evaluate", "--grid", "mach=6.5", "--config", "test",
+                 "--backend", "local", "--out", str(out)]) == 2  # no controller given
