@@ -247,6 +247,14 @@ class EvalJob:
     replay: bool = True
     #: torch intra-op threads while a trial runs (policies only)
     torch_threads: int = 1
+    #: training grid the fixed baselines are designed on (``hsv-gym evaluate --design-grid``)
+    design_grid: str = "train"
+
+    def baseline(self, name: str):
+        """A fresh baseline controller of this job."""
+        from .baselines import make_baseline
+
+        return make_baseline(name, design_grid=self.design_grid)
 
 
 def eval_trial(job: EvalJob, scenario) -> dict[str, Any]:
@@ -259,7 +267,7 @@ def eval_trial(job: EvalJob, scenario) -> dict[str, Any]:
     from .evaluate import evaluate_controllers
 
     t0 = time.perf_counter()
-    ctrls: dict[str, Any] = {n: n for n in job.baselines}
+    ctrls: dict[str, Any] = {n: job.baseline(n) for n in job.baselines}
     with _torch_threads(job.torch_threads if job.models else None):
         for pf in job.models:
             ctrls[pf.label] = _loaded_policy(pf)
@@ -279,8 +287,9 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
                    baselines: Sequence[str] = ("open_loop",), config: Any = "paper",
                    scenario_set: str = "heldout_v1", scenario: str | None = None,
                    preheat_s: float | None = None, env_kwargs: Mapping[str, Any] | None = None,
-                   replay: bool = True, backend: str = "local", address: str | None = None,
-                   num_cpus: int | None = None, verbose: bool = True) -> dict[str, Path]:
+                   replay: bool = True, design_grid: str = "train", backend: str = "local",
+                   address: str | None = None, num_cpus: int | None = None,
+                   verbose: bool = True) -> dict[str, Path]:
     """Run the evaluation sweep (module doc) and write its files into ``out``; returns
     their paths (``sweep``, ``report``, ``heatmap``). ``baselines`` are names of
     :data:`hsv_gym_agents.baselines.BASELINES` (``open_loop`` first: the report's
@@ -302,7 +311,8 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
         raise ValueError(f"model labels {names} must be unique and differ from the "
                          f"baseline names {list(baselines)}")
     packed = tuple(PolicyFiles.pack(m, n) for m, n in zip(models, names))
-    job = EvalJob(env_id, cfg, tuple(baselines), packed, dict(env_kwargs or {}), replay)
+    job = EvalJob(env_id, cfg, tuple(baselines), packed, dict(env_kwargs or {}), replay,
+                  design_grid=design_grid)
     if verbose:
         print(f"sweep: {len(job.baselines) + len(packed)} controllers x {len(scen)} grid "
               f"points ({tmpl.name} on {env_id}) [{label['config']}], backend {backend}",
@@ -313,6 +323,7 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
     with session:  # the workers import this module while the artifacts are collected
         cache = None
         if backend == "ray":  # what a worker without this machine's cache needs
+            _design_fixed_baselines(job, tmpl)
             cache = config_artifacts(cfg, [env_id], env_kwargs)
         trials = map_trials(eval_trial, scen, shared=job, backend=backend, cache=cache,
                             progress=print_progress("sweep") if verbose else None)
@@ -321,6 +332,26 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
             "replay": replay, "backend": backend, "wall_s": round(time.perf_counter() - t0, 3),
             "controllers": list(job.baselines) + names, "learned": names}
     return write_sweep(out, grid, trials, meta=meta, template=tmpl)
+
+
+def _design_fixed_baselines(job: EvalJob, template) -> None:
+    """Design the job's fixed baselines here (cached on disk with the config's hash), so
+    that their grid designs travel with the artifacts instead of being redone on every
+    worker."""
+    from .train import make_env
+
+    fixed = [n for n in job.baselines if getattr(job.baseline(n), "kind", "") == "fixed"]
+    if not fixed:
+        return
+    kw = {**dict(job.env_kwargs), "config": job.config}
+    if template.preheat_s is not None:
+        kw["preheat_s"] = template.preheat_s
+    env = make_env(job.env_id, **kw)
+    try:
+        for n in fixed:
+            job.baseline(n).reset(env)
+    finally:
+        env.close()
 
 
 def model_label(path: str | os.PathLike, i: int) -> str:

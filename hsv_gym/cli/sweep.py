@@ -58,6 +58,8 @@ def register(subparsers: Any) -> None:
                    help="override the template's pre-heat (CI runs)")
     e.add_argument("--no-replay", action="store_true",
                    help="skip the 1 kHz replay (faster; peaks at 100 Hz)")
+    e.add_argument("--design-grid", default="train", choices=("train", "coarse"),
+                   help="training grid the fixed baselines are designed on (coarse: CI runs)")
     e.add_argument("--out", required=True, metavar="DIR", help="output directory")
     _backend_options(e)
 
@@ -121,7 +123,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
                                baselines=resolve_baselines(args.baseline, bool(args.model)),
                                config=args.config, scenario_set=args.scenario_set,
                                scenario=args.scenario, preheat_s=args.preheat_s,
-                               replay=not args.no_replay, backend=args.backend,
+                               replay=not args.no_replay, design_grid=args.design_grid,
+                               backend=args.backend,
                                address=args.address, num_cpus=args.num_cpus)
     except FileNotFoundError as err:
         raise CliError(str(err)) from None
