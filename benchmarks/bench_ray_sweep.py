@@ -6,10 +6,12 @@ per-trial numbers; a 1-trial sweep ≤ 10 s more than the direct command).
 
 1. *Speed-up.* One trial = one grid point of ``hsv-gym sweep evaluate``
    (:func:`hsv_gym_agents.sweep.eval_trial`: the template scenario played with every
-   baseline, with replay). The sequential loop runs the trials in this process, the Ray
-   backend as tasks on a local instance of ``--workers`` CPUs. Both are warm: one trial at
-   a point off the grid first (imports, compiled kernels, ROM loaded; for Ray on every
-   worker, so each worker has received the artifacts), then the timed 8 trials.
+   baseline, with replay). The sequential loop runs the trials in this process with one
+   BLAS/OpenMP thread (as a 1-CPU Ray task runs: Ray sets ``OMP_NUM_THREADS=1``; the loop
+   with the libraries' default threads is printed too), the Ray backend as tasks on a
+   local instance of ``--workers`` CPUs. Both are warm: one trial at a point off the grid
+   first (imports, compiled kernels, ROM loaded; for Ray on every worker, so each worker
+   has received the artifacts), then the timed 8 trials.
 2. *Overhead.* ``hsv-gym sweep evaluate`` on one grid point, as two fresh processes:
    ``--backend local`` (the direct command: the same evaluation, no Ray) and
    ``--backend ray`` (local Ray started, the artifacts shipped, Ray stopped); the
@@ -54,10 +56,17 @@ def speedup(config: str, n_trials: int, workers: int, episode_s: float) -> dict:
     job = EvalJob(ENV_ID, cfg, BASELINES, env_kwargs=env_kwargs, replay=True)
     cache = config_artifacts(cfg, [ENV_ID], env_kwargs)
 
+    from threadpoolctl import threadpool_limits
+
     map_trials(eval_trial, warm[:1], shared=job)  # warm-up of this process
     t0 = time.perf_counter()
-    seq = map_trials(eval_trial, trials, shared=job)
-    t_seq = time.perf_counter() - t0
+    seq_mt = map_trials(eval_trial, trials, shared=job)
+    t_seq_mt = time.perf_counter() - t0
+    # the baseline: one thread per trial, as a 1-CPU Ray task runs (OMP_NUM_THREADS=1)
+    with threadpool_limits(1):
+        t0 = time.perf_counter()
+        seq = map_trials(eval_trial, trials, shared=job)
+        t_seq = time.perf_counter() - t0
 
     with ray_session(num_cpus=workers):
         t0 = time.perf_counter()
@@ -68,9 +77,10 @@ def speedup(config: str, n_trials: int, workers: int, episode_s: float) -> dict:
         t_ray = time.perf_counter() - t0
     pids = sorted({t["worker"]["pid"] for t in par})
     return {"trials": len(trials), "workers": workers, "sequential_s": t_seq,
-            "ray_s": t_ray, "ratio": t_seq / t_ray, "ray_warmup_s": t_warm,
-            "mean_trial_s": sum(t["wall_s"] for t in seq) / len(seq),
-            "identical": _episodes(seq) == _episodes(par), "worker_pids": pids}
+            "sequential_default_threads_s": t_seq_mt, "ray_s": t_ray, "ratio": t_seq / t_ray,
+            "ray_warmup_s": t_warm, "mean_trial_s": sum(t["wall_s"] for t in seq) / len(seq),
+            "identical": _episodes(seq) == _episodes(par) == _episodes(seq_mt),
+            "worker_pids": pids}
 
 
 def overhead(config: str, workers: int) -> dict:
@@ -112,7 +122,8 @@ def main() -> None:
           f"{s['mean_trial_s']:.2f} s per trial) [{args.config}]: sequential "
           f"{s['sequential_s']:.2f} s, Ray {s['workers']} workers {s['ray_s']:.2f} s -> "
           f"{s['ratio']:.2f}x (target >= 1.7x); identical per-trial results: "
-          f"{s['identical']}; worker warm-up {s['ray_warmup_s']:.1f} s")
+          f"{s['identical']}; worker warm-up {s['ray_warmup_s']:.1f} s; sequential with "
+          f"the default BLAS/OpenMP threads {s['sequential_default_threads_s']:.2f} s")
     print(f"1-trial sweep: direct (local backend) {o['local_s']:.1f} s, Ray {o['ray_s']:.1f} s "
           f"-> overhead {o['overhead_s']:.1f} s (target <= 10 s); identical: {o['identical']}")
 

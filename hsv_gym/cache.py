@@ -74,6 +74,7 @@ __all__ = [
     "cached_build",
     "stderr_line",
     "list_artifacts",
+    "used_artifacts",
 ]
 
 #: Environment variable that overrides the cache root.
@@ -83,6 +84,8 @@ CACHE_FORMAT = 2
 _MAX_MANIFEST_BYTES = 16 << 20
 _log = logging.getLogger("hsv_gym.cache")
 T = TypeVar("T")
+#: data files of the artifacts this process loaded or saved (:func:`used_artifacts`)
+_USED: set[Path] = set()
 
 
 class CacheWarning(UserWarning):
@@ -205,6 +208,7 @@ def save_artifact(path: str | Path, arrays: Mapping[str, Any],
     atomic_write_bytes(path, data)
     atomic_write_bytes(manifest_path(path),
                        json.dumps(manifest, sort_keys=True, indent=1, allow_nan=True).encode())
+    _USED.add(path.resolve())
     return path
 
 
@@ -277,7 +281,15 @@ def load_artifact(path: str | Path, *, kind: str | None = None,
     if got != spec:
         raise ArtifactError(path, "arrays differ from the manifest (names, dtypes or shapes)")
     meta = m.get("metadata", {})
+    _USED.add(path.resolve())
     return arrays, meta if isinstance(meta, dict) else {}
+
+
+def used_artifacts() -> list[Path]:
+    """Data files of the artifacts this process has loaded or saved so far (resolved
+    paths, sorted): what a worker elsewhere needs to repeat this process's work
+    (:func:`hsv_gym.parallel.config_artifacts` ships them)."""
+    return sorted(_USED)
 
 
 def _one_line(err: BaseException) -> str:

@@ -58,7 +58,7 @@ import os
 import socket
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -174,9 +174,11 @@ def _manifests(root: Path) -> Iterator[tuple[Path, dict[str, Any]]]:
             yield mpath, m
 
 
-def collect_cache_files(config_hash: str, root: str | Path | None = None) -> CacheFiles:
-    """Every artifact in the cache root whose manifest key names ``config_hash`` (the ROM
-    and the samples built from it), data file and manifest, as :class:`CacheFiles`."""
+def collect_cache_files(config_hash: str, root: str | Path | None = None,
+                        names: Collection[str] | None = None) -> CacheFiles:
+    """The artifacts in the cache root whose manifest key names ``config_hash`` (the ROM
+    and what is built from it) — only the data files in ``names`` when given — data file
+    and manifest, as :class:`CacheFiles`."""
     from hsv_gym.cache import cache_dir
 
     base = cache_dir() if root is None else Path(root)
@@ -186,7 +188,8 @@ def collect_cache_files(config_hash: str, root: str | Path | None = None) -> Cac
         key = m.get("key")
         data = base / str(m.get("data_file", ""))
         if not isinstance(key, dict) or key.get("config_hash") != config_hash \
-                or data.parent != base or not data.is_file():
+                or data.parent != base or not data.is_file() \
+                or (names is not None and data.name not in names):
             continue
         manifest = mpath.read_bytes()
         files[data.name] = data.read_bytes()
@@ -252,7 +255,10 @@ def config_artifacts(cfg: Any, env_ids: Sequence[str] = (),
                      env_kwargs: Mapping[str, Any] | None = None) -> CacheFiles:
     """The :class:`CacheFiles` a worker needs to run ``env_ids`` on ``cfg``: the ROM (built
     here once if it is not cached) and whatever the envs build from it on first use (one
-    env of each id is made and closed here, so their samples are cached too)."""
+    env of each id is made and closed here, so their samples are cached too) — of the
+    artifacts with the config's hash, those this process has used
+    (:func:`hsv_gym.cache.used_artifacts`: also e.g. baseline designs made before the
+    call), not stale versions left in the cache."""
     from hsv_gym.config import HsvConfig, config_hash, load_config
     from hsv_gym.rom.bundle import load_or_build
 
@@ -265,7 +271,15 @@ def config_artifacts(cfg: Any, env_ids: Sequence[str] = (),
 
         for env_id in env_ids:
             gym.make(env_id, config=cfg, **dict(env_kwargs or {})).close()
-    return collect_cache_files(config_hash(cfg))
+    return collect_cache_files(config_hash(cfg), names=_used_names(cfg))
+
+
+def _used_names(cfg: Any) -> set[str]:
+    """Data file names of the artifacts this process used, and of ``cfg``'s ROM."""
+    from hsv_gym.cache import used_artifacts
+    from hsv_gym.rom.bundle import artifact_path
+
+    return {p.name for p in used_artifacts()} | {artifact_path(cfg).name}
 
 
 def build_config_artifacts(cfg: Any, *, env_samples: bool = True, force: bool = False
@@ -289,7 +303,8 @@ def build_config_artifacts(cfg: Any, *, env_samples: bool = True, force: bool = 
     key = config_hash(cfg)
     info = {k: bundle.info.get(k) for k in ("build_time_s", "kriging")}
     return {"config": cfg.name, "config_hash": key, "build_s": time.perf_counter() - t0,
-            "n_modes": bundle.n_modes, "info": info, "artifacts": collect_cache_files(key),
+            "n_modes": bundle.n_modes, "info": info,
+            "artifacts": collect_cache_files(key, names=_used_names(cfg)),
             "worker": worker_info()}
 
 
