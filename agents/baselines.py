@@ -794,24 +794,29 @@ class GridDesign:
             d2 += ((self.flight_obs[:, j] - f[j]) / step) ** 2
         return int(np.argmin(d2))
 
-    def median_poles(self, n_modes: int) -> list[tuple[complex, dict[str, Any]]]:
-        """The ``n_modes`` mode identities of largest total M_y weight over the grid, each
-        as the discrete pole of its median (over the grid) frequency and damping."""
-        ids = [int(i) for i in np.unique(self.mode_id) if i >= -1]
-        if not ids:
-            raise BaselineUnsupported("no flexible mode at any flight of the design grid")
-        weight = {i: float(np.nansum(np.where(self.mode_id == i, self.mode_weight, 0.0)))
-                  for i in ids}
+    def nominal_index(self) -> int:
+        """The grid flight nearest the centre of the grid (the median of each observed
+        flight coordinate): the nominal design point."""
+        return self.nearest(np.median(self.flight_obs, axis=0))
+
+    def dominant_poles(self, i: int, n_modes: int, min_weight: float = 0.1
+                       ) -> list[tuple[complex, dict[str, Any]]]:
+        """Discrete poles of the ``n_modes`` largest-weight flexible modes at grid flight
+        ``i`` (those of weight >= ``min_weight``, at least the largest one: the rule of
+        :meth:`LinearModel.dominant_modes`), rebuilt from their frequency and damping."""
+        ok = np.flatnonzero(self.mode_id[i] >= -1)
+        if ok.size == 0:
+            raise BaselineUnsupported(f"no flexible mode at grid flight {self.flights[i]}")
+        order = ok[np.argsort(-self.mode_weight[i, ok], kind="stable")]
+        keep = [j for j in order[:max(int(n_modes), 1)]
+                if self.mode_weight[i, j] >= min_weight] or [int(order[0])]
         out = []
-        for i in sorted(ids, key=lambda j: -weight[j])[:max(int(n_modes), 1)]:
-            sel = self.mode_id == i
-            f, z = float(np.median(self.mode_freq[sel])), float(np.median(self.mode_zeta[sel]))
-            w = 2 * math.pi * f / math.sqrt(max(1.0 - z * z, 1e-12))
-            lam = complex(np.exp((-z * w + 1j * 2 * math.pi * f) * self.dt))
-            out.append((lam, {"mode_id": i, "freq_hz": f, "zeta": z,
-                              "grid_weight": weight[i] / self.flights.shape[0],
-                              "freq_range_hz": [float(np.min(self.mode_freq[sel])),
-                                                float(np.max(self.mode_freq[sel]))]}))
+        for j in keep:
+            f, z = float(self.mode_freq[i, j]), float(self.mode_zeta[i, j])
+            wn = 2 * math.pi * f / math.sqrt(max(1.0 - z * z, 1e-12))
+            lam = complex(np.exp((-z * wn + 1j * 2 * math.pi * f) * self.dt))
+            out.append((lam, {"freq_hz": f, "zeta": z, "weight": float(self.mode_weight[i, j]),
+                              "mode_id": int(self.mode_id[i, j])}))
         return out
 
 
@@ -952,16 +957,21 @@ class _GridDesignMixin:
             self.structure = dict(self.env.observation_structure)
             if self.design is None:
                 self.design = design_on_grid(env, self.grid, preheat_s=self.design_preheat_s)
-                self._design()
+                try:
+                    self._design()
+                except ValueError as err:  # no solution on this grid's design
+                    raise BaselineUnsupported(f"baseline {self.name!r}: design on the "
+                                              f"{self.grid!r} grid failed: {err}") from err
         self._first = True
         self._reset_memory()
 
 
 class FixedShaper(_GridDesignMixin, InputShaperController):
-    """ZV / ZVD sampled input shaper designed once on the training grid: it cancels the
-    ``n_modes`` mode identities with the largest M_y weight summed over the grid, each at
-    its median frequency and damping over the grid (:meth:`GridDesign.median_poles`), the
-    same taps for every episode (a practitioner's fixed shaper)."""
+    """ZV / ZVD sampled input shaper designed once, at the nominal point of the training
+    grid (the grid flight nearest its centre, :meth:`GridDesign.nominal_index`), on the
+    dominant modes identified there (the oracle shaper's rule), and then used unchanged
+    in every episode: a practitioner's fixed shaper, which relies on ZV/ZVD's frequency
+    insensitivity across the envelope."""
 
     def __init__(self, order: int = 1, n_modes: int = 1, grid: str = "train",
                  design_preheat_s: float | None = None) -> None:
@@ -969,14 +979,18 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
         self._grid_init(grid, design_preheat_s)
         self.name += "_fixed"
         self.poles: list[tuple[complex, dict[str, Any]]] = []
+        self.design_flight: list[float] = []
 
     def _design(self) -> None:
-        self.poles = self.design.median_poles(self.n_modes)
+        i = self.design.nominal_index()
+        self.design_flight = self.design.flights[i].tolist()
+        self.poles = self.design.dominant_poles(i, self.n_modes, self.min_weight)
         self.taps = discrete_shaper([lam for lam, _ in self.poles], self.order)
 
     def describe(self):
         return {"name": self.name, "kind": self.kind, "grid": self.grid,
-                "taps": self.taps.tolist(), "modes": [m for _, m in self.poles]}
+                "design_flight": self.design_flight, "taps": self.taps.tolist(),
+                "modes": [m for _, m in self.poles]}
 
 
 class ScheduledLQR(_GridDesignMixin, _BaseController):

@@ -285,27 +285,37 @@ def _play(ctrls: Mapping[str, Any], spec: Mapping[str, Any], config, scenario_se
 
 
 def _run_baselines(spec: Mapping[str, Any], config) -> dict[str, Any]:
-    from .baselines import BASELINE_KINDS, make_baseline
+    """Every baseline on the held-out and the curve set, one at a time: one that cannot
+    be designed for an episode (:class:`~hsv_gym_agents.baselines.BaselineUnsupported`)
+    is reported in ``unsupported`` instead of stopping the trial."""
+    from .baselines import BASELINE_KINDS, BaselineUnsupported, make_baseline
 
-    def fresh() -> dict[str, Any]:  # fixed designs: the training grid and pre-heat
-        return {n: make_baseline(n, design_grid=spec["design_grid"],
-                                 design_preheat_s=spec["preheat_s"])
-                for n in spec["baselines"]}
+    def fresh(n: str):  # fixed designs: the training grid and pre-heat
+        return make_baseline(n, design_grid=spec["design_grid"],
+                             design_preheat_s=spec["preheat_s"])
 
-    ctrls = fresh()
-    heldout = _play(ctrls, spec, config, spec["scenario_set"], spec["eval_limit"])
-    curve_set = _play(fresh(), spec, config, spec["curve_set"], None)
-    describe = {}
-    for n, c in ctrls.items():
+    heldout: dict[str, Any] = {}
+    curve: dict[str, float] = {}
+    describe: dict[str, Any] = {}
+    unsupported: dict[str, str] = {}
+    for n in spec["baselines"]:
+        c = fresh(n)
+        try:
+            heldout[n] = _play({n: c}, spec, config, spec["scenario_set"], spec["eval_limit"])[n]
+            eps = _play({n: fresh(n)}, spec, config, spec["curve_set"], None)[n]
+        except BaselineUnsupported as err:
+            unsupported[n] = str(err)
+            continue
+        curve[n] = float(np.mean([e["return"] for e in eps.values()]))
         try:
             describe[n] = c.describe()
         except Exception as err:  # informative only
             describe[n] = {"error": str(err)}
-    return {"heldout": heldout,
-            "curve_set_return": {n: float(np.mean([e["return"] for e in eps.values()]))
-                                 for n, eps in curve_set.items()},
-            "kinds": {n: BASELINE_KINDS.get(n, "fixed") for n in ctrls},
-            "describe": describe}
+    if "open_loop" not in heldout:
+        raise RuntimeError(f"the open-loop baseline failed: {unsupported.get('open_loop')}")
+    return {"heldout": heldout, "curve_set_return": curve,
+            "kinds": {n: BASELINE_KINDS.get(n, "fixed") for n in heldout},
+            "describe": describe, "unsupported": unsupported}
 
 
 def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
@@ -528,10 +538,30 @@ def run_benchmark(preset: BenchmarkPreset, out: str | os.PathLike, *, backend: s
                   log: Callable[[str], None] = print, command: str | None = None
                   ) -> dict[str, Any]:
     """Run (or resume) ``preset`` into ``out`` and write the report; returns the
-    benchmark document (see the module doc)."""
-    t_start = time.perf_counter()
+    benchmark document (see the module doc). One run per folder at a time (a lock file;
+    a second one is refused with ``RuntimeError``)."""
+    from filelock import FileLock, Timeout
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(str(out / ".benchmark.lock"))
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        raise RuntimeError(f"another benchmark is running in {out} (lock "
+                           f"{out / '.benchmark.lock'}); wait for it or use another --out"
+                           ) from None
+    try:
+        return _run_benchmark(preset, out, backend=backend, address=address, force=force,
+                              progress=progress, log=log, command=command)
+    finally:
+        lock.release()
+
+
+def _run_benchmark(preset: BenchmarkPreset, out: Path, *, backend: str, address: str | None,
+                   force: bool, progress: bool, log: Callable[[str], None],
+                   command: str | None) -> dict[str, Any]:
+    t_start = time.perf_counter()
     from .train import resolve_config
 
     config = resolve_config(preset.config)
@@ -670,6 +700,7 @@ def summarize(preset: BenchmarkPreset, results: Sequence[Mapping[str, Any]],
                         "controllers": ctrl, "poi": poi, "per_scenario": per_scenario,
                         "curves": curves, "curve_set_return": base["curve_set_return"],
                         "baseline_designs": base.get("describe", {}),
+                        "unsupported": base.get("unsupported", {}),
                         "targets": _targets(ctrl)}
     wall = sum(float(r.get("wall_s") or 0.0) for r in results)
     meta = {"protocol": PROTOCOL_VERSION, "preset": preset.as_dict(),
@@ -781,6 +812,8 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                       f"**{'yes' if t['beats_every_fixed'] else 'no'}** ("
                       + ", ".join(f"{n} {'✓' if ok else '✗'}"
                                   for n, ok in t["beats_fixed"].items()) + ")."]
+        for n, why in e.get("unsupported", {}).items():
+            lines += ["", f"`{n}`: not available on this env ({why})."]
         if e["poi"]:
             bases = [n for n in order if ctrl[n]["kind"] != "learned"]
             lines += ["", "Probability of improvement P(learned > baseline) [95 % interval]:",

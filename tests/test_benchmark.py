@@ -93,22 +93,25 @@ def test_scheduled_lqr_at_a_grid_flight_is_the_oracle(surface_env):
     assert tuple(sched.design.flights[sched.index]) == (7.5, 42.0, 0.1)
 
 
-def test_fixed_shaper_cancels_the_grid_median_modes(surface_env):
+def test_fixed_shaper_is_the_nominal_oracle_design(surface_env):
+    """Designed once at the grid's centre flight, on the modes the oracle shaper picks
+    there: the oracle's taps at that flight, then the same taps in every episode."""
     from hsv_gym_agents.baselines import BASELINE_KINDS, BASELINES, make_baseline
 
     assert set(BASELINE_KINDS) == set(BASELINES)
     c = make_baseline("zvd2_fixed", design_grid="coarse", design_preheat_s=4.0)
     surface_env.reset(seed=0)
     c.reset(surface_env)
+    assert c.design_flight == [6.5, 35.0, 0.1]
+    oracle = make_baseline("zvd2")
+    surface_env.reset(seed=0, options={"flight": {"mach": 6.5, "altitude_km": 35.0}})
+    oracle.reset(surface_env)
     taps = np.asarray(c.taps)
+    np.testing.assert_allclose(taps, oracle.taps, atol=1e-7)
     k = np.arange(taps.size)
-    assert np.all(taps >= 0) and taps.sum() == pytest.approx(1.0)
-    assert len(c.poles) == 2
-    for lam, info in c.poles:
+    for lam, _ in c.poles:
         assert abs(np.sum(taps * lam ** (-k))) < 1e-8  # S(λ) = 0
         assert abs(np.sum(k * taps * lam ** (-k))) < 1e-6  # S'(λ) = 0 (ZVD)
-        lo, hi = info["freq_range_hz"]
-        assert lo <= info["freq_hz"] <= hi
     # the same taps in every episode: nothing is re-designed at a reset
     before = taps.copy()
     surface_env.reset(seed=1, options={"flight": {"mach": 5.0, "altitude_km": 45.0}})
@@ -181,6 +184,16 @@ def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
     monkeypatch.setattr(bm, "run_trial", lambda s: ran.append(s) or {})
     bm.run_benchmark(preset, out, progress=False, log=lambda m: None)
     assert ran == []
+
+
+def test_one_run_per_folder(tmp_path):
+    from filelock import FileLock
+
+    import hsv_gym_agents.benchmark as bm
+
+    with FileLock(str(tmp_path / ".benchmark.lock")):
+        with pytest.raises(RuntimeError, match="another benchmark is running"):
+            bm.run_benchmark(bm.get_preset("smoke"), tmp_path, log=lambda m: None)
 
 
 def test_failed_trial_is_recorded_and_the_run_goes_on(tmp_path, test_bundle):

@@ -119,8 +119,12 @@ def run(args: argparse.Namespace) -> int:
               f"{bm.estimate_wall_s(todo) / 3600:.1f} h on 2 cores (estimate)")
         return 0
     command = _command_line(args, preset.name, out)
-    doc = bm.run_benchmark(preset, out, backend=args.backend, address=args.address,
-                           force=args.force, progress=not args.no_progress, command=command)
+    try:
+        doc = bm.run_benchmark(preset, out, backend=args.backend, address=args.address,
+                               force=args.force, progress=not args.no_progress,
+                               command=command)
+    except RuntimeError as err:  # another run holds the folder
+        raise CliError(str(err), exit_code=1) from None
     failed = doc["meta"]["failures"]
     if failed:
         print(f"{len(failed)} trial(s) failed: " + ", ".join(f["trial_id"] for f in failed),
