@@ -10,7 +10,7 @@ per-trial numbers; a 1-trial sweep ≤ 10 s more than the direct command).
    BLAS/OpenMP thread (as a 1-CPU Ray task runs: Ray sets ``OMP_NUM_THREADS=1``; the loop
    with the libraries' default threads is printed too), the Ray backend as tasks on a
    local instance of ``--workers`` CPUs. Both are warm: one trial at a point off the grid
-   first (imports, compiled kernels, ROM loaded; for Ray on every worker, so each worker
+   first (imports, compiled kernels, ROM loaded; for Ray two per worker, so each worker
    has received the artifacts), then the timed 8 trials.
 2. *Overhead.* ``hsv-gym sweep evaluate`` on one grid point, as two fresh processes:
    ``--backend local`` (the direct command: the same evaluation, no Ray) and
@@ -51,7 +51,8 @@ def speedup(config: str, n_trials: int, workers: int, episode_s: float) -> dict:
     machs = [round(5.5 + 2.0 * i / max(n_trials // 2 - 1, 1), 4) for i in range(n_trials // 2)]
     grid = {"mach": tuple(machs), "altitude_km": (30.0, 40.0)}
     trials = grid_scenarios(tmpl, grid)[:n_trials]
-    warm = grid_scenarios(tmpl, {"mach": (6.1,),
+    # off-grid warm-up points: two per worker, so that every worker has run one
+    warm = grid_scenarios(tmpl, {"mach": (6.1, 6.2),
                                  "altitude_km": tuple(33.0 + i for i in range(workers))})
     job = EvalJob(ENV_ID, cfg, BASELINES, env_kwargs=env_kwargs, replay=True)
     cache = config_artifacts(cfg, [ENV_ID], env_kwargs)

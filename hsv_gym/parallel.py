@@ -418,13 +418,17 @@ def map_trials(fn: Callable[..., Any], trials: Sequence[Any], *, shared: Any = _
         return results
 
 
-def print_progress(label: str) -> Callable[[int, int], None]:
-    """A ``progress`` callback of :func:`map_trials` printing ``label done/total`` lines
-    to stderr."""
+def print_progress(label: str, every_s: float = 2.0) -> Callable[[int, int], None]:
+    """A ``progress`` callback of :func:`map_trials` printing ``label: done/total trials``
+    lines to stderr (at most one per ``every_s`` seconds, and the last)."""
     t0 = time.perf_counter()
+    last = [-every_s]
 
     def report(done: int, total: int) -> None:
-        print(f"{label}: {done}/{total} trials ({time.perf_counter() - t0:.1f} s)",
-              file=sys.stderr, flush=True)
+        now = time.perf_counter() - t0
+        if done == total or now - last[0] >= every_s:
+            last[0] = now
+            print(f"{label}: {done}/{total} trials ({now:.1f} s)", file=sys.stderr,
+                  flush=True)
 
     return report
