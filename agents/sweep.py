@@ -219,19 +219,32 @@ def _loaded_policy(pf: PolicyFiles) -> Any:
 
 
 @contextmanager
-def _torch_threads(n: int | None) -> Iterator[None]:
-    """Pin torch's intra-op threads for the block (the same kernels in every process)."""
-    if n is None:
-        yield
-        return
-    import torch
+def _threads(n: int, torch_too: bool) -> Iterator[None]:
+    """Run the block on ``n`` threads of numba, BLAS/OpenMP (threadpoolctl) and, with
+    ``torch_too``, torch: a trial is one env (a batch of one), which gains nothing from
+    threads, and two processes each spinning two threads on two cores slow down several
+    times over. The same setting in every process also means the same kernels, so the
+    local loop and the Ray tasks (whose ``OMP_NUM_THREADS`` Ray sets) agree."""
+    import numba
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
-    old = torch.get_num_threads()
-    torch.set_num_threads(int(n))
+    old_numba = numba.get_num_threads()
+    numba.set_num_threads(min(n, old_numba))
+    old_torch = None
+    if torch_too:
+        import torch
+
+        old_torch = torch.get_num_threads()
+        torch.set_num_threads(n)
     try:
-        yield
+        with threadpool_limits(n):
+            yield
     finally:
-        torch.set_num_threads(old)
+        numba.set_num_threads(old_numba)
+        if old_torch is not None:
+            import torch
+
+            torch.set_num_threads(old_torch)
 
 
 # ---------------------------------------------------------------------------- trials
@@ -245,8 +258,8 @@ class EvalJob:
     models: tuple[PolicyFiles, ...] = ()
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     replay: bool = True
-    #: torch intra-op threads while a trial runs (policies only)
-    torch_threads: int = 1
+    #: numba, BLAS/OpenMP and torch threads while a trial runs (:func:`_threads`)
+    threads: int = 1
     #: training grid the fixed baselines are designed on (``hsv-gym evaluate --design-grid``)
     design_grid: str = "train"
 
@@ -260,15 +273,16 @@ class EvalJob:
 def eval_trial(job: EvalJob, scenario) -> dict[str, Any]:
     """One grid point: ``scenario`` with every controller of ``job`` → ``{"scenario",
     "flight", "m_step_nm", "episodes": [{"controller", "scenario", metric: value}],
-    "wall_s", "worker"}`` (the baselines first, in ``job.baselines`` order, then the
-    models). Baselines are made fresh per trial; a policy is loaded once per process."""
+    "wall_s", "cpu_s" (this process's CPU time), "worker"}`` (the baselines first, in
+    ``job.baselines`` order, then the models). Baselines are made fresh per trial; a
+    policy is loaded once per process."""
     from hsv_gym.parallel import worker_info
 
     from .evaluate import evaluate_controllers
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ctrls: dict[str, Any] = {n: job.baseline(n) for n in job.baselines}
-    with _torch_threads(job.torch_threads if job.models else None):
+    with _threads(job.threads, torch_too=bool(job.models)):
         for pf in job.models:
             ctrls[pf.label] = _loaded_policy(pf)
         results, m_steps = evaluate_controllers(ctrls, job.env_id, [scenario],
@@ -279,7 +293,8 @@ def eval_trial(job: EvalJob, scenario) -> dict[str, Any]:
             "m_step_nm": m_steps[scenario.name],
             "episodes": [{"controller": r.controller, "scenario": r.scenario, **r.metrics}
                          for r in results],
-            "wall_s": time.perf_counter() - t0, "worker": worker_info()}
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "worker": worker_info()}
 
 
 def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Sequence[float]],

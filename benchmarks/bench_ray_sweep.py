@@ -1,15 +1,17 @@
 """Evaluation sweep on Ray vs the sequential loop, and the cost of a 1-trial Ray sweep.
 
-Not a test: prints times and the ratio measured in the same run (issue 20's targets: an
-8-trial sweep with 2 Ray workers ≥ 1.7× faster than the sequential loop, identical
-per-trial numbers; a 1-trial sweep ≤ 10 s more than the direct command).
+Not a test: prints times and the ratio measured in the same run, the fastest of
+``--repeats`` interleaved rounds of each (a shared machine's other load changes while it
+runs; interleaving exposes both to it alike; the sequential rounds run while the Ray
+instance idles, its daemons included). Issue 20's targets: an 8-trial sweep with 2 Ray
+workers ≥ 1.7× faster than the sequential loop, identical per-trial numbers; a 1-trial
+sweep ≤ 10 s more than the direct command.
 
 1. *Speed-up.* One trial = one grid point of ``hsv-gym sweep evaluate``
    (:func:`hsv_gym_agents.sweep.eval_trial`: the template scenario played with every
-   baseline, with replay). The sequential loop runs the trials in this process with one
-   BLAS/OpenMP thread (as a 1-CPU Ray task runs: Ray sets ``OMP_NUM_THREADS=1``; the loop
-   with the libraries' default threads is printed too), the Ray backend as tasks on a
-   local instance of ``--workers`` CPUs. Both are warm: one trial at a point off the grid
+   baseline, with replay, on one thread of numba, BLAS/OpenMP and torch — the trial pins
+   them). The sequential loop runs the trials in this process, the Ray backend as tasks
+   on a local instance of ``--workers`` CPUs. Both are warm: one trial at a point off the grid
    first (imports, compiled kernels, ROM loaded; for Ray two per worker, so each worker
    has received the artifacts), then the timed 8 trials.
 2. *Overhead.* ``hsv-gym sweep evaluate`` on one grid point, as two fresh processes:
@@ -40,7 +42,8 @@ def _episodes(trials) -> str:
     return json.dumps([t["episodes"] for t in trials], sort_keys=True)
 
 
-def speedup(config: str, n_trials: int, workers: int, episode_s: float) -> dict:
+def speedup(config: str, n_trials: int, workers: int, episode_s: float, repeats: int = 3
+            ) -> dict:
     from hsv_gym.parallel import config_artifacts, map_trials, ray_session
     from hsv_gym_agents.sweep import EvalJob, eval_trial, grid_scenarios, sweep_template
     from hsv_gym_agents.train import resolve_config
@@ -57,48 +60,54 @@ def speedup(config: str, n_trials: int, workers: int, episode_s: float) -> dict:
     job = EvalJob(ENV_ID, cfg, BASELINES, env_kwargs=env_kwargs, replay=True)
     cache = config_artifacts(cfg, [ENV_ID], env_kwargs)
 
-    from threadpoolctl import threadpool_limits
-
     map_trials(eval_trial, warm[:1], shared=job)  # warm-up of this process
-    t0 = time.perf_counter()
-    seq_mt = map_trials(eval_trial, trials, shared=job)
-    t_seq_mt = time.perf_counter() - t0
-    # the baseline: one thread per trial, as a 1-CPU Ray task runs (OMP_NUM_THREADS=1)
-    with threadpool_limits(1):
-        t0 = time.perf_counter()
-        seq = map_trials(eval_trial, trials, shared=job)
-        t_seq = time.perf_counter() - t0
-
+    t_seq, t_ray = [], []
     with ray_session(num_cpus=workers):
         t0 = time.perf_counter()
         map_trials(eval_trial, warm, shared=job, backend="ray", cache=cache)
         t_warm = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        par = map_trials(eval_trial, trials, shared=job, backend="ray", cache=cache)
-        t_ray = time.perf_counter() - t0
+        # interleaved rounds, so that a change of the machine's other load hits both
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            seq = map_trials(eval_trial, trials, shared=job)
+            t_seq.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            par = map_trials(eval_trial, trials, shared=job, backend="ray", cache=cache)
+            t_ray.append(time.perf_counter() - t0)
     pids = sorted({t["worker"]["pid"] for t in par})
-    return {"trials": len(trials), "workers": workers, "sequential_s": t_seq,
-            "sequential_default_threads_s": t_seq_mt, "ray_s": t_ray, "ratio": t_seq / t_ray,
+    # where the time went: the trials' own CPU time, per worker, against the wall clock
+    per_worker = {p: sum(t["cpu_s"] for t in par if t["worker"]["pid"] == p) for p in pids}
+    seq_cpu = sum(t["cpu_s"] for t in seq)
+    return {"trials": len(trials), "workers": workers, "sequential_s": min(t_seq),
+            "ray_s": min(t_ray), "ratio": min(t_seq) / min(t_ray),
+            "round_ratios": [a / b for a, b in zip(t_seq, t_ray)],
             "ray_warmup_s": t_warm, "mean_trial_s": sum(t["wall_s"] for t in seq) / len(seq),
-            "identical": _episodes(seq) == _episodes(par) == _episodes(seq_mt),
+            "sequential_cpu_s": seq_cpu, "ray_cpu_s_per_worker": list(per_worker.values()),
+            # the ratio if every process had a core of its own (an idle machine)
+            "cpu_bound_ratio": seq_cpu / max(per_worker.values()),
+            "cpu_share_sequential": seq_cpu / t_seq[-1],
+            "identical": _episodes(seq) == _episodes(par),
             "worker_pids": pids}
 
 
-def overhead(config: str, workers: int) -> dict:
-    out = {}
+def overhead(config: str, workers: int, repeats: int = 2) -> dict:
+    times: dict[str, list[float]] = {"local": [], "ray": []}
+    episodes = {}
     with tempfile.TemporaryDirectory(prefix="hsv_gym_bench_ray_") as tmp:
-        for backend in ("local", "ray"):
-            cmd = [sys.executable, "-m", "hsv_gym.cli", "sweep", "evaluate", "--grid",
-                   "mach=6.5,altitude_km=35", "--env", ENV_ID, "--config", config,
-                   "--baseline", "zvd", "--backend", backend, "--num-cpus", str(workers),
-                   "--out", os.path.join(tmp, backend)]
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True)
-            out[f"{backend}_s"] = time.perf_counter() - t0
-            with open(os.path.join(tmp, backend, "sweep.json")) as fh:
-                out[f"{backend}_episodes"] = [t["episodes"] for t in json.load(fh)["trials"]]
-    same = out.pop("local_episodes") == out.pop("ray_episodes")
-    return {**out, "overhead_s": out["ray_s"] - out["local_s"], "identical": same}
+        for _ in range(repeats):
+            for backend in ("local", "ray"):
+                cmd = [sys.executable, "-m", "hsv_gym.cli", "sweep", "evaluate", "--grid",
+                       "mach=6.5,altitude_km=35", "--env", ENV_ID, "--config", config,
+                       "--baseline", "zvd", "--backend", backend, "--num-cpus", str(workers),
+                       "--out", os.path.join(tmp, backend)]
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                times[backend].append(time.perf_counter() - t0)
+                with open(os.path.join(tmp, backend, "sweep.json")) as fh:
+                    episodes[backend] = _episodes(json.load(fh)["trials"])
+    local, ray = min(times["local"]), min(times["ray"])
+    return {"local_s": local, "ray_s": ray, "overhead_s": ray - local,
+            "identical": episodes["local"] == episodes["ray"], "runs_s": times}
 
 
 def main() -> None:
@@ -108,11 +117,14 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--episode-s", type=float, default=6.0,
                     help="episode length of a trial (sizes the work per trial)")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="interleaved sequential/Ray rounds (the fastest of each is kept)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     res = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
-           "speedup": speedup(args.config, args.trials, args.workers, args.episode_s),
-           "overhead": overhead(args.config, args.workers)}
+           "speedup": speedup(args.config, args.trials, args.workers, args.episode_s,
+                              args.repeats),
+           "overhead": overhead(args.config, args.workers, max(1, args.repeats - 1))}
     if args.json:
         print(json.dumps(res, indent=2))
         return
@@ -122,9 +134,13 @@ def main() -> None:
     print(f"{s['trials']}-trial evaluation sweep ({len(BASELINES)} baselines, "
           f"{s['mean_trial_s']:.2f} s per trial) [{args.config}]: sequential "
           f"{s['sequential_s']:.2f} s, Ray {s['workers']} workers {s['ray_s']:.2f} s -> "
-          f"{s['ratio']:.2f}x (target >= 1.7x); identical per-trial results: "
-          f"{s['identical']}; worker warm-up {s['ray_warmup_s']:.1f} s; sequential with "
-          f"the default BLAS/OpenMP threads {s['sequential_default_threads_s']:.2f} s")
+          f"{s['ratio']:.2f}x (target >= 1.7x; rounds "
+          f"{', '.join(f'{r:.2f}' for r in s['round_ratios'])}); identical per-trial results: "
+          f"{s['identical']}; worker warm-up {s['ray_warmup_s']:.1f} s")
+    print(f"  CPU time of the trials: sequential {s['sequential_cpu_s']:.2f} s (the loop got "
+          f"{100 * s['cpu_share_sequential']:.0f} % of a core), Ray per worker "
+          + ", ".join(f"{c:.2f}" for c in s["ray_cpu_s_per_worker"])
+          + f" s -> {s['cpu_bound_ratio']:.2f}x with a free core per process")
     print(f"1-trial sweep: direct (local backend) {o['local_s']:.1f} s, Ray {o['ray_s']:.1f} s "
           f"-> overhead {o['overhead_s']:.1f} s (target <= 10 s); identical: {o['identical']}")
 

@@ -45,9 +45,11 @@ What is shipped to the workers
 Determinism: a trial's result depends only on ``fn``, ``shared`` and the trial (the envs
 are deterministic under their reset seeds, the artifacts are the driver's bytes), so the
 Ray backend returns the same numbers as the local loop, bit for bit (``tests/test_ray.py``
-checks it for evaluation trials). Ray runs a 1-CPU task with ``OMP_NUM_THREADS=1``; trial
-functions that use torch should pin its threads themselves (as
-:func:`hsv_gym_agents.sweep.eval_trial` does) so both backends run the same kernels.
+checks it for evaluation trials). Threads: Ray runs a 1-CPU task with
+``OMP_NUM_THREADS=1`` but leaves numba's and torch's thread counts at the machine's cores;
+a trial function should pin them itself (as :func:`hsv_gym_agents.sweep.eval_trial`
+does: numba, BLAS/OpenMP and torch on one thread), so that both backends run the same
+kernels and concurrent trials do not oversubscribe the cores.
 """
 
 from __future__ import annotations
@@ -128,8 +130,11 @@ def ray_session(address: str | None = None, num_cpus: int | None = None,
         n = int(num_cpus or os.cpu_count() or 1)
         if n < 1:
             raise ValueError(f"num_cpus = {num_cpus} must be >= 1")
-        # address="local": a new instance even when $RAY_ADDRESS names a cluster
-        ray.init(address="local", num_cpus=n, **kw)
+        # address="local": a new instance even when $RAY_ADDRESS names a cluster.
+        # worker_niceness 0: Ray starts workers at niceness 15 by default, so on a machine
+        # shared with other (even niced) jobs the trials would run far slower than the
+        # same trials in the local loop; a local instance is this command's own.
+        ray.init(address="local", num_cpus=n, _system_config={"worker_niceness": 0}, **kw)
         started = True
     try:
         cpus = int(ray.cluster_resources().get("CPU", 0))
