@@ -120,9 +120,7 @@ nav:
       - Train PPO and compare with baselines: tutorials/train-and-evaluate.md
       - Write your own controller: tutorials/custom-controller.md
       - Reproduce a paper study: tutorials/reproduce-study.md
-      # Ray slot (issue 20 writes docs/scaling-out.md): uncomment the line below with it;
-      # the strict build fails on a page that is missing from the nav.
-      # - Run a sweep on Ray: scaling-out.md
+      - Run a sweep on Ray: scaling-out.md
   - Reference:
       - reference/index.md
       - Command line: reference/cli.md

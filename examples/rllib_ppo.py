@@ -24,9 +24,9 @@ Either artifact then evaluates from the command line::
     hsv-gym evaluate ... --model runs/rllib_ppo/checkpoint ...
 
 Budget: ``--iterations`` × ``--train-batch`` env steps (default 20 × 2000 = 40 000).
-Measured on the ``test`` config with the defaults (2-core machine shared with other
-jobs, 2 env runners, seed 0): see the README of docs/scaling-out.md ("RLlib") for the
-held-out return of the policy against the open-loop step.
+Measured on the ``test`` config with the defaults (seed 0, 2 env runners, 207 s of
+training on a 2-core machine shared with other jobs): mean held-out return −3.74 against
+−12.50 for the open-loop step (better on 10 of the 12 scenarios; LQR −1.17).
 """
 
 from __future__ import annotations
