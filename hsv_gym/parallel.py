@@ -180,22 +180,30 @@ def _manifests(root: Path) -> Iterator[tuple[Path, dict[str, Any]]]:
 
 
 def collect_cache_files(config_hash: str, root: str | Path | None = None,
-                        names: Collection[str] | None = None) -> CacheFiles:
+                        used: Collection[str] | None = None) -> CacheFiles:
     """The artifacts in the cache root whose manifest key names ``config_hash`` (the ROM
-    and what is built from it) — only the data files in ``names`` when given — data file
-    and manifest, as :class:`CacheFiles`."""
+    and what is built from it), data file and manifest, as :class:`CacheFiles`.
+
+    ``used``: data file names known to be current (those this process used); an artifact
+    of a *kind* (``rom``, ``ecsw``, ...) one of them has is shipped only if it is among
+    them, so stale versions a format change left in the cache stay behind, while kinds
+    this process did not touch (e.g. baseline designs made in an earlier run) go along."""
     from hsv_gym.cache import cache_dir
 
     base = cache_dir() if root is None else Path(root)
-    files: dict[str, bytes] = {}
-    h = hashlib.sha256()
+    found = []
     for mpath, m in _manifests(base) if base.is_dir() else ():
         key = m.get("key")
         data = base / str(m.get("data_file", ""))
-        if not isinstance(key, dict) or key.get("config_hash") != config_hash \
-                or data.parent != base or not data.is_file() \
-                or (names is not None and data.name not in names):
-            continue
+        if isinstance(key, dict) and key.get("config_hash") == config_hash \
+                and data.parent == base and data.is_file():
+            found.append((mpath, data, m.get("kind")))
+    if used is not None:
+        kinds = {kind for _, data, kind in found if data.name in used}
+        found = [f for f in found if f[2] not in kinds or f[1].name in used]
+    files: dict[str, bytes] = {}
+    h = hashlib.sha256()
+    for mpath, data, _ in found:
         manifest = mpath.read_bytes()
         files[data.name] = data.read_bytes()
         files[mpath.name] = manifest
@@ -260,10 +268,9 @@ def config_artifacts(cfg: Any, env_ids: Sequence[str] = (),
                      env_kwargs: Mapping[str, Any] | None = None) -> CacheFiles:
     """The :class:`CacheFiles` a worker needs to run ``env_ids`` on ``cfg``: the ROM (built
     here once if it is not cached) and whatever the envs build from it on first use (one
-    env of each id is made and closed here, so their samples are cached too) — of the
-    artifacts with the config's hash, those this process has used
-    (:func:`hsv_gym.cache.used_artifacts`: also e.g. baseline designs made before the
-    call), not stale versions left in the cache."""
+    env of each id is made and closed here, so their samples are cached too); of a kind
+    this process has used (:func:`hsv_gym.cache.used_artifacts`), only the files it used,
+    not stale versions left in the cache (:func:`collect_cache_files`)."""
     from hsv_gym.config import HsvConfig, config_hash, load_config
     from hsv_gym.rom.bundle import load_or_build
 
@@ -276,7 +283,7 @@ def config_artifacts(cfg: Any, env_ids: Sequence[str] = (),
 
         for env_id in env_ids:
             gym.make(env_id, config=cfg, **dict(env_kwargs or {})).close()
-    return collect_cache_files(config_hash(cfg), names=_used_names(cfg))
+    return collect_cache_files(config_hash(cfg), used=_used_names(cfg))
 
 
 def _used_names(cfg: Any) -> set[str]:
@@ -309,7 +316,7 @@ def build_config_artifacts(cfg: Any, *, env_samples: bool = True, force: bool = 
     info = {k: bundle.info.get(k) for k in ("build_time_s", "kriging")}
     return {"config": cfg.name, "config_hash": key, "build_s": time.perf_counter() - t0,
             "n_modes": bundle.n_modes, "info": info,
-            "artifacts": collect_cache_files(key, names=_used_names(cfg)),
+            "artifacts": collect_cache_files(key, used=_used_names(cfg)),
             "worker": worker_info()}
 
 
