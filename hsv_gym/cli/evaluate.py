@@ -40,13 +40,18 @@ def register(subparsers: Any) -> None:
                    help="use the first N scenarios of the set (default: all)")
     p.add_argument("--scenario-set", default="heldout_v1", help="versioned scenario set")
     add_config_option(p)
-    p.add_argument("--preheat-s", type=float, default=None,
-                   help="override the scenarios' pre-heat (CI runs; not the released set)")
+    add_playback_options(p, "override the scenarios' pre-heat (CI runs; not the released set)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+
+def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
+    """``--preheat-s``, ``--no-replay`` and ``--design-grid`` (``evaluate`` and ``sweep
+    evaluate``)."""
+    p.add_argument("--preheat-s", type=float, default=None, help=preheat_help)
     p.add_argument("--no-replay", action="store_true",
                    help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
     p.add_argument("--design-grid", default="train", choices=("train", "coarse"),
                    help="training grid the fixed baselines are designed on (coarse: CI runs)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
 def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:

@@ -18,6 +18,7 @@ import argparse
 from typing import Any
 
 from hsv_gym.cli import CliError, add_command, add_config_option, add_json_option, emit
+from hsv_gym.cli.evaluate import add_playback_options
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1")
 
@@ -54,12 +55,7 @@ def register(subparsers: Any) -> None:
     e.add_argument("--scenario", default=None, metavar="NAME",
                    help="template scenario flown at every point (default: the set's first)")
     add_config_option(e)
-    e.add_argument("--preheat-s", type=float, default=None,
-                   help="override the template's pre-heat (CI runs)")
-    e.add_argument("--no-replay", action="store_true",
-                   help="skip the 1 kHz replay (faster; peaks at 100 Hz)")
-    e.add_argument("--design-grid", default="train", choices=("train", "coarse"),
-                   help="training grid the fixed baselines are designed on (coarse: CI runs)")
+    add_playback_options(e, "override the template's pre-heat (CI runs)")
     e.add_argument("--out", required=True, metavar="DIR", help="output directory")
     _backend_options(e)
 
