@@ -180,9 +180,11 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
                     bootstrap_reps=2000),
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
-    # the final benchmark (see README "Benchmark" for its wall time)
-    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_fs4", "ppo_lstm"), 5,
-                    {"ppo": 1_500_000, "ppo_fs4": 1_500_000, "ppo_lstm": 500_000}),
+    # the final benchmark (README "Benchmark": ~2 h on an idle 2-core machine). PPO only:
+    # at 300k steps on CoupledPitch-v1 (one seed each) frame stacking (ppo_fs4) and
+    # faster updates did worse and RecurrentPPO ran 16x slower per step (see
+    # hsv_gym_agents.benchmark's "Learner measurements"); the budget is the lever left
+    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo",), 5, {"ppo": 2_000_000}),
 )}
 
 
@@ -516,13 +518,14 @@ def package_versions() -> dict[str, str | None]:
     return out
 
 
-def estimate_wall_s(specs: Sequence[Mapping[str, Any]], steps_per_s: float = 2500.0,
-                    eval_s: float = 60.0, baselines_s: float = 240.0) -> float:
-    """Rough wall time of ``specs`` on 2 cores: training at ``steps_per_s`` (PPO's rate
-    on the paper config with a busy machine; RecurrentPPO ~4× and TQC ~10× slower),
-    plus the curve and held-out evaluations; the baselines trial designs the fixed
-    baselines on the training grid."""
-    slow = {"ppo_lstm": 4.0, "tqc": 10.0, "sac": 10.0}
+def estimate_wall_s(specs: Sequence[Mapping[str, Any]], steps_per_s: float = 3500.0,
+                    eval_s: float = 60.0, baselines_s: float = 600.0) -> float:
+    """Rough wall time of ``specs`` on an idle 2-core machine: PPO training at
+    ``steps_per_s`` (paper config; measured 3.9k steps/s idle, ~0.7k with the machine
+    shared by four jobs), RecurrentPPO 16× and TQC/SAC ~15× slower per step (measured),
+    plus the curve and held-out evaluations; a baselines trial designs the fixed
+    baselines on the training grid (405 flights for CoupledPitch, once per physics)."""
+    slow = {"ppo_lstm": 16.0, "tqc": 15.0, "sac": 15.0}
     tot = 0.0
     for s in specs:
         if s["kind"] == "baselines":
@@ -769,8 +772,10 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
     lines += ["| learner | algorithm | hyperparameters | budget [env steps] | seeds |",
               "|---|---|---|---|---|"]
     for n, lr in m["learners"].items():
-        lines.append(f"| {n} | {lr['algo']} | agents/hyperparams/{lr['hyperparams']} | "
-                     f"{p['timesteps'][n]:,} | {p['seeds']} |")
+        over = p.get("hp_overrides", {}).get(n)
+        lines.append(f"| {n} | {lr['algo']} | agents/hyperparams/{lr['hyperparams']}"
+                     + (f" + {over}" if over else "") + f" | {p['timesteps'][n]:,} | "
+                     f"{p['seeds']} |")
     v = m["versions"]
     mach = m["machine"]
     lines += ["", f"Wall time: {m['trials_wall_s'] / 3600:.2f} h summed over "

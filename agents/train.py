@@ -646,8 +646,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
 
     ``timesteps`` overrides the YAML ``n_timesteps``; ``eval_freq``/``checkpoint_freq``
     are in total env steps (divided by ``n_envs`` for SB3's per-call counters); ``None``
-    → YAML value or a tenth of the budget (a quarter for checkpoints), ``0`` → no
-    checkpoints. ``eval_set=None`` disables the EvalCallback. ``hyperparams_overrides``
+    → a tenth of the budget, at least one PPO rollout (a quarter for checkpoints), ``0``
+    → no checkpoints. ``eval_set=None`` disables the EvalCallback. ``hyperparams_overrides``
     (YAML-form values, e.g. ``{"n_envs": 2, "policy_kwargs": "dict(net_arch=[16])"}``) are
     merged over the YAML entry. The RL Zoo key ``frame_stack: k`` stacks the last k
     observations (SB3's ``VecFrameStack``, applied after VecNormalize, as RL Zoo does:
@@ -734,7 +734,10 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
                                        if k not in ("norm_reward", "training")})
         if n_stack > 1:
             eval_env = VecFrameStack(eval_env, n_stack)
-        ef = int(eval_freq or max(total // 10, n_envs))
+        # default: ten evaluations, but not more often than once per rollout (PPO)
+        rollout = n_envs * int(algo_kwargs.get("n_steps", 1)) if algo in ("ppo", "ppo_lstm") \
+            else n_envs
+        ef = int(eval_freq or max(total // 10, rollout))
         callbacks.append(_fixed_scenario_eval_callback(
             eval_env, len(scen), eval_freq=max(ef // n_envs, 1),
             best_model_save_path=str(out / "eval"), log_path=str(out / "eval"),

@@ -314,3 +314,17 @@ def test_benchmark_learner_yaml_is_what_rl_zoo_accepts(algo, fname, env_id):
     assert env_wrapper is not None
     hp = load_hyperparams(algo, env_id, HYPERPARAMS_DIR / fname)
     assert hp.get("frame_stack", 1) == (4 if fname == "ppo_fs4.yml" else 1)
+
+
+def test_demo_trains_and_evaluates_on_the_coupled_env(tmp_path, test_bundle):
+    """`hsv-gym demo` (the README's main job) on the design card's env by default, with
+    the oracle and the fixed baselines in its report (CI-sized: test config)."""
+    from hsv_gym.cli import main
+
+    out = tmp_path / "demo"
+    rc = main(["demo", "--config", "test", "--timesteps", "2048", "--preheat-s", "4",
+               "--episodes", "1", "--no-progress", "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["meta"]["env_id"] == COUPLED
+    assert {"ppo", "lqr", "lqr_sched", "zvd_fixed", "open_loop"} <= set(doc["aggregate"])
