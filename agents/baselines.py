@@ -831,7 +831,10 @@ def design_flights(env, grid: str = "train") -> list[dict[str, float]]:
 
     if grid not in DESIGN_GRIDS:
         raise ValueError(f"design grid {grid!r} is unknown; available: {list(DESIGN_GRIDS)}")
-    dist = TrainingDistribution(f"hsv_gym/{_family_of(env).capitalize()}Pitch-v1")
+    from hsv_gym.envs import ENV_IDS
+
+    family = _family_of(env).capitalize() + "Pitch"
+    dist = TrainingDistribution(next(i for i in ENV_IDS if f"/{family}-" in i))
     flights = dist.flights()
     if grid == "coarse":
         flights = [f for f in flights if f["mach"] in (5.5, 6.5, 7.5)

@@ -1,9 +1,9 @@
 # PPO on the last 4 observations: ppo.yml's settings plus RL Zoo's `frame_stack: 4`
 # (SB3 VecFrameStack after VecNormalize: the policy sees 4 normalised frames, 40 ms of
 # history at 100 Hz, zero-filled at an episode start). The benchmark learner `ppo_fs4`;
-# also trains with `python -m rl_zoo3.train --algo ppo --env hsv_gym/SurfacePitch-v1
+# also trains with `python -m rl_zoo3.train --algo ppo --env hsv_gym/SurfacePitch-v2
 # --gym-packages hsv_gym -conf agents/hyperparams/ppo_fs4.yml`.
-hsv_gym/SurfacePitch-v1: &ppo_fs4
+hsv_gym/SurfacePitch-v2: &ppo_fs4
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
@@ -24,4 +24,4 @@ hsv_gym/SurfacePitch-v1: &ppo_fs4
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, ortho_init=True, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
-hsv_gym/CoupledPitch-v1: *ppo_fs4
+hsv_gym/CoupledPitch-v2: *ppo_fs4

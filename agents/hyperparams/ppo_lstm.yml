@@ -4,7 +4,7 @@
 # agents/hyperparams/ppo_lstm.yml`. n_steps 256 per env = sequences of 256 steps (longer
 # than the 200-step episode, so whole episodes are back-propagated through); 5 epochs
 # (an LSTM epoch costs ~4x an MLP one).
-hsv_gym/SurfacePitch-v1: &ppo_lstm
+hsv_gym/SurfacePitch-v2: &ppo_lstm
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: 'MlpLstmPolicy'
@@ -24,4 +24,4 @@ hsv_gym/SurfacePitch-v1: &ppo_lstm
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.5, ortho_init=True, lstm_hidden_size=64, enable_critic_lstm=True, net_arch=dict(pi=[64], vf=[64]))"
 
-hsv_gym/CoupledPitch-v1: *ppo_lstm
+hsv_gym/CoupledPitch-v2: *ppo_lstm

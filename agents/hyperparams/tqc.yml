@@ -2,7 +2,7 @@
 # sac.yml otherwise. The benchmark learner `tqc`; `python -m rl_zoo3.train --algo tqc ...
 # -conf agents/hyperparams/tqc.yml`. Off-policy updates cost ~10x PPO's per env step on
 # 2 cores, so its budgets are small (see README "Benchmark").
-hsv_gym/SurfacePitch-v1: &tqc
+hsv_gym/SurfacePitch-v2: &tqc
   n_envs: 4
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
@@ -22,4 +22,4 @@ hsv_gym/SurfacePitch-v1: &tqc
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=[128, 128], n_critics=2, n_quantiles=25)"
 
-hsv_gym/CoupledPitch-v1: *tqc
+hsv_gym/CoupledPitch-v2: *tqc

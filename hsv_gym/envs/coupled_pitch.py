@@ -1,4 +1,4 @@
-"""``hsv_gym/CoupledPitch-v1``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
+"""``hsv_gym/CoupledPitch-v2``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
 
 from __future__ import annotations
 
@@ -83,11 +83,11 @@ class CoupledPitchEnv(PitchEnv):
     ``reward_termination`` (they sum to the reward). On numerical divergence the reward is
     :math:`-P` alone.
 
-    Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0, fixed
-    flight condition): zero action −3.27 (all moment
-    term: the response to the α_net pulse; v0: −0.84); open-loop Eq. (38) step
-    (a = 3.9°/δ_max from t = 0.01 s) −226.6 (moment −50.3, tracking −176.2 against
-    δ_ref = 0, effort −0.10; v0: −219.0 with moment −42.7). Raise
+    Reference returns (paper config at v2, default kwargs, one 2 s episode, seed 0, fixed
+    flight condition): zero action −4.20 (all moment
+    term: the response to the α_net pulse; v1: −3.27, v0: −0.84); open-loop Eq. (38) step
+    (a = 3.9°/δ_max from t = 0.01 s) −245.5 (moment −69.3, tracking −176.2 against
+    δ_ref = 0, effort −0.10; v1: −226.6 with moment −50.3; v0: −219.0 with moment −42.7). Raise
     ``moment_weight`` to weigh the pulse response more heavily.
 
     ## Starting State
@@ -132,7 +132,7 @@ class CoupledPitchEnv(PitchEnv):
     adds Gymnasium's TimeLimit, which can only shorten the episode.
 
     ## Arguments
-    ``gymnasium.make("hsv_gym/CoupledPitch-v1", **kwargs)``:
+    ``gymnasium.make("hsv_gym/CoupledPitch-v2", **kwargs)``:
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
@@ -176,6 +176,14 @@ class CoupledPitchEnv(PitchEnv):
       ~510 kg "balance" fuselage). Registered without ``max_episode_steps``: the env
       truncates itself at ``episode_duration_s``, so episode-length kwargs work through
       ``gymnasium.make``.
+    * v2: the interface loads are recovered by force summation (the aerodynamic
+      resultants minus the surface's inertia) instead of the stiffness form at the
+      reference temperature (issue 17): at static equilibrium F^{W/B} now equals the
+      aerodynamic resultant it balances (v1's E3 ROM: lift 11 %, hinge moment 17 % low at
+      the Sec. VI.B state), the fuselage feels the surface's whole 2,194 kg (v1: 1,924 kg),
+      and the dynamic M_y^{W/B} follows the full-order Eq. (25) load within 3.3 % NRMSE
+      (E-study); the observed ``interface`` loads, the moment reward and the hyper-reduced
+      panel sample (135 panels, recipe ecsw-2) change with it.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

@@ -1,4 +1,4 @@
-"""``hsv_gym/SurfacePitch-v1``: heated control surface on a rigid mount (Sec. VI.C)."""
+"""``hsv_gym/SurfacePitch-v2``: heated control surface on a rigid mount (Sec. VI.C)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ class SurfacePitchEnv(PitchEnv):
     moment :math:`M_y^{W/B}` exerted at the attachment oscillates about its quasi-static
     value with up to ~100× its amplitude (the paper reports 127). The agent shapes the
     deflection command to follow the reference while keeping that oscillation small. The
-    physics is the same production ROM as ``CoupledPitch-v1`` (POD thermal ROM, Ritz
+    physics is the same production ROM as ``CoupledPitch-v2`` (POD thermal ROM, Ritz
     structural ROM with kriged thermal stiffness, piston theory, three-level marching);
     only the fuselage is rigid (``fuselage="rigid"``) and the defaults differ.
 
@@ -36,7 +36,7 @@ class SurfacePitchEnv(PitchEnv):
     Out-of-range actions are clipped.
 
     ## Observation Space
-    Same layout as ``CoupledPitch-v1`` (size 16 + 2m; 46 on the paper config), so policies
+    Same layout as ``CoupledPitch-v2`` (size 16 + 2m; 46 on the paper config), so policies
     transfer between the two envs. The `fuselage` block (z − z_eq, ż) is identically zero
     on the rigid mount; it is kept (rather than omitted) for that reason.
 
@@ -67,10 +67,10 @@ class SurfacePitchEnv(PitchEnv):
     ``termination_penalty`` (100). ``info`` carries ``reward_moment``,
     ``reward_tracking``, ``reward_effort``, ``reward_termination``.
 
-    Reference returns (paper config at v1, default kwargs, one 2 s episode, seed 0):
+    Reference returns (paper config at v2, default kwargs, one 2 s episode, seed 0):
     zero action −189.3 (all tracking); open-loop Eq. (38) step (a = 0.975 from
-    t = 0.01 s) −46.4 (moment −40.3, tracking −6.0, effort −0.10; v0: −57.4 with moment
-    −51.3). A controller that shapes
+    t = 0.01 s) −63.0 (moment −56.9, tracking −6.0, effort −0.10; v1: −46.4 with moment
+    −40.3; v0: −57.4 with moment −51.3). A controller that shapes
     the command can lower the moment term while still tracking.
 
     ## Starting State
@@ -101,7 +101,7 @@ class SurfacePitchEnv(PitchEnv):
     truncates itself and ``env.spec.max_episode_steps`` is its true step count).
 
     ## Arguments
-    As ``CoupledPitch-v1`` (see :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv`),
+    As ``CoupledPitch-v2`` (see :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv`),
     with these defaults: ``fuselage="rigid"``, ``mach=6.5``, ``altitude_km=35``,
     ``alpha_deg=0.1``, ``reference="step"``, ``disturbance=None``. ``fuselage_mass`` and
     ``fuselage_frequency_hz`` have no effect on the rigid mount.
@@ -114,6 +114,10 @@ class SurfacePitchEnv(PitchEnv):
       most torsional; the static M_y now rises with δ, as in the paper),
       with the ROM rebuilt on it; registered without ``max_episode_steps`` (the env
       truncates itself at ``episode_duration_s``), as ``CoupledPitch-v1``.
+    * v2: force-summation interface loads (issue 17), as ``CoupledPitch-v2``: the static
+      F^{W/B} equals the aerodynamic resultant, the whole surface inertia is carried, and
+      the observed M_y^{W/B} oscillation after a step is larger (the stiffness recovery of
+      v1 under-read it; the full-order Eq. 25 load is followed within 3.3 % NRMSE).
     """
 
     _variant: ClassVar[dict[str, Any]] = {
