@@ -106,7 +106,7 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
 # ---------------------------------------------------------------------------- presets
 _ALL_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed", "zvd_fixed",
                   "zvd2_fixed", "lqr_sched")
-_ENV_IDS = ("hsv_gym/CoupledPitch-v1", "hsv_gym/SurfacePitch-v1")
+_ENV_IDS = ("hsv_gym/CoupledPitch-v2", "hsv_gym/SurfacePitch-v2")
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
               "policy_kwargs": "dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]))"}
@@ -172,7 +172,7 @@ class BenchmarkPreset:
 
 PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
-    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v1",), ("ppo",), 2,
+    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v2",), ("ppo",), 2,
                     {"ppo": 256}, baselines=("open_loop", "zvd", "lqr", "zvd_fixed",
                                              "lqr_sched"),
                     eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},
@@ -181,7 +181,7 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
     # the final benchmark (README "Benchmark": ~2 h on an idle 2-core machine). PPO only:
-    # at 300k steps on CoupledPitch-v1 (one seed each) frame stacking (ppo_fs4) and
+    # at 300k steps on CoupledPitch-v2 (one seed each) frame stacking (ppo_fs4) and
     # faster updates did worse and RecurrentPPO ran 16x slower per step (see
     # hsv_gym_agents.benchmark's "Learner measurements"); the budget is the lever left
     BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo",), 5, {"ppo": 2_000_000}),
