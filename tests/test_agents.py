@@ -56,21 +56,11 @@ def tiny_yaml(tmp_path_factory, test_bundle):
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[16, 16])"
 """)
-    lstm = d / "ppo_lstm.yml"
-    lstm.write_text(f"""
-{SURFACE}:
-  n_envs: 2
-  n_timesteps: 128
-  policy: 'MlpLstmPolicy'
-  env_wrapper:
-    - hsv_gym_agents.train.ResidualActionWrapper:
-        scale: 1.0
-  normalize: "dict(norm_obs=True, norm_reward=True)"
-  n_steps: 32
-  batch_size: 32
-  n_epochs: 1
-  policy_kwargs: "dict(lstm_hidden_size=8, net_arch=dict(pi=[8], vf=[8]))"
-""")
+    lstm = d / "ppo_lstm.yml"  # the Surface PPO entry with an LSTM policy
+    lstm.write_text(ppo.read_text().replace("policy: 'MlpPolicy'", "policy: 'MlpLstmPolicy'", 1)
+                    .replace("dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]), "
+                             "activation_fn=nn.Tanh)",
+                             "dict(lstm_hidden_size=8, net_arch=dict(pi=[8], vf=[8]))"))
     tqc = d / "tqc.yml"
     tqc.write_text(sac.read_text().replace("net_arch=[16, 16]",
                                            "net_arch=[16, 16], n_quantiles=5"))
