@@ -31,7 +31,9 @@ def register(subparsers: Any) -> None:
                     description=__doc__.split("\n\n")[1].replace("\n", " "))
     p.add_argument("--model", action="append", default=[], metavar="PATH",
                    help="model.zip or run directory, exported torch policy directory "
-                        "(policy.npz) or RLlib checkpoint directory (repeatable)")
+                        "(policy.npz), RLlib checkpoint directory, or pretrained:NAME (a "
+                        "policy shipped with the package, e.g. pretrained:coupled; refused "
+                        "on other physics) (repeatable)")
     p.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = "
                         + ", ".join(DEFAULT_BASELINES) + ")")
@@ -96,7 +98,7 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
     learned = []
     for i, m in enumerate(models):
         p = Path(m)
-        label = model_label(p, i)
+        label = str(m) if str(m).startswith("pretrained:") else model_label(p, i)
         try:
             ctrls[label] = load_controller(p, name=label)
         except FileNotFoundError as err:
