@@ -23,6 +23,24 @@ COUPLED = "hsv_gym/CoupledPitch-v2"
 GRID = "mach=5.5:7:2,altitude_km=35"  # 2 points: 1 per worker
 
 
+def _close(a, b) -> bool:
+    """Equal, except floats, which may differ in the last bits (rel 1e-9): the compiled
+    step's fast-math panel sums vectorise with loop peeling that depends on the buffers'
+    memory alignment, which differs between processes (a Ray worker vs the driver); within
+    one process the results are bitwise batch- and thread-independent (test_kernels)."""
+    import math
+
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) or isinstance(b, float):
+        if a is None or b is None:
+            return (a is None or math.isnan(a)) and (b is None or math.isnan(b))
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+    return a == b
+
+
 def _torch_policy(path: Path, obs_dim: int) -> Path:
     """A small fixed exported policy (one tanh hidden layer)."""
     from hsv_gym_agents.rllib import TORCH_POLICY_FILE, TORCH_POLICY_FORMAT
@@ -62,8 +80,8 @@ def test_evaluation_sweep_identical_to_sequential(ray_local, test_cfg, test_bund
         docs[backend] = json.loads(paths["sweep"].read_text())
     assert files["ray"] == files["local"] == ["heatmap.png", "report.md", "sweep.json"]
     local, remote = docs["local"]["trials"], docs["ray"]["trials"]
-    assert [t["episodes"] for t in remote] == [t["episodes"] for t in local]  # bitwise
-    assert docs["ray"]["aggregate"] == docs["local"]["aggregate"]
+    assert _close([t["episodes"] for t in remote], [t["episodes"] for t in local])
+    assert _close(docs["ray"]["aggregate"], docs["local"]["aggregate"])
     # ... and both are the harness's own sequential loop over the grid
     scen = grid_scenarios(sweep_template(SURFACE), grid)
     ctrls = {"open_loop": "open_loop", "zvd": "zvd", "pol": load_controller(pol, "pol")}
@@ -73,8 +91,7 @@ def test_evaluation_sweep_identical_to_sequential(ray_local, test_cfg, test_bund
     for e, r in zip(got, ref):
         assert (e["controller"], e["scenario"]) == (r.controller, r.scenario)
         for k, v in r.metrics.items():
-            same = (v == e[k]) or (isinstance(v, float) and np.isnan(v) and e[k] is None)
-            assert same, (r.controller, r.scenario, k, v, e[k])
+            assert _close(v, e[k]), (r.controller, r.scenario, k, v, e[k])
     workers = {t["worker"]["pid"] for t in remote}
     assert os.getpid() not in workers
 
