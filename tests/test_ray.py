@@ -31,7 +31,11 @@ def _close(a, b) -> bool:
     import math
 
     if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+        # the replay check's own error is round-off noise (~1e-9 N·m): both must be tiny
+        return a.keys() == b.keys() and all(
+            (abs(a[k]) <= 1e-6 and abs(b[k]) <= 1e-6) if k.startswith("replay_") and
+            isinstance(a[k], float) and isinstance(b[k], float) else _close(a[k], b[k])
+            for k in a)
     if isinstance(a, list | tuple) and isinstance(b, list | tuple):
         return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
     if isinstance(a, float) or isinstance(b, float):
