@@ -17,9 +17,11 @@ Scores. Per scenario the env return R (higher is better) and the *normalised sco
 :math:`s = 1 - R / R_{open\,loop}`: the fraction of the open-loop command's cost that a
 controller removes (0 = the open-loop step, 1 = no cost at all; < 0 = worse than open
 loop). Returns of different scenarios differ by an order of magnitude, so the aggregate
-that ranks controllers is the interquartile mean (IQM) of s over runs × scenarios, with
-stratified-bootstrap 95 % intervals (:mod:`hsv_gym_agents.stats`, rliable's estimators);
-the IQM of the raw return is reported beside it. Probability of improvement
+reported beside the return's is the interquartile mean (IQM) of s over runs ×
+scenarios; both with stratified-bootstrap 95 % intervals (:mod:`hsv_gym_agents.stats`,
+rliable's estimators). Controllers are ranked, and the best learned one picked, by the
+IQM of the return (issue 19's target metric); s weighs every scenario's relative
+improvement alike, the return weighs the costly scenarios more. Probability of improvement
 P(learned > baseline) is per scenario over the seeds (a per-scenario ranking, so the
 same for R and s), averaged over scenarios.
 
@@ -717,12 +719,12 @@ def summarize(preset: BenchmarkPreset, results: Sequence[Mapping[str, Any]],
 
 
 def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """Issue 19's targets on one env: the best learned controller (by IQM score) vs the
+    """Issue 19's targets on one env: the best learned controller (by IQM return) vs the
     oracle LQR (IQM return ≥) and vs every fixed baseline (intervals not overlapping)."""
     learned = [n for n in ctrl if ctrl[n]["kind"] == "learned"]
     if not learned:
         return {"status": "no learned controller"}
-    best = max(learned, key=lambda n: ctrl[n]["iqm_score"]["point"])
+    best = max(learned, key=lambda n: ctrl[n]["iqm_return"]["point"])
     b = ctrl[best]
     out: dict[str, Any] = {"best_learned": best}
     if "lqr" in ctrl:
@@ -782,8 +784,9 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
               f"{m['trials']} trials. Machine: {mach['cpu']}, {mach['cpu_count']} cores, "
               f"{mach['platform']}, Python {mach['python']}. Versions: "
               + ", ".join(f"{k} {val}" for k, val in v.items() if val) + ".", ""]
-    lines += ["Score s = 1 − R / R_open_loop per scenario (R = env return, higher is "
-              "better; s = 0 is the open-loop step, 1 removes all cost). IQM = "
+    lines += ["Rows ranked by the IQM of the return R (higher is better). Score s = 1 − "
+              "R / R_open_loop per scenario (s = 0 is the open-loop step, 1 removes all "
+              "cost). IQM = "
               "interquartile mean over seeds × scenarios, [95 % stratified-bootstrap "
               "interval] over seeds (rliable's estimators; deterministic baselines are one "
               "run, no interval). *oracle*: re-designed every episode on the linear model "
@@ -797,14 +800,14 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
             lines += [e["error"], ""]
             continue
         ctrl = e["controllers"]
-        order = sorted(ctrl, key=lambda n: -ctrl[n]["iqm_score"]["point"])
-        lines += ["| controller | runs | IQM score | IQM return | mean return | "
+        order = sorted(ctrl, key=lambda n: -ctrl[n]["iqm_return"]["point"])
+        lines += ["| controller | runs | IQM return | IQM score | mean return | "
                   "M_y RMS / M_step | δ RMSE [°] | terminated |",
                   "|---|---|---|---|---|---|---|---|"]
         for n in order:
             c = ctrl[n]
-            lines.append(f"| {_label(n, c['kind'])} | {c['runs']} | {_fmt(c['iqm_score'])} | "
-                         f"{_fmt(c['iqm_return'], '{:.2f}')} | "
+            lines.append(f"| {_label(n, c['kind'])} | {c['runs']} | "
+                         f"{_fmt(c['iqm_return'], '{:.2f}')} | {_fmt(c['iqm_score'])} | "
                          f"{_fmt(c['mean_return'], '{:.2f}')} | "
                          f"{c['mean_rms_moment_norm']:.3f} | "
                          f"{c['mean_tracking_rmse_deg']:.3f} | "
@@ -886,19 +889,21 @@ def _plot(out: Path, doc: Mapping[str, Any]) -> dict[str, str]:
             plt.close(fig)
             figs[f"curves_{fam}"] = name
         ctrl = e["controllers"]
-        order = sorted(ctrl, key=lambda n: ctrl[n]["iqm_score"]["point"])
-        fig, ax = plt.subplots(figsize=(7, 0.35 * len(order) + 1.2))
+        order = sorted(ctrl, key=lambda n: ctrl[n]["iqm_return"]["point"])
+        fig, axes = plt.subplots(1, 2, figsize=(11, 0.35 * len(order) + 1.4), sharey=True)
         colors = {"learned": "C0", "oracle": "C3", "fixed": "C2", "open_loop": "C7"}
-        for i, n in enumerate(order):
-            c = ctrl[n]["iqm_score"]
-            ax.plot([c["ci_low"], c["ci_high"]], [i, i], lw=5, alpha=0.5,
-                    color=colors.get(ctrl[n]["kind"], "C1"))
-            ax.plot([c["point"]], [i], "|", ms=12, color="k")
-        ax.set_yticks(range(len(order)))
-        ax.set_yticklabels([f"{n} ({ctrl[n]['kind']})" for n in order], fontsize=8)
-        ax.set_xlabel("IQM score 1 − R/R_open_loop (95 % interval)")
-        ax.set_title(env_id)
-        ax.grid(alpha=0.3, axis="x")
+        for ax, key, label in ((axes[0], "iqm_return", "IQM return"),
+                               (axes[1], "iqm_score", "IQM score 1 − R/R_open_loop")):
+            for i, n in enumerate(order):
+                c = ctrl[n][key]
+                ax.plot([c["ci_low"], c["ci_high"]], [i, i], lw=5, alpha=0.5,
+                        color=colors.get(ctrl[n]["kind"], "C1"))
+                ax.plot([c["point"]], [i], "|", ms=12, color="k")
+            ax.set_xlabel(f"{label} (95 % interval)")
+            ax.grid(alpha=0.3, axis="x")
+        axes[0].set_yticks(range(len(order)))
+        axes[0].set_yticklabels([f"{n} ({ctrl[n]['kind']})" for n in order], fontsize=8)
+        fig.suptitle(env_id)
         fig.tight_layout()
         name = f"scores_{fam}.png"
         fig.savefig(out / name, dpi=110)

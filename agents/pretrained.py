@@ -141,12 +141,12 @@ def _sha256(p: Path) -> str:
 def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *,
                 pick: str = "representative") -> list[Path]:
     """Copy, per env of the benchmark in ``out``, the best learned controller's policy
-    (by IQM score) into ``dest`` (default: the package's ``pretrained/``) as
+    (by IQM return) into ``dest`` (default: the package's ``pretrained/``) as
     ``<family>-<learner>/``, replacing an earlier export of that family.
 
-    ``pick="representative"``: the seed whose mean held-out score is closest to the
-    learner's IQM score (what a user should expect from the learner); ``"best"``: the
-    seed with the highest mean score. Refuses a policy above :data:`MAX_BYTES`."""
+    ``pick="representative"``: the seed whose mean held-out return is closest to the
+    mean over the seeds (what a user should expect from the learner); ``"best"``: the
+    seed with the highest mean return. Refuses a policy above :data:`MAX_BYTES`."""
     from .scenarios import env_family
 
     if pick not in ("representative", "best"):
@@ -163,11 +163,11 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
         if not best:
             continue
         c = e["controllers"][best]
-        scores = c["seed_mean_score"]
+        rets = c["seed_mean_return"]
         if pick == "best":
-            k = max(range(len(scores)), key=lambda i: scores[i])
+            k = max(range(len(rets)), key=lambda i: rets[i])
         else:
-            k = min(range(len(scores)), key=lambda i: abs(scores[i] - c["iqm_score"]["point"]))
+            k = min(range(len(rets)), key=lambda i: abs(rets[i] - c["mean_return"]["point"]))
         trial = json.loads((src / "trials" / c["trial_ids"][k] / "trial.json").read_text())
         model = src / "trials" / c["trial_ids"][k] / trial.get("model_dir", "model")
         files = [model / f for f in _FILES if (model / f).is_file()]
@@ -199,7 +199,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
                               "learner_iqm_score": c["iqm_score"],
                               "learner_iqm_return": c["iqm_return"],
                               "seed_mean_return": c["seed_mean_return"][k],
-                              "seed_mean_score": scores[k],
+                              "seed_mean_score": c["seed_mean_score"][k],
                               "heldout_return": {s: ep["return"]
                                                  for s, ep in trial["heldout"].items()}},
                 "files": {f.name: _sha256(f) for f in files}, "size_bytes": size,
