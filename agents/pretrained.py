@@ -194,6 +194,8 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
                 "eval_limit": trial["spec"]["eval_limit"],
                 "preheat_s": trial["spec"]["preheat_s"],
                 "env_kwargs": trial["spec"]["env_kwargs"],
+                # a policy from a preset other than the final one is a placeholder
+                "provisional": doc["meta"]["preset"]["name"] != "full",
                 "benchmark": {"preset": doc["meta"]["preset"]["name"],
                               "command": doc["meta"].get("command"), "pick": pick,
                               "learner_iqm_score": c["iqm_score"],

@@ -94,6 +94,8 @@ def test_installed_as_hsv_gym_agents_not_agents(tmp_path):
               "hsv_gym_agents/baselines.py", "hsv_gym_agents/hyperparams/ppo.yml",
               "hsv_gym_agents/hyperparams/sac.yml"):
         assert f in names, f
+    for p in (ROOT / "agents" / "pretrained").glob("*/*"):  # the shipped policies
+        assert f"hsv_gym_agents/pretrained/{p.parent.name}/{p.name}" in names, p
     top_level = [n for n in names if n.endswith(".dist-info/top_level.txt")]
     if top_level:
         assert "agents" not in zipfile.ZipFile(whl).read(top_level[0]).decode().split()
