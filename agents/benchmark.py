@@ -38,6 +38,42 @@ current spec hash, re-runs stale or failed ones, stores each result as it finish
 (resumable after an interruption) and writes ``benchmark.json``, ``benchmark.md`` and
 the figures (:func:`write_benchmark`).
 
+Learner measurements (behind the ``full`` preset)
+-------------------------------------------------
+Paper config (hash ``c9ad3e21f599f42d``, force-summation ROM of issue 17 §1), held-out
+set ``heldout_v1``, one seed unless stated, on the 2-core development machine shared with
+three other jobs (load 5-10: PPO ran at ~0.7k steps/s there, 3.9k on an idle machine).
+IQM / mean return over the scenarios (higher is better):
+
+| CoupledPitch-v2 | budget | train | IQM return | mean return |
+|---|---|---|---|---|
+| ppo (ppo.yml), seeds 0-1 | 300k | 317 s | −3.06 [−3.43, −2.73] | −3.30 |
+| ppo, seed 0 | 300k | 414 s | −2.65 | −2.71 |
+| ppo_fs4 (4 stacked frames) | 300k | 365 s | −4.62 | −4.87 |
+| ppo, 16 envs × 128 steps, batch 512, 5 epochs | 300k | 250 s | −3.18 | −3.09 |
+| ppo_lstm (45 steps/s) | 60k (stopped) | ~22 min | eval_v1¹: −2.26 (30k), −4.11 (60k) | – |
+| tqc (90 steps/s) | 50k | 552 s | −5.63 | −13.20 |
+| lqr (oracle) | – | – | −1.58 | −1.79 |
+| lqr_sched (fixed) | – | – | −2.23 | −3.19 |
+| zvd_fixed (fixed) | – | – | −4.32 | −9.24 |
+| open_loop | – | – | −15.00 | −16.39 |
+
+¹ mean return on the in-distribution ``eval_v1`` set during training (PPO: −5.4 at 30k,
+−5.2 at 60k); the run was stopped for its wall time.
+
+SurfacePitch-v2, PPO 300k, seeds 0-1: IQM −10.61 [−11.19, −10.03] (mean −11.14) against
+the oracle LQR −9.79, zvd_fixed −10.63, lqr_sched −11.59, open loop −50.92. What helped:
+nothing beyond plain PPO at this budget — 4 stacked frames learned slower (the
+observation already holds the modal state, so history mostly adds inputs), fewer, larger
+updates were faster per step but not per wall-clock second, RecurrentPPO was more
+sample-efficient early but 16× slower per step, TQC 8× slower per step and far behind
+at equal wall time. PPO's learning curves still rise at 300k on both envs, so the
+budget is the lever the ``full`` preset pulls (2M steps, 5 seeds). What limits the
+learned controller against the oracle LQR is not observability (the observation holds
+the ROM's modal coordinates and rates, the actuator and fuselage states and the flight
+condition) but learning an accurate, flight-dependent linear feedback through a 20 rad/s
+actuator against 22-55 Hz modes sampled at 100 Hz, from returns alone.
+
 Commands: ``hsv-gym benchmark --preset full --out agents/results`` (the final run),
 ``hsv-gym benchmark --smoke`` (CI-sized, in the test suite), ``hsv-gym benchmark
 export-best --out agents/results`` (ship the best policy per env, see

@@ -31,11 +31,7 @@ def _close(a, b) -> bool:
     import math
 
     if isinstance(a, dict) and isinstance(b, dict):
-        # the replay check's own error is round-off noise (~1e-9 N·m): both must be tiny
-        return a.keys() == b.keys() and all(
-            (abs(a[k]) <= 1e-6 and abs(b[k]) <= 1e-6) if k.startswith("replay_") and
-            isinstance(a[k], float) and isinstance(b[k], float) else _close(a[k], b[k])
-            for k in a)
+        return a.keys() == b.keys() and all(_close_field(k, a[k], b[k]) for k in a)
     if isinstance(a, list | tuple) and isinstance(b, list | tuple):
         return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
     if isinstance(a, float) or isinstance(b, float):
@@ -43,6 +39,14 @@ def _close(a, b) -> bool:
             return (a is None or math.isnan(a)) and (b is None or math.isnan(b))
         return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
     return a == b
+
+
+def _close_field(key: str, a, b) -> bool:
+    """`_close` for one named metric; the replay check's own error is round-off noise
+    (~1e-9 N·m) whose last digits differ between processes: both must merely be tiny."""
+    if key.startswith("replay_") and isinstance(a, float) and isinstance(b, float):
+        return abs(a) <= 1e-6 and abs(b) <= 1e-6
+    return _close(a, b)
 
 
 def _torch_policy(path: Path, obs_dim: int) -> Path:
@@ -95,7 +99,7 @@ def test_evaluation_sweep_identical_to_sequential(ray_local, test_cfg, test_bund
     for e, r in zip(got, ref):
         assert (e["controller"], e["scenario"]) == (r.controller, r.scenario)
         for k, v in r.metrics.items():
-            assert _close(v, e[k]), (r.controller, r.scenario, k, v, e[k])
+            assert _close_field(k, v, e[k]), (r.controller, r.scenario, k, v, e[k])
     workers = {t["worker"]["pid"] for t in remote}
     assert os.getpid() not in workers
 

@@ -1,6 +1,8 @@
 # PPO on the last 4 observations: ppo.yml's settings plus RL Zoo's `frame_stack: 4`
 # (SB3 VecFrameStack after VecNormalize: the policy sees 4 normalised frames, 40 ms of
-# history at 100 Hz, zero-filled at an episode start). The benchmark learner `ppo_fs4`;
+# history at 100 Hz, zero-filled at an episode start). Measured (CoupledPitch, 300k steps,
+# seed 0): held-out IQM return -4.62 vs ppo.yml's -2.65, so not in the `full` preset.
+# The benchmark learner `ppo_fs4`;
 # also trains with `python -m rl_zoo3.train --algo ppo --env hsv_gym/SurfacePitch-v2
 # --gym-packages hsv_gym -conf agents/hyperparams/ppo_fs4.yml`.
 hsv_gym/SurfacePitch-v2: &ppo_fs4

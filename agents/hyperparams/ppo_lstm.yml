@@ -3,7 +3,9 @@
 # learner `ppo_lstm`; `python -m rl_zoo3.train --algo ppo_lstm ... -conf
 # agents/hyperparams/ppo_lstm.yml`. n_steps 256 per env = sequences of 256 steps (longer
 # than the 200-step episode, so whole episodes are back-propagated through); 5 epochs
-# (an LSTM epoch costs ~4x an MLP one).
+# (an LSTM epoch costs ~4x an MLP one). Measured on CoupledPitch: 45 steps/s on the shared
+# 2-core machine (PPO: 725), eval_v1 -2.26 at 30k steps (PPO -5.4): more sample-efficient
+# early, 16x slower per step, so not in the `full` preset.
 hsv_gym/SurfacePitch-v2: &ppo_lstm
   n_envs: 8
   n_timesteps: !!float 2e5

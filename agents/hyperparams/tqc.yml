@@ -1,7 +1,8 @@
 # TQC (sb3-contrib, Kuznetsov et al. 2020: SAC with truncated quantile critics), as
 # sac.yml otherwise. The benchmark learner `tqc`; `python -m rl_zoo3.train --algo tqc ...
 # -conf agents/hyperparams/tqc.yml`. Off-policy updates cost ~10x PPO's per env step on
-# 2 cores, so its budgets are small (see README "Benchmark").
+# 2 cores, so its budgets are small. Measured on CoupledPitch: 50k steps in 552 s (90 steps/s
+# on the shared machine, PPO 725), held-out IQM return -5.63 (PPO at 300k: -2.65).
 hsv_gym/SurfacePitch-v2: &tqc
   n_envs: 4
   n_timesteps: !!float 1e5

@@ -315,8 +315,10 @@ class PitchVectorEnv(VectorEnv):
         return self._renderer.render(0)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
+        # getattr: gymnasium's __del__ closes an env whose __init__ raised (bad input)
+        renderer = getattr(self, "_renderer", None)
+        if renderer is not None:
+            renderer.close()
             self._renderer = None
 
 
