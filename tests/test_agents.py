@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-SURFACE = "hsv_gym/SurfacePitch-v1"
-COUPLED = "hsv_gym/CoupledPitch-v1"
+SURFACE = "hsv_gym/SurfacePitch-v2"
+COUPLED = "hsv_gym/CoupledPitch-v2"
 #: short episodes (30 control steps) and a short pre-heat keep every run to seconds
 ENV_KW = {"preheat_s": 5.0, "episode_duration_s": 0.3}
 
@@ -56,7 +56,18 @@ def tiny_yaml(tmp_path_factory, test_bundle):
   gradient_steps: 1
   policy_kwargs: "dict(net_arch=[16, 16])"
 """)
-    return {"ppo": ppo, "sac": sac}
+    lstm = d / "ppo_lstm.yml"  # the Surface PPO entry with an LSTM policy
+    lstm.write_text(ppo.read_text().replace("policy: 'MlpPolicy'", "policy: 'MlpLstmPolicy'", 1)
+                    .replace("dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]), "
+                             "activation_fn=nn.Tanh)",
+                             "dict(lstm_hidden_size=8, net_arch=dict(pi=[8], vf=[8]))"))
+    tqc = d / "tqc.yml"
+    tqc.write_text(sac.read_text().replace("net_arch=[16, 16]",
+                                           "net_arch=[16, 16], n_quantiles=5"))
+    fs = d / "ppo_fs.yml"
+    fs.write_text(ppo.read_text().replace("  policy: 'MlpPolicy'\n",
+                                          "  policy: 'MlpPolicy'\n  frame_stack: 3\n", 1))
+    return {"ppo": ppo, "sac": sac, "ppo_lstm": lstm, "tqc": tqc, "ppo_fs": fs}
 
 
 def test_shipped_hyperparams_parse():
@@ -210,7 +221,7 @@ def test_cli_evaluate_baselines(tmp_path, test_bundle):
     assert main(["evaluate", "--env", SURFACE, "--out", str(out)]) == 2  # nothing to evaluate
 
 
-@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1"])
+@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v2", "hsv_gym/CoupledPitch-v2"])
 def test_training_grid_lists_every_flight_sample_can_draw(env_id):
     """prime_thermal_cache(dist.flights()) covers every episode start of training."""
     from hsv_gym_agents.scenarios import TrainingDistribution
@@ -221,3 +232,45 @@ def test_training_grid_lists_every_flight_sample_can_draw(env_id):
     rng = np.random.default_rng(0)
     for _ in range(300):
         assert tuple(sorted(dist.sample(rng)["flight"].items())) in grid
+
+
+@pytest.mark.parametrize("variant", ["ppo_fs", "ppo_lstm", "tqc"])
+def test_history_and_contrib_learners_play_as_trained(variant, tiny_yaml, tmp_path):
+    """Frame stack (RL Zoo's frame_stack), RecurrentPPO and TQC: the loaded policy keeps
+    the memory the training VecEnv stack kept (the stacked normalised frames, zero-filled
+    at the start / the LSTM state), so the harness, which passes only episode_start,
+    plays exactly the trained model."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    from hsv_gym_agents.evaluate import load_policy
+    from hsv_gym_agents.train import ResidualAction, make_train_env, train
+
+    algo = "ppo" if variant == "ppo_fs" else variant
+    out = tmp_path / variant
+    train(algo, SURFACE, out, config="test", hyperparams_file=str(tiny_yaml[variant]),
+          env_kwargs=ENV_KW, eval_set="eval_v1", eval_freq=64, eval_preheat_s=5.0,
+          progress_bar=False, tensorboard=False, seed=1, checkpoint_freq=0)
+    assert not (out / "checkpoints").exists()
+    run = json.loads((out / "run.json").read_text())
+    assert run["algo"] == algo and run["frame_stack"] == (3 if variant == "ppo_fs" else 1)
+    pol = load_policy(out)
+    assert type(pol.model).__name__ == {"ppo_fs": "PPO", "ppo_lstm": "RecurrentPPO",
+                                        "tqc": "TQC"}[variant]
+    # reference: the model on the training stack (VecNormalize, then VecFrameStack)
+    venv = make_train_env(SURFACE, 1, seed=5, config="test", env_kwargs=ENV_KW)
+    vn = VecNormalize.load(str(out / "vecnormalize.pkl"), venv)
+    vn.training, vn.norm_reward = False, False
+    ref_env = VecFrameStack(vn, 3) if variant == "ppo_fs" else vn
+    tf = ResidualAction.for_env(venv.venv.observation_structure)
+    obs = ref_env.reset()
+    state, start = None, np.ones(1, dtype=bool)
+    pol.reset()
+    for _ in range(40):  # > one 30-step episode: the memory is cleared at the reset
+        raw = vn.get_original_obs()
+        expect, state = pol.model.predict(obs, state=state, episode_start=start,
+                                          deterministic=True)
+        expect = tf(raw, expect) if run["action_mode"] == "residual" else expect
+        got, _ = pol.predict(raw[0], episode_start=start)
+        np.testing.assert_allclose(got, expect[0], atol=1e-6)
+        obs, _, start, _ = ref_env.step(expect)
+    venv.close()

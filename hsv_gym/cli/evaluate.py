@@ -18,8 +18,11 @@ from typing import Any
 
 from hsv_gym.cli import CliError, add_command, add_config_option
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v1", "hsv_gym/CoupledPitch-v1")
-DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr")
+ENV_IDS = ("hsv_gym/SurfacePitch-v2", "hsv_gym/CoupledPitch-v2")
+#: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state)
+#: and the fixed ones (designed once on the training grid; see agents/baselines.py)
+DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed",
+                     "zvd_fixed", "zvd2_fixed", "lqr_sched")
 
 
 def register(subparsers: Any) -> None:
@@ -27,7 +30,10 @@ def register(subparsers: Any) -> None:
                     help="evaluate policies/baselines on a fixed scenario set, write a report",
                     description=__doc__.split("\n\n")[1].replace("\n", " "))
     p.add_argument("--model", action="append", default=[], metavar="PATH",
-                   help="model.zip or run directory (repeatable)")
+                   help="model.zip or run directory, exported torch policy directory "
+                        "(policy.npz), RLlib checkpoint directory, or pretrained:NAME (a "
+                        "policy shipped with the package, e.g. pretrained:coupled; refused "
+                        "on other physics) (repeatable)")
     p.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = "
                         + ", ".join(DEFAULT_BASELINES) + ")")
@@ -36,29 +42,27 @@ def register(subparsers: Any) -> None:
                    help="use the first N scenarios of the set (default: all)")
     p.add_argument("--scenario-set", default="heldout_v1", help="versioned scenario set")
     add_config_option(p)
-    p.add_argument("--preheat-s", type=float, default=None,
-                   help="override the scenarios' pre-heat (CI runs; not the released set)")
-    p.add_argument("--no-replay", action="store_true",
-                   help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
+    add_playback_options(p, "override the scenarios' pre-heat (CI runs; not the released set)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
-def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
-                    baselines: Sequence[str] = DEFAULT_BASELINES, scenario_set: str = "heldout_v1",
-                    episodes: int | None = None, config: Any = "paper",
-                    preheat_s: float | None = None, replay: bool = True,
-                    training: Mapping[str, Any] | None = None, verbose: bool = True,
-                    policies: Mapping[str, Any] | None = None) -> dict[str, Path]:
-    """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
-    from hsv_gym_agents.baselines import BASELINES, make_baseline
-    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers, load_policy
-    from hsv_gym_agents.report import write_report
-    from hsv_gym_agents.scenarios import get_scenario_set
-    from hsv_gym_agents.train import config_label, resolve_config
+def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
+    """``--preheat-s``, ``--no-replay`` and ``--design-grid`` (``evaluate`` and ``sweep
+    evaluate``)."""
+    p.add_argument("--preheat-s", type=float, default=None, help=preheat_help)
+    p.add_argument("--no-replay", action="store_true",
+                   help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
+    p.add_argument("--design-grid", default="train", choices=("train", "coarse"),
+                   help="training grid the fixed baselines are designed on (coarse: CI runs)")
 
-    cfg_label = config_label(config)
-    config = resolve_config(config)
-    names = list(baselines) or (["open_loop", "zvd"] if models or policies else [])
+
+def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:
+    """The baseline names of a run: ``baselines`` (``all`` expands to
+    :data:`DEFAULT_BASELINES`; none given → open loop and ZVD when there are learned
+    policies), ``open_loop`` always first when absent (the metrics' reference)."""
+    from hsv_gym_agents.baselines import BASELINES
+
+    names = list(baselines) or (["open_loop", "zvd"] if with_learned else [])
     if "all" in names:
         names = [n for n in names if n != "all"] + [n for n in DEFAULT_BASELINES
                                                     if n not in names]
@@ -67,13 +71,36 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
         raise CliError(f"unknown baseline(s) {unknown}; available: {sorted(BASELINES)}")
     if "open_loop" not in names:
         names.insert(0, "open_loop")
-    ctrls: dict[str, Any] = {n: make_baseline(n) for n in names}
+    return names
+
+
+def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
+                    baselines: Sequence[str] = DEFAULT_BASELINES, scenario_set: str = "heldout_v1",
+                    episodes: int | None = None, config: Any = "paper",
+                    preheat_s: float | None = None, replay: bool = True,
+                    training: Mapping[str, Any] | None = None, verbose: bool = True,
+                    policies: Mapping[str, Any] | None = None,
+                    design_grid: str = "train") -> dict[str, Path]:
+    """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
+    from hsv_gym_agents.baselines import make_baseline
+    from hsv_gym_agents.evaluate import aggregate, evaluate_controllers
+    from hsv_gym_agents.report import write_report
+    from hsv_gym_agents.rllib import load_controller
+    from hsv_gym_agents.scenarios import get_scenario_set
+    from hsv_gym_agents.sweep import model_label
+    from hsv_gym_agents.train import config_label, resolve_config
+
+    cfg_label = config_label(config)
+    config = resolve_config(config)
+    names = resolve_baselines(baselines, bool(models or policies))
+    ctrls: dict[str, Any] = {n: make_baseline(n, design_grid=design_grid,
+                                              design_preheat_s=preheat_s) for n in names}
     learned = []
     for i, m in enumerate(models):
         p = Path(m)
-        label = (p.name if p.is_dir() else p.parent.name + "/" + p.stem) or f"model{i}"
+        label = str(m) if str(m).startswith("pretrained:") else model_label(p, i)
         try:
-            ctrls[label] = load_policy(p, name=label)
+            ctrls[label] = load_controller(p, name=label)
         except FileNotFoundError as err:
             raise CliError(str(err)) from None
         learned.append(label)
@@ -104,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     paths = evaluate_to_dir(args.out, args.env, models=args.model, baselines=args.baseline,
                             scenario_set=args.scenario_set, episodes=args.episodes,
                             config=args.config, preheat_s=args.preheat_s,
-                            replay=not args.no_replay)
+                            replay=not args.no_replay, design_grid=args.design_grid)
     print(f"report: {paths['report']}")
     print(f"metrics: {paths['metrics']}")
     return 0
