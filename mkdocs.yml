@@ -100,8 +100,8 @@ nav:
   - Getting started: getting-started.md
   - Environments:
       - environments/index.md
-      - CoupledPitch-v2: environments/coupled-pitch.md
-      - SurfacePitch-v2: environments/surface-pitch.md
+      - CoupledPitch-v3: environments/coupled-pitch.md
+      - SurfacePitch-v3: environments/surface-pitch.md
       - Exact state: environments/state.md
       - Vector env and autoreset: environments/vector.md
   - Physics:

@@ -144,7 +144,7 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
 # ---------------------------------------------------------------------------- presets
 _ALL_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed", "zvd_fixed",
                   "zvd2_fixed", "lqr_sched")
-_ENV_IDS = ("hsv_gym/CoupledPitch-v2", "hsv_gym/SurfacePitch-v2")
+_ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
               "policy_kwargs": "dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]))"}
@@ -210,7 +210,7 @@ class BenchmarkPreset:
 
 PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
-    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v2",), ("ppo",), 2,
+    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo",), 2,
                     {"ppo": 256}, baselines=("open_loop", "zvd", "lqr", "zvd_fixed",
                                              "lqr_sched"),
                     eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},

@@ -4,14 +4,14 @@ Envs (:func:`register_envs`)
 ----------------------------
 RLlib makes its envs from a name registered with ``ray.tune.registry.register_env`` and an
 ``env_config`` dict, one gymnasium env per env-runner sub-env. :func:`register_envs`
-registers every hsv_gym id under its own name (``hsv_gym/CoupledPitch-v2`` ...) with
+registers every hsv_gym id under its own name (``hsv_gym/CoupledPitch-v3`` ...) with
 :func:`make_rllib_env` as the creator, so::
 
     from ray.rllib.algorithms.ppo import PPOConfig
     from hsv_gym_agents.rllib import register_envs
 
     register_envs()
-    config = PPOConfig().environment("hsv_gym/CoupledPitch-v2",
+    config = PPOConfig().environment("hsv_gym/CoupledPitch-v3",
                                      env_config={"config": "test"})
 
 ``env_config`` keys:
@@ -105,7 +105,7 @@ def make_rllib_env(env_config: Mapping[str, Any]) -> gym.Env:
     from .train import ResidualActionWrapper, ScenarioSampleWrapper
 
     cfg = dict(env_config)
-    env_id = cfg.get("env_id", "hsv_gym/CoupledPitch-v2")
+    env_id = cfg.get("env_id", "hsv_gym/CoupledPitch-v3")
     if cfg.get("artifacts") is not None:
         from hsv_gym.parallel import install_shipped
 
@@ -371,7 +371,7 @@ def save_checkpoint(algo, path: str | os.PathLike, env_config: Mapping[str, Any]
     finally:
         env.close()
     p = Path(algo.save_to_path(str(Path(path).resolve())))
-    side = {"env_id": cfg.get("env_id", "hsv_gym/CoupledPitch-v2"),
+    side = {"env_id": cfg.get("env_id", "hsv_gym/CoupledPitch-v3"),
             "action_scale": _check_scale(cfg.get("action_scale", 1.0)),
             "residual": bool(cfg.get("residual")),
             "ref_index": ref if cfg.get("residual") else None, "algo": type(algo).__name__}

@@ -47,14 +47,14 @@ ENV_DEFAULT_ALPHA_DEG = {"surface": 0.1, "coupled": 2.0}
 
 
 def env_family(env_id: str) -> str:
-    """``"surface"`` or ``"coupled"`` from an env id (``hsv_gym/SurfacePitch-v2`` …)."""
+    """``"surface"`` or ``"coupled"`` from an env id (``hsv_gym/SurfacePitch-v3`` …)."""
     low = env_id.lower()
     if "surfacepitch" in low:
         return "surface"
     if "coupledpitch" in low:
         return "coupled"
     raise ValueError(f"env id {env_id!r} is not an hsv_gym pitch env; expected "
-                     "'hsv_gym/SurfacePitch-v2' or 'hsv_gym/CoupledPitch-v2'")
+                     "'hsv_gym/SurfacePitch-v3' or 'hsv_gym/CoupledPitch-v3'")
 
 
 @dataclass(frozen=True)

@@ -80,25 +80,48 @@ thermal:
   n_insulation: 4
   n_skin: 1
   transition_reynolds: 1.0e6
-  n_snapshot_runs: 20         # the paper: 10 runs (49,510 snapshots); 20 of ours reach L_inf < 3 %
+  # Snapshots (issue 17): 20 Latin-hypercube runs over (M, alpha_net, h, T0) plus 20 cold
+  # starts from 293 K (the envs' pre-heat) at the corners and edge mid-points of the
+  # (M, alpha_net, h) box. The LHS runs alone leave the cold-start corners 4-11 % off
+  # (L_inf, 129 K at M 8 / 4 deg / 25 km) and the paper's flight at 2.7 % (40 modes);
+  # with the cold starts, 48 modes: 1.0 % there, <= 2.5 % on 9 held-out cold starts
+  # (face centres and interior points). The paper: 10 runs (49,510 snapshots).
+  n_snapshot_runs: 20
+  cold_start_runs: corners_edges
   snapshot_duration: 400.0
-  snapshot_dt: 2.0
+  snapshot_dt: 4.0            # 4,040 snapshots; 2 s gives the same errors (8,080, 4x the POD time)
   pod_energy: 0.9999999
-  max_pod_modes: 40           # the paper kept 32; on the 40 x 24 model 32 give a held-out
-                              # L_inf of 3.4 %, 40 give 2.7 % (the energy criterion stops at 40)
+  max_pod_modes: 48           # the paper kept 32; 40 modes: 1.3 % at the paper's flight but
+                              # 3.4 % at M 7.5 / 3.4 deg / 27 km; 48: <= 2.5 % held out
 
-rom:                          # Sec. V: 10 free-vibration modes + 5 LDRVs, as the paper
-  # The vibration part is pooled over the thermal envelope (POD of the first 6 modes at
-  # T_ref and at the snapshot runs' final states) instead of the modes at T_ref alone:
-  # our T_ref (snapshot mean, partly buckled runs) is far from typical flight states, and
-  # the pooled basis follows their modes better at the same cost (E2 vs E1 2.7 % vs
-  # 3.8 %; lowest-mode error at M 7 / 28 km 7.5 % vs 19 %; n_modes: 15 gives 1.6 % there
-  # for 1.3x the step time). See README.
+rom:                          # Sec. V: 10 free-vibration modes + LDRVs
+  # The vibration part is pooled over the thermal envelope instead of the modes at T_ref
+  # alone (issue 17): the POD of the first 6 modes at T_ref, at the LHS snapshot runs'
+  # final states and at the 27 design flights of a 3 x 3 x 3 grid over (M, alpha_net, h)
+  # (400 s from 293 K: the envs' start states; the grid centre is the paper's flight,
+  # held out), each mode weighted by its flexibility 1/omega. The weighting ranks the
+  # thermally softened and buckling modes (local skin-bay modes of the hot, high-q
+  # corner, where the full-order surface buckles at M 8 / 4 deg / 25 km) first; with
+  # equal weights they are lost and the ROM's lowest frequencies near that corner are up
+  # to 25-44 % high. T_ref is the design states' mean (the snapshot mean includes the
+  # T0 = 1500 K runs, far from any env start). The design states also widen the kriging
+  # box to every env start state and give the full-order buckling map the envs use to
+  # refuse or redraw buckled flights. LDRVs (6, the paper 5): the static responses to
+  # the unit z and delta base accelerations, then the exact full-order thermal bowing
+  # K*(T)^-1 F^H(T) at the paper's flight after the pre-heat (the envs' default start),
+  # then the POD of that bowing at the unbuckled design states and of the responses to
+  # the aerodynamic pressure shapes. With the paper's LDRVs (K*(T_ref)^-1 of the thermal
+  # loads) over this wider set of states the static bowing at the paper's flight was
+  # 3.7 % off and P2-P3 4.2 %; now 0.4 %. See README.
   n_modes: 10
-  n_ldrv: 5
+  n_ldrv: 6
   vibration_basis: pooled
   pool_modes_per_state: 6
-  n_kriging_samples: 64       # 40 on the round-1 structure; more for the 40 x 24 model
+  pool_weighting: flexibility
+  design_grid: [3, 3, 3]
+  reference_state: envelope_mean
+  ldrv_responses: design
+  n_kriging_samples: 80       # 64 on the LHS-only box; the box now spans every env start
   n_kriging_dims: 4
   structural_damping: 0.0
 

@@ -317,6 +317,12 @@ class RomConfig(_Frozen):
         "frozen E3 right-hand-side operators and the kriging trend: the mean of the "
         "thermal snapshots (the paper's) or the mean of the design flights' pre-heated "
         "states (needs design_grid)")
+    ldrv_responses: Literal["reference", "design"] = Field(
+        "reference", description="static responses the thermal LDRVs are the POD of: "
+        "K*_uu(T_ref)⁻¹ F^H(T) of every representative thermal load ('reference', the "
+        "paper's) or the exact full-order thermal bowing K*_uu(T)⁻¹ F^H(T) of the design "
+        "states, led by that of the configured flight's pre-heated state (the envs' "
+        "default start state; needs design_grid)")
     buckling_margin: float = Field(
         0.0, ge=0.0, le=0.9, description="flights whose full-order lowest heated "
         "eigenvalue on the buckling map interpolates below buckling_margin x the "
@@ -329,6 +335,8 @@ class RomConfig(_Frozen):
             raise ValueError(f"design_grid = {g}: all three entries in 1..9, or (0, 0, 0)")
         if self.reference_state == "envelope_mean" and not any(g):
             raise ValueError("reference_state = 'envelope_mean' needs a design_grid")
+        if self.ldrv_responses == "design" and not any(g):
+            raise ValueError("ldrv_responses = 'design' needs a design_grid")
         return self
 
 
@@ -475,7 +483,8 @@ def load_config(path: str | Path | None = None) -> HsvConfig:
 HASH_NEUTRAL_DEFAULTS: dict[str, dict[str, Any]] = {
     "thermal": {"cold_start_runs": "none"},
     "rom": {"design_grid": [0, 0, 0], "reference_state": "snapshot_mean",
-            "buckling_margin": 0.0, "pool_weighting": "equal"},
+            "buckling_margin": 0.0, "pool_weighting": "equal",
+            "ldrv_responses": "reference"},
 }
 
 

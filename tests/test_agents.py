@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-SURFACE = "hsv_gym/SurfacePitch-v2"
-COUPLED = "hsv_gym/CoupledPitch-v2"
+SURFACE = "hsv_gym/SurfacePitch-v3"
+COUPLED = "hsv_gym/CoupledPitch-v3"
 #: short episodes (30 control steps) and a short pre-heat keep every run to seconds
 ENV_KW = {"preheat_s": 5.0, "episode_duration_s": 0.3}
 
@@ -221,7 +221,7 @@ def test_cli_evaluate_baselines(tmp_path, test_bundle):
     assert main(["evaluate", "--env", SURFACE, "--out", str(out)]) == 2  # nothing to evaluate
 
 
-@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v2", "hsv_gym/CoupledPitch-v2"])
+@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3"])
 def test_training_grid_lists_every_flight_sample_can_draw(env_id):
     """prime_thermal_cache(dist.flights()) covers every episode start of training."""
     from hsv_gym_agents.scenarios import TrainingDistribution

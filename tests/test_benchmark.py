@@ -10,8 +10,8 @@ import shutil
 import numpy as np
 import pytest
 
-COUPLED = "hsv_gym/CoupledPitch-v2"
-SURFACE = "hsv_gym/SurfacePitch-v2"
+COUPLED = "hsv_gym/CoupledPitch-v3"
+SURFACE = "hsv_gym/SurfacePitch-v3"
 
 
 # ---------------------------------------------------------------------------- statistics
@@ -157,10 +157,10 @@ def test_smoke_benchmark_writes_the_report(smoke):
     md = (out / "benchmark.md").read_text()
     for text in ("IQM score", "**ppo** (learned)", "lqr (oracle)", "lqr_sched (fixed)",
                  "Probability of improvement", "Per-scenario return",
-                 meta["physics"][COUPLED]["config_hash"], "curves_CoupledPitch-v2.png"):
+                 meta["physics"][COUPLED]["config_hash"], "curves_CoupledPitch-v3.png"):
         assert text in md, text
-    assert (out / "curves_CoupledPitch-v2.png").is_file()
-    assert (out / "scores_CoupledPitch-v2.png").is_file()
+    assert (out / "curves_CoupledPitch-v3.png").is_file()
+    assert (out / "scores_CoupledPitch-v3.png").is_file()
     assert wall < 120, wall  # CI budget (about 40 s on 2 cores)
 
 

@@ -94,10 +94,11 @@ def test_map_buckled_region_preheat_and_margin(test_cfg):
 
 # --------------------------------------------------------------------- test bundle
 #: the paper config's envelope design on the test preset: cold-start corners in the
-#: snapshots, a 2 x 2 x 2 design grid, T_ref at its mean, flexibility-weighted pool
+#: snapshots, a 2 x 2 x 2 design grid, T_ref at its mean, flexibility-weighted pool,
+#: thermal LDRVs from the exact bowing of the nominal and the design states
 DESIGN = {"thermal": {"cold_start_runs": "corners"},
           "rom": {"design_grid": (2, 2, 2), "reference_state": "envelope_mean",
-                  "pool_weighting": "flexibility"}}
+                  "pool_weighting": "flexibility", "ldrv_responses": "design", "n_ldrv": 4}}
 
 
 @pytest.fixture(scope="module")
@@ -201,6 +202,55 @@ def test_design_pipeline_pieces(design_bundle, design_cfg):
     assert b.info["basis"]["n_design_states"] == 8
     assert b.info["basis"]["pool_weighting"] == "flexibility"
     assert len(b.info["thermal"]["cases"]) == cfg.thermal.n_snapshot_runs + 8
+
+
+def _bowing(b, a):
+    import scipy.sparse.linalg as spla
+
+    sm = b.structure
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        st = sm.thermal_state(b.thermal.layer_temperatures(a))
+    return spla.spsolve(sm.partition(st.Kstar)["uu"].tocsc(), st.FH[sm.u_dofs])
+
+
+def test_design_ldrvs_carry_the_nominal_bowing(design_bundle, design_cfg):
+    """rom.ldrv_responses = 'design': the exact full-order thermal bowing K*⁻¹F^H of the
+    configured flight's pre-heated state lies in span Φ (to round-off), so E2's static
+    thermal deflection there is the full order's; the design states' bowing is
+    represented far better than by the paper's K*(T_ref)⁻¹ responses alone."""
+    b, cfg = design_bundle, design_cfg
+    sm, Phi = b.structure, b.basis.Phi
+    Muu = sm.partition(sm.M)["uu"]
+    f = cfg.flight
+    a_nom = preheated_states(b, np.array([[f.mach, f.alpha + f.delta0, f.altitude]]))[0]
+    x = _bowing(b, a_nom)
+    proj = Phi @ (Phi.T @ (Muu @ x))
+    assert np.abs(proj - x).max() < 1e-8 * np.abs(x).max()
+    # E2 static there (Galerkin on the exact K*, F^H) = full order
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        samp, _ = b.exact_sample(a_nom)
+    xr = Phi @ np.linalg.solve(samp.k, samp.fH)
+    assert np.abs(xr - x).max() < 1e-6 * np.abs(x).max()
+    # the design states' bowing: closer to span Φ than to the vibration modes' span
+    # (M-norm relative residual of the M-orthogonal projection)
+    A = preheated_states(b, envelope_grid(cfg.envelope, cfg.rom.design_grid))
+
+    def residual(V, xd):
+        r = xd - V @ (V.T @ (Muu @ xd))
+        return float(np.sqrt(r @ (Muu @ r) / (xd @ (Muu @ xd))))
+
+    n_vib = b.basis.n_modes
+    for a in A:
+        xd = _bowing(b, a)
+        # (measured 0.06-0.15 against 0.29-1.0 for the vibration modes alone)
+        assert residual(Phi, xd) < min(0.2, 0.5 * residual(Phi[:, :n_vib], xd))
+
+
+def test_ldrv_responses_needs_a_design_grid(test_cfg):
+    with pytest.raises(ValueError, match="ldrv_responses"):
+        test_cfg.replace(rom={"ldrv_responses": "design"})
 
 
 def test_full_order_lowest_sees_a_buckled_state(test_bundle):  # (any structure)

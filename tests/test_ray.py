@@ -18,8 +18,8 @@ import pytest
 pytest.importorskip("ray")
 
 ROOT = Path(__file__).resolve().parents[1]
-SURFACE = "hsv_gym/SurfacePitch-v2"
-COUPLED = "hsv_gym/CoupledPitch-v2"
+SURFACE = "hsv_gym/SurfacePitch-v3"
+COUPLED = "hsv_gym/CoupledPitch-v3"
 GRID = "mach=5.5:7:2,altitude_km=35"  # 2 points: 1 per worker
 
 

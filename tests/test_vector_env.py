@@ -80,8 +80,8 @@ def test_reset_seed_list_and_mask(env_id):
 def test_batched_failure_falls_back_member_by_member(monkeypatch):
     """A SimulationError in the batched step is retried per member: members that do not
     diverge carry on with exactly the numbers of an undisturbed run."""
-    ref, _ = make_pair("hsv_gym/CoupledPitch-v2")
-    venv, _ = make_pair("hsv_gym/CoupledPitch-v2")
+    ref, _ = make_pair("hsv_gym/CoupledPitch-v3")
+    venv, _ = make_pair("hsv_gym/CoupledPitch-v3")
     ref.reset(seed=0)
     venv.reset(seed=0)
     sim = venv.unwrapped.simulation
@@ -102,9 +102,9 @@ def test_batched_failure_falls_back_member_by_member(monkeypatch):
 
 def test_bad_vector_kwargs():
     with pytest.raises(TypeError, match=r"unknown env kwarg\(s\) \['speed'\]"):
-        gym.make_vec("hsv_gym/SurfacePitch-v2", num_envs=2, speed=3, **KW)
+        gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2, speed=3, **KW)
     with pytest.raises(ValueError, match="num_envs = 0"):
-        gym.make_vec("hsv_gym/SurfacePitch-v2", num_envs=0, **KW)
+        gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=0, **KW)
 
 
 def test_thread_count_does_not_change_a_rollout(env_id):

@@ -18,7 +18,7 @@ from typing import Any
 
 from hsv_gym.cli import CliError, add_command, add_config_option
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v2", "hsv_gym/CoupledPitch-v2")
+ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 #: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state)
 #: and the fixed ones (designed once on the training grid; see agents/baselines.py)
 DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed",

@@ -14,7 +14,7 @@ from typing import Any
 
 from hsv_gym.cli import CliError, add_command, add_config_option
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v2", "hsv_gym/CoupledPitch-v2")
+ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 
 
 def register(subparsers: Any) -> None:

@@ -2,8 +2,8 @@
 
 ``register_envs()`` registers (idempotently) every id of :data:`_ENVS`:
 
-* ``hsv_gym/CoupledPitch-v2`` — control surface + mass-spring fuselage (Sec. VI.B);
-* ``hsv_gym/SurfacePitch-v2`` — control surface on a rigid mount (Sec. VI.C);
+* ``hsv_gym/CoupledPitch-v3`` — control surface + mass-spring fuselage (Sec. VI.B);
+* ``hsv_gym/SurfacePitch-v3`` — control surface on a rigid mount (Sec. VI.C);
 
 with lazy ``"module:Class"`` entry points and a native batched ``vector_entry_point``
 (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``). A new
@@ -32,9 +32,9 @@ __all__ = ["register_envs", "ENV_IDS", "DEFAULT_EPISODE_STEPS"]
 
 #: env id → (entry point, vector entry point); one row per registered id
 _ENVS: dict[str, tuple[str, str]] = {
-    "hsv_gym/CoupledPitch-v2": ("hsv_gym.envs.coupled_pitch:CoupledPitchEnv",
+    "hsv_gym/CoupledPitch-v3": ("hsv_gym.envs.coupled_pitch:CoupledPitchEnv",
                                 "hsv_gym.envs.vector:CoupledPitchVectorEnv"),
-    "hsv_gym/SurfacePitch-v2": ("hsv_gym.envs.surface_pitch:SurfacePitchEnv",
+    "hsv_gym/SurfacePitch-v3": ("hsv_gym.envs.surface_pitch:SurfacePitchEnv",
                                 "hsv_gym.envs.vector:SurfacePitchVectorEnv"),
 }
 ENV_IDS = tuple(_ENVS)

@@ -1,4 +1,4 @@
-"""``hsv_gym/CoupledPitch-v2``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
+"""``hsv_gym/CoupledPitch-v3``: heated control surface on a mass-spring fuselage (Sec. VI.B)."""
 
 from __future__ import annotations
 
@@ -134,7 +134,7 @@ class CoupledPitchEnv(PitchEnv):
     adds Gymnasium's TimeLimit, which can only shorten the episode.
 
     ## Arguments
-    ``gymnasium.make("hsv_gym/CoupledPitch-v2", **kwargs)``:
+    ``gymnasium.make("hsv_gym/CoupledPitch-v3", **kwargs)``:
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|

@@ -1,6 +1,6 @@
 """Native batched vector envs: N pitch envs stepped as ONE batched :class:`Simulation`.
 
-``gymnasium.make_vec("hsv_gym/CoupledPitch-v2", num_envs=N,
+``gymnasium.make_vec("hsv_gym/CoupledPitch-v3", num_envs=N,
 vectorization_mode="vector_entry_point", **env_kwargs)`` builds
 :class:`CoupledPitchVectorEnv` (and likewise ``SurfacePitchVectorEnv``). Every env kwarg
 of the single env is accepted (``render_mode`` only ``None`` or ``"rgb_array"``, which
@@ -370,12 +370,12 @@ def _init_params(cls: type) -> dict:
 
 
 class CoupledPitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/CoupledPitch-v2``."""
+    """Native vector env of ``hsv_gym/CoupledPitch-v3``."""
 
     env_class = CoupledPitchEnv
 
 
 class SurfacePitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/SurfacePitch-v2``."""
+    """Native vector env of ``hsv_gym/SurfacePitch-v3``."""
 
     env_class = SurfacePitchEnv

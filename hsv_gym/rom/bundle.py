@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse.linalg as spla
 from scipy.stats import qmc
 
 from hsv_gym import __version__
@@ -341,6 +342,35 @@ def _design_states(cfg: HsvConfig, thermal, sm: StructuralModel, *, progress: bo
             "modes_use": [(v, lam) for v, lam, u in zip(shapes, lams, use) if u]}
 
 
+def _design_bowing(cfg: HsvConfig, thermal, sm: StructuralModel, design: dict[str, Any]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The exact full-order thermal bowing x = K*_uu(T)⁻¹ F^H_u(T) (n_u,) of the configured
+    flight's pre-heated state (the envs' default start state: it leads the thermal LDRVs)
+    and (n_u, k) of the design states in use that are not buckled (their POD gives the
+    other thermal LDRVs): ``rom.ldrv_responses = "design"``."""
+    from hsv_gym.rom.envelope import preheated_states
+
+    f = cfg.flight
+    a_nom = preheated_states(_Thermal(cfg, thermal),
+                             np.array([[f.mach, f.alpha + f.delta0, f.altitude]]))[0]
+    u = sm.u_dofs
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MaterialRangeWarning)
+        nominal = sm.thermal_state(thermal.layer_temperatures(a_nom))
+
+    def bowing(st) -> np.ndarray:
+        return spla.spsolve(sm.partition(st.Kstar)["uu"].tocsc(), st.FH[u])
+
+    lam1 = design["eigenvalues"][:, 0]
+    others = [bowing(st) for st, use, lam in zip(design["states"], design["use"], lam1)
+              if use and lam > 0.0]
+    x_nom = bowing(nominal)
+    if not np.all(np.isfinite(x_nom)):
+        raise FloatingPointError("rom.ldrv_responses = 'design': the configured flight's "
+                                 "pre-heated surface has no static equilibrium (buckled)")
+    return x_nom, (np.column_stack(others) if others else np.zeros((u.size, 0)))
+
+
 @dataclass
 class _Thermal:
     """The two attributes :func:`hsv_gym.rom.envelope.preheated_states` reads of a
@@ -458,10 +488,16 @@ def build_structural_rom(cfg: HsvConfig, thermal, info: dict[str, Any], *,
     # included: their divergent modes are what lets the ROM buckle where the full-order
     # surface does (with the flexibility weighting they rank first)
     pool_shapes = [] if design is None or not pooled else design["modes_use"]
+    prio_resp = resp = None
+    if cfg.rom.ldrv_responses == "design":
+        assert design is not None  # (the config validator requires a design grid)
+        prio_resp, resp = _design_bowing(cfg, thermal, sm, design)
+        loads = _aero_load_shapes(sm)  # the thermal part: the exact responses instead
     basis = build_ritz_basis(sm, ref, loads, cfg.rom.n_modes, cfg.rom.n_ldrv,
                              priority_loads_u=inertia, pool_stiffnesses=pool,
                              pool_modes_per_state=cfg.rom.pool_modes_per_state,
-                             pool_shapes=pool_shapes, pool_weighting=cfg.rom.pool_weighting)
+                             pool_shapes=pool_shapes, pool_weighting=cfg.rom.pool_weighting,
+                             priority_responses_u=prio_resp, responses_u=resp)
     Phi = basis.Phi
     ops_ref, _ = reduce_operators(sm, ref.Kstar, Phi, UG_ref)
 

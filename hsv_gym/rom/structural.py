@@ -177,7 +177,9 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
                      pool_stiffnesses: Sequence = (),
                      pool_modes_per_state: int = 6,
                      pool_shapes: Sequence = (),
-                     pool_weighting: str = "equal") -> RitzBasis:
+                     pool_weighting: str = "equal",
+                     priority_responses_u: np.ndarray | None = None,
+                     responses_u: np.ndarray | None = None) -> RitzBasis:
     """Vibration modes at T_ref + LDRVs of representative loads (n_u, k).
 
     With ``pool_stiffnesses`` (K* at further thermal states) and/or ``pool_shapes``
@@ -190,6 +192,11 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
     the inertia loads of a unit z and δ acceleration of the attachment — they make the
     interface load carry the whole control-surface mass below its modes); the remaining
     ``n_ldrv − j`` vectors are the dominant POD components of the other responses.
+    ``priority_responses_u`` (n_u, i) are static responses (displacements, not loads)
+    that follow the priority loads' responses; ``responses_u`` (n_u, k') are further
+    responses that join the POD of those to ``loads_u`` (e.g. the exact thermal bowing
+    K*_uu(T)⁻¹ F^H(T) of other thermal states, which K*_uu(T_ref)⁻¹ of their loads only
+    approximates).
     """
     modes = model.modes(ref.Kstar, n_modes)
     Muu = model.partition(model.M)["uu"]
@@ -208,8 +215,13 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
             raise ValueError(f"loads_u must be (n_u={model.n_u}, k), got {L.shape}")
         L = L[:, np.linalg.norm(L, axis=0) > 0]
         lu = spla.splu(Kuu)
+        n_u = model.n_u
+        Xp = np.zeros((n_u, 0))
         if priority_loads_u is not None:
-            Xp = lu.solve(np.asarray(priority_loads_u, dtype=float).reshape(model.n_u, -1))
+            Xp = lu.solve(np.asarray(priority_loads_u, dtype=float).reshape(n_u, -1))
+        if priority_responses_u is not None:
+            Xp = np.column_stack([Xp, np.asarray(priority_responses_u, float).reshape(n_u, -1)])
+        if Xp.shape[1] > 0:
             first = mass_orthonormalise(Xp, Muu, basis=Phi)[:, :n_ldrv]
             Phi = np.column_stack([Phi, first])
             n_added = first.shape[1]
@@ -220,8 +232,11 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
         # representative loads — notably the thermal bowing — lie in span Φ to the POD
         # truncation, which is what the quasi-static part of the response needs.
         n_rest = n_ldrv - n_added
-        if n_rest > 0 and L.shape[1] > 0:
-            X = lu.solve(L)
+        R = np.zeros((n_u, 0)) if responses_u is None else \
+            np.asarray(responses_u, float).reshape(n_u, -1)
+        if n_rest > 0 and L.shape[1] + R.shape[1] > 0:
+            X = np.column_stack([lu.solve(L) if L.shape[1] else np.zeros((n_u, 0)), R])
+            X = X[:, np.linalg.norm(X, axis=0) > 0]
             X /= np.sqrt(np.einsum("ik,ik->k", X, Muu @ X))
             X -= Phi @ (Phi.T @ (Muu @ X))
             Uo, s, _ = np.linalg.svd(X, full_matrices=False)
