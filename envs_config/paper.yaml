@@ -121,6 +121,12 @@ rom:                          # Sec. V: 10 free-vibration modes + LDRVs
   design_grid: [3, 3, 3]
   reference_state: envelope_mean
   ldrv_responses: design
+  # Flights whose mapped lowest full-order eigenvalue is below 20 % of the envelope median
+  # count as buckled (refused / redrawn by the envs): next to the buckled corner the
+  # surface softens faster than the kriged k* follows (M 8 / 25 km: lowest three
+  # frequencies 8 % off at alpha_net 3.5 deg, 14 % at 3.75 deg; the exact projection
+  # 0.8 %). The band is ~0.1 % of Table 3; run-time only (not in the config hash).
+  buckling_margin: 0.2
   n_kriging_samples: 80       # 64 on the LHS-only box; the box now spans every env start
   n_kriging_dims: 4
   structural_damping: 0.0

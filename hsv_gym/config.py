@@ -326,7 +326,9 @@ class RomConfig(_Frozen):
     buckling_margin: float = Field(
         0.0, ge=0.0, le=0.9, description="flights whose full-order lowest heated "
         "eigenvalue on the buckling map interpolates below buckling_margin x the "
-        "envelope's median are treated as buckled (refused / redrawn by the envs)")
+        "envelope's median are treated as buckled (refused / redrawn by the envs): a band "
+        "next to the buckled region where the surface softens too fast for the kriged k*; "
+        "applied at run time, no artifact depends on it (not part of the config hash) [-]")
 
     @model_validator(mode="after")
     def _design(self) -> RomConfig:
@@ -483,15 +485,23 @@ def load_config(path: str | Path | None = None) -> HsvConfig:
 HASH_NEUTRAL_DEFAULTS: dict[str, dict[str, Any]] = {
     "thermal": {"cold_start_runs": "none"},
     "rom": {"design_grid": [0, 0, 0], "reference_state": "snapshot_mean",
-            "buckling_margin": 0.0, "pool_weighting": "equal",
+            "pool_weighting": "equal",
             "ldrv_responses": "reference"},
 }
 
 
+#: (section, field) settings read at run time that no built artifact depends on: never
+#: part of the hash (two configs differing only there share their ROM and samples)
+RUNTIME_ONLY_FIELDS: tuple[tuple[str, str], ...] = (("rom", "buckling_margin"),)
+
+
 def config_hash(cfg: HsvConfig) -> str:
     """Stable SHA-256 (16 hex chars) of the physics-relevant configuration (the fields
-    of :data:`HASH_NEUTRAL_DEFAULTS` count only where they differ from that default)."""
+    of :data:`HASH_NEUTRAL_DEFAULTS` count only where they differ from that default,
+    those of :data:`RUNTIME_ONLY_FIELDS` never)."""
     data = cfg.model_dump(mode="json")
+    for section, key in RUNTIME_ONLY_FIELDS:
+        data[section].pop(key, None)
     for section, fields in HASH_NEUTRAL_DEFAULTS.items():
         for key, default in fields.items():
             if data[section].get(key) == default:

@@ -44,11 +44,10 @@ def test_signed_frequencies():
     assert f == pytest.approx([-3.0, 5.0])
 
 
-def _map(lam, mach=(5.0, 8.0), alpha=(0.0, 0.07), alt=(25e3, 45e3), preheat=100.0,
-         margin=0.0):
+def _map(lam, mach=(5.0, 8.0), alpha=(0.0, 0.07), alt=(25e3, 45e3), preheat=100.0):
     return {"mach": list(mach), "alpha_net": list(alpha), "altitude": list(alt),
             "lowest_eigenvalue": np.asarray(lam, float).tolist(), "preheat_s": preheat,
-            "T0": 293.0, "margin": margin}
+            "T0": 293.0}
 
 
 def test_map_interpolation_is_trilinear_and_clamped():
@@ -87,7 +86,12 @@ def test_map_buckled_region_preheat_and_margin(test_cfg):
     assert map_buckled(b, 8.0, 0.07, 25e3, preheat=pre + 50.0) is None
     assert map_buckled(_FakeBundle(test_cfg, {}), 8.0, 0.07, 25e3) is None
     # a margin (fraction of the median positive value) widens the excluded region
-    bm = _FakeBundle(test_cfg, {"envelope_map": _map(lam, preheat=pre, margin=0.5)})
+    # (read from the config at run time; not part of the config hash)
+    cfg_m = test_cfg.replace(rom={"buckling_margin": 0.5})
+    from hsv_gym.config import config_hash
+
+    assert config_hash(cfg_m) == config_hash(test_cfg)
+    bm = _FakeBundle(cfg_m, {"envelope_map": _map(lam, preheat=pre)})
     assert map_buckled(bm, 6.4, 0.07, 25e3) is True
     assert map_buckled(bm, 5.0, 0.0, 45e3) is False
 
@@ -329,3 +333,16 @@ def test_paper_envelope_targets():
     assert res["worst_freq_rel_error_kriging"] < 0.03
     assert res["worst_freq_rel_error_exact"] < 0.03
     assert res["fo_buckled_but_rom_validated"] == []
+
+
+def test_runtime_margin_is_the_callers(test_bundle, test_cfg):
+    """rom.buckling_margin is not in the config hash: the loaded bundle carries the
+    requested value (sharing the arrays of the cached artifact), not the builder's."""
+    from hsv_gym.rom.bundle import load_or_build
+
+    cfg = test_cfg.replace(rom={"buckling_margin": 0.3})
+    b = load_or_build(cfg, progress=False)
+    assert b.cfg.rom.buckling_margin == 0.3 and b.config_hash == test_bundle.config_hash
+    assert b.basis.Phi is test_bundle.basis.Phi
+    assert load_or_build(test_cfg, progress=False).cfg.rom.buckling_margin == 0.0
+    assert load_or_build(cfg, progress=False) is b

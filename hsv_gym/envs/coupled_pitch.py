@@ -83,11 +83,12 @@ class CoupledPitchEnv(PitchEnv):
     ``reward_termination`` (they sum to the reward). On numerical divergence the reward is
     :math:`-P` alone.
 
-    Reference returns (paper config at v2, default kwargs, one 2 s episode, seed 0, fixed
-    flight condition): zero action −4.20 (all moment
-    term: the response to the α_net pulse; v1: −3.27, v0: −0.84); open-loop Eq. (38) step
-    (a = 3.9°/δ_max from t = 0.01 s) −245.5 (moment −69.3, tracking −176.2 against
-    δ_ref = 0, effort −0.10; v1: −226.6 with moment −50.3; v0: −219.0 with moment −42.7). Raise
+    Reference returns (paper config at v3, default kwargs, one 2 s episode, seed 0, fixed
+    flight condition): zero action −4.21 (all moment
+    term: the response to the α_net pulse; v2: −4.20, v1: −3.27, v0: −0.84); open-loop
+    Eq. (38) step (a = 3.9°/δ_max from t = 0.01 s) −245.6 (moment −69.3, tracking −176.2
+    against δ_ref = 0, effort −0.10; v2: −245.5; v1: −226.6 with moment −50.3; v0: −219.0
+    with moment −42.7). Raise
     ``moment_weight`` to weigh the pulse response more heavily.
 
     ## Starting State
@@ -186,6 +187,17 @@ class CoupledPitchEnv(PitchEnv):
       and the dynamic M_y^{W/B} follows the full-order Eq. (25) load within 3.3 % NRMSE
       (E-study); the observed ``interface`` loads, the moment reward and the hyper-reduced
       panel sample (135 panels, recipe ecsw-2) change with it.
+    * v3: the ROM is valid over the whole Table 3 envelope (issue 17 §2): cold-start
+      snapshot runs, an envelope design grid whose pre-heated states widen the kriging
+      box, pool the vibration basis (flexibility-weighted) and set T_ref, thermal LDRVs
+      from the exact full-order bowing (10 + 6 vectors, so the observation has 48
+      entries on the paper config, v2: 46), and the full-order buckling map: every
+      Table 3 flight outside the buckled corner is now validated (v2: 43 of the 59
+      unbuckled flights of a 4 × 3 × 5 grid, 79 % of uniform flights inside the kriging
+      box), the lowest three frequencies there within 0.5 % of full order, E3 vs E1
+      1.2 % (v2 2.2 %), P2-P3 0.4 % (v2 1.5 %). ``flight_sampling="uniform_validated"``
+      serves every unbuckled flight; map-buckled flights are refused (explicit) or
+      redrawn (sampled). At the default flight the reference returns move by < 0.2 %.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

@@ -67,10 +67,10 @@ class SurfacePitchEnv(PitchEnv):
     ``termination_penalty`` (100). ``info`` carries ``reward_moment``,
     ``reward_tracking``, ``reward_effort``, ``reward_termination``.
 
-    Reference returns (paper config at v2, default kwargs, one 2 s episode, seed 0):
+    Reference returns (paper config at v3, default kwargs, one 2 s episode, seed 0):
     zero action −189.3 (all tracking); open-loop Eq. (38) step (a = 0.975 from
-    t = 0.01 s) −63.0 (moment −56.9, tracking −6.0, effort −0.10; v1: −46.4 with moment
-    −40.3; v0: −57.4 with moment −51.3). A controller that shapes
+    t = 0.01 s) −62.9 (moment −56.8, tracking −6.0, effort −0.10; v2: −63.0 with moment
+    −56.9; v1: −46.4 with moment −40.3; v0: −57.4 with moment −51.3). A controller that shapes
     the command can lower the moment term while still tracking.
 
     ## Starting State
@@ -120,6 +120,8 @@ class SurfacePitchEnv(PitchEnv):
       F^{W/B} equals the aerodynamic resultant, the whole surface inertia is carried, and
       the observed M_y^{W/B} oscillation after a step is larger (the stiffness recovery of
       v1 under-read it; the full-order Eq. 25 load is followed within 3.3 % NRMSE).
+    * v3: the ROM valid over the whole Table 3 envelope (issue 17 §2; observation 48
+      entries on the paper config, v2: 46), as ``CoupledPitch-v3``.
     """
 
     _variant: ClassVar[dict[str, Any]] = {

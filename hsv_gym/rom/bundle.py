@@ -49,6 +49,7 @@ file triggers a rebuild (a corrupt or foreign file with a one-line warning).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import sys
@@ -392,7 +393,6 @@ def _envelope_map(cfg: HsvConfig, design: dict[str, Any]) -> dict[str, Any]:
     return {"mach": axes[0].tolist(), "alpha_net": axes[1].tolist(),
             "altitude": axes[2].tolist(), "lowest_eigenvalue": lam1.tolist(),
             "preheat_s": float(cfg.time.preheat), "T0": 293.0,
-            "margin": float(cfg.rom.buckling_margin),
             "n_buckled": int(np.sum(lam1 <= 0.0))}
 
 
@@ -595,7 +595,7 @@ def load_or_build(cfg: HsvConfig | str | Path | None = None, *, force: bool = Fa
         cfg = load_config(cfg)
     key = config_hash(cfg)
     if not force and key in _MEMORY:
-        return _MEMORY[key]
+        return _with_config(_MEMORY[key], cfg)
     path = artifact_path(cfg)
     conf = cfg
 
@@ -619,4 +619,17 @@ def load_or_build(cfg: HsvConfig | str | Path | None = None, *, force: bool = Fa
     else:
         bundle = build()
     _MEMORY[key] = bundle
-    return bundle
+    return _with_config(bundle, cfg)
+
+
+def _with_config(bundle: RomBundle, cfg: HsvConfig) -> RomBundle:
+    """The bundle with the requested config: the same hash means the same physics, but
+    the run-time-only settings (:data:`hsv_gym.config.RUNTIME_ONLY_FIELDS`, e.g. the
+    buckling margin) are the caller's, not those of whoever built the artifact. One
+    copy per distinct config is kept in memory (sharing the arrays)."""
+    if bundle.cfg == cfg:
+        return bundle
+    mem = f"{bundle.config_hash}|{cfg.model_dump_json()}"
+    if mem not in _MEMORY:
+        _MEMORY[mem] = dataclasses.replace(bundle, cfg=cfg)
+    return _MEMORY[mem]

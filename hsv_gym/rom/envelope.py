@@ -203,9 +203,9 @@ def map_buckled(bundle, mach: float, alpha_net: float, altitude: float,
     """Whether the full-order surface is buckled after the pre-heat at a flight, from the
     bundle's buckling map (``info["envelope_map"]``, built on ``rom.design_grid``): the
     interpolated lowest eigenvalue (:func:`map_lowest_eigenvalue`) at or below
-    ``margin`` × the map's median positive value. None where the bundle has no map or it
-    holds for another pre-heat (``preheat`` [s], default the config's) or start
-    temperature."""
+    ``rom.buckling_margin`` (of the bundle's config, read at run time) × the map's median
+    positive value. None where the bundle has no map or it holds for another pre-heat
+    (``preheat`` [s], default the config's) or start temperature."""
     m = bundle.info.get("envelope_map") if isinstance(bundle.info, dict) else None
     if not m:
         return None
@@ -214,7 +214,7 @@ def map_buckled(bundle, mach: float, alpha_net: float, altitude: float,
         return None
     lam = np.asarray(m["lowest_eigenvalue"], float)
     pos = lam[lam > 0]
-    thr = float(m.get("margin", 0.0)) * (float(np.median(pos)) if pos.size else 0.0)
+    thr = float(bundle.cfg.rom.buckling_margin) * (float(np.median(pos)) if pos.size else 0.0)
     return map_lowest_eigenvalue(m, mach, alpha_net, altitude) <= thr
 
 
