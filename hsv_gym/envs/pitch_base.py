@@ -559,8 +559,10 @@ class PitchCore:
         for _ in range(50 if validated else 20 if sampled else 1):
             scenario = self.draw_scenario(rng, options)
             if self._map_buckled(scenario[0]):
-                err = SimulationError("the full-order surface is thermally buckled after "
-                                      "the pre-heat at this flight (the ROM's buckling map)")
+                err = SimulationError(
+                    "the full-order surface is thermally buckled (or within "
+                    f"rom.buckling_margin = {self.bundle.cfg.rom.buckling_margin} of "
+                    "buckling) after the pre-heat at this flight (the ROM's buckling map)")
                 continue
             try:
                 self.reset_member(i, scenario)
