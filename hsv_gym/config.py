@@ -321,8 +321,8 @@ class RomConfig(_Frozen):
         "reference", description="static responses the thermal LDRVs are the POD of: "
         "K*_uu(T_ref)⁻¹ F^H(T) of every representative thermal load ('reference', the "
         "paper's) or the exact full-order thermal bowing K*_uu(T)⁻¹ F^H(T) of the design "
-        "states, led by that of the configured flight's pre-heated state (the envs' "
-        "default start state; needs design_grid)")
+        "states, led by that of the configured flight's pre-heated state (the Sec. VI.B "
+        "flight, CoupledPitch's default start; needs design_grid)")
     buckling_margin: float = Field(
         0.0, ge=0.0, le=0.9, description="flights whose full-order lowest heated "
         "eigenvalue on the buckling map interpolates below buckling_margin x the "
@@ -334,11 +334,14 @@ class RomConfig(_Frozen):
     def _design(self) -> RomConfig:
         g = self.design_grid
         if any(v < 0 or v > 9 for v in g) or (any(v == 0 for v in g) and any(g)):
-            raise ValueError(f"design_grid = {g}: all three entries in 1..9, or (0, 0, 0)")
+            raise ValueError(f"rom.design_grid = {g}: all three entries in 1..9, or "
+                             "(0, 0, 0)")
         if self.reference_state == "envelope_mean" and not any(g):
-            raise ValueError("reference_state = 'envelope_mean' needs a design_grid")
+            raise ValueError("rom.reference_state = 'envelope_mean' needs a rom.design_grid "
+                             "(entries in 1..9)")
         if self.ldrv_responses == "design" and not any(g):
-            raise ValueError("ldrv_responses = 'design' needs a design_grid")
+            raise ValueError("rom.ldrv_responses = 'design' needs a rom.design_grid (entries "
+                             "in 1..9)")
         return self
 
 

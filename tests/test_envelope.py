@@ -258,24 +258,22 @@ def test_ldrv_responses_needs_a_design_grid(test_cfg):
 
 
 def test_full_order_lowest_sees_a_buckled_state(test_bundle):  # (any structure)
-    """A uniform hot state well above the buckling temperature of the restrained surface:
-    StructuralModel.modes raises, full_order_lowest returns the negative eigenvalue."""
-    from hsv_gym.structure.model import uniform_layers
-
+    """A shifted operator K* − σM with σ between the first two eigenvalues has exactly
+    one negative eigenvalue λ1 − σ (the others shift by −σ too): full_order_lowest
+    returns the shifted spectrum, StructuralModel.modes refuses the buckled state."""
     sm = test_bundle.structure
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        T = uniform_layers(sm.mesh.n_nodes, 293.0)
-        T["skin"] = np.where(np.arange(sm.mesh.n_nodes) % 2 == 0, 900.0, 293.0)
-        st = sm.thermal_state(T)
+        th = test_bundle.thermal
+        st = sm.thermal_state(th.layer_temperatures(np.zeros(th.n_modes)))  # T_ref
     lam = full_order_lowest(sm, st.Kstar, 3)
-    assert np.all(np.diff(lam) >= 0)
-    if lam[0] <= 0:
-        with pytest.raises(FloatingPointError):
-            sm.modes(st.Kstar, 3)
-    else:
-        assert sm.modes(st.Kstar, 1).frequencies_hz[0] == pytest.approx(
-            math.sqrt(lam[0]) / (2 * math.pi), rel=1e-6)
+    assert np.all(lam > 0) and np.all(np.diff(lam) >= 0)
+    sigma = 0.5 * (lam[0] + lam[1])
+    shifted = full_order_lowest(sm, st.Kstar - sigma * sm.M, 3)
+    assert shifted[0] < 0 < shifted[1]
+    assert shifted == pytest.approx(lam - sigma, rel=1e-6)
+    with pytest.raises(FloatingPointError):
+        sm.modes(st.Kstar - sigma * sm.M, 3)
 
 
 # --------------------------------------------------------------------------- envs
@@ -346,3 +344,19 @@ def test_runtime_margin_is_the_callers(test_bundle, test_cfg):
     assert b.basis.Phi is test_bundle.basis.Phi
     assert load_or_build(test_cfg, progress=False).cfg.rom.buckling_margin == 0.0
     assert load_or_build(cfg, progress=False) is b
+
+
+def test_runtime_copies_follow_a_rebuilt_artifact(test_bundle, test_cfg, monkeypatch):
+    """A rebuild replaces the in-memory artifact; the per-config copies of the old one are
+    dropped with it (no stale basis behind a run-time-only config change)."""
+    import hsv_gym.rom.bundle as B
+
+    monkeypatch.setattr(B, "_MEMORY", dict(B._MEMORY))  # restored after the test
+    cfg = test_cfg.replace(rom={"buckling_margin": 0.3})
+    old = B.load_or_build(cfg, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        new = B.load_or_build(test_cfg, progress=False, force=True, cache=False)  # rebuilt
+    assert new is not test_bundle
+    again = B.load_or_build(cfg, progress=False)
+    assert again is not old and again.basis.Phi is new.basis.Phi

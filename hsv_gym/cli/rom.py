@@ -29,7 +29,14 @@ import time
 import warnings
 from typing import Any
 
-from hsv_gym.cli import add_command, add_config_option, add_json_option, emit, print_json
+from hsv_gym.cli import (
+    CliError,
+    add_command,
+    add_config_option,
+    add_json_option,
+    emit,
+    print_json,
+)
 from hsv_gym.paper_data import TABLE7_HZ
 
 
@@ -97,7 +104,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"ROM artifact: {path} ({out['size_mb']:.1f} MB)")
         return 0
     if args.action == "envelope":
-        env = _envelope(bundle, args.envelope_grid if args.envelope_grid != (0,) else None)
+        if args.envelope_grid == (0,):
+            raise CliError("--envelope-grid 0 skips the audit in `rom check`; `rom "
+                           "envelope` needs a grid NM,NA,NH (each >= 1; default 4,3,5)")
+        env = _envelope(bundle, args.envelope_grid)
         if args.json:
             print_json(env)
         else:

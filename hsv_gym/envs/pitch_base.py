@@ -559,10 +559,13 @@ class PitchCore:
         for _ in range(50 if validated else 20 if sampled else 1):
             scenario = self.draw_scenario(rng, options)
             if self._map_buckled(scenario[0]):
+                margin = self.bundle.cfg.rom.buckling_margin
                 err = SimulationError(
-                    "the full-order surface is thermally buckled (or within "
-                    f"rom.buckling_margin = {self.bundle.cfg.rom.buckling_margin} of "
-                    "buckling) after the pre-heat at this flight (the ROM's buckling map)")
+                    "the ROM's full-order buckling map puts this flight in the buckled "
+                    "region after the pre-heat" + (
+                        f" or in the band next to it (mapped lowest eigenvalue below "
+                        f"rom.buckling_margin = {margin:g} x the envelope median; allowed "
+                        "0 <= rom.buckling_margin <= 0.9)" if margin > 0 else ""))
                 continue
             try:
                 self.reset_member(i, scenario)
@@ -581,8 +584,9 @@ class PitchCore:
                              f"row start outside the ROM's validated region (last: {where}: "
                              f"{err}); use flight_sampling='uniform' or another preheat_s")
         raise ValueError(
-            f"{where}: {err}. The pre-heated surface is thermally buckled there; use a higher "
-            "altitude, a lower Mach number or a shorter pre-heat"
+            f"{where}: {err}. The pre-heated surface is thermally buckled there or close to "
+            "it; use a higher altitude, a lower Mach number, a lower alpha or a shorter "
+            "pre-heat"
             + (" (20 sampled flights in a row)" if sampled else "")) from err
 
     def _map_buckled(self, flight: FlightSpec) -> bool:

@@ -242,8 +242,10 @@ def _reachable_samples(thermal, a_ref: np.ndarray, lo: np.ndarray, hi: np.ndarra
     """Kriging training states over the physically reachable part of the box: Latin
     hypercube points over the first ``nd`` POD coordinates in [lo, hi] (the others at
     a_ref's), kept where every node's reconstructed temperature lies within the range
-    that node takes over the ``reached`` states (snapshot trajectories, design states),
-    widened by 10 % of it and 5 K; the box corners a 4-D box over a thin manifold of
+    that node takes over the ``reached`` states (snapshot trajectories, then design
+    states; every k-th of them, at most ~800, so most design states are skipped on the
+    paper config: the cold-start runs span their temperatures), widened by 10 % of it and
+    5 K; the box corners a 4-D box over a thin manifold of
     reachable fields adds are otherwise far from any temperature field the structure
     meets (and can be below 0 K). Candidates are drawn in growing Latin hypercubes until
     ``n`` are kept, which are then thinned to ``n`` by greedy max-min distance (in the
@@ -267,8 +269,8 @@ def _reachable_samples(thermal, a_ref: np.ndarray, lo: np.ndarray, hi: np.ndarra
     if A.shape[0] < n:
         raise ValueError(f"rom.n_kriging_samples = {n}: only {A.shape[0]} of {u.shape[0]} "
                          f"Latin-hypercube states over the first {nd} thermal POD coordinates "
-                         "reconstruct reachable temperatures; allowed: fewer samples or "
-                         "fewer kriging dims")
+                         f"reconstruct reachable temperatures; allowed: rom.n_kriging_samples "
+                         f"<= {A.shape[0]} or fewer rom.n_kriging_dims")
     X = (A[:, :nd] - lo[:nd]) / span
     x_ref = (a_ref[:nd] - lo[:nd]) / span
     pick = [int(np.argmin(np.linalg.norm(X - x_ref, axis=1)))]
@@ -346,9 +348,10 @@ def _design_states(cfg: HsvConfig, thermal, sm: StructuralModel, *, progress: bo
 def _design_bowing(cfg: HsvConfig, thermal, sm: StructuralModel, design: dict[str, Any]
                    ) -> tuple[np.ndarray, np.ndarray]:
     """The exact full-order thermal bowing x = K*_uu(T)⁻¹ F^H_u(T) (n_u,) of the configured
-    flight's pre-heated state (the envs' default start state: it leads the thermal LDRVs)
-    and (n_u, k) of the design states in use that are not buckled (their POD gives the
-    other thermal LDRVs): ``rom.ldrv_responses = "design"``."""
+    flight's pre-heated state (``cfg.flight``, δ0 included in α_net: the Sec. VI.B / E- and
+    P-study flight and CoupledPitch's default start; it leads the thermal LDRVs) and
+    (n_u, k) of the design states in use that are not buckled (their POD gives the other
+    thermal LDRVs): ``rom.ldrv_responses = "design"``."""
     from hsv_gym.rom.envelope import preheated_states
 
     f = cfg.flight
@@ -365,10 +368,16 @@ def _design_bowing(cfg: HsvConfig, thermal, sm: StructuralModel, design: dict[st
     lam1 = design["eigenvalues"][:, 0]
     others = [bowing(st) for st, use, lam in zip(design["states"], design["use"], lam1)
               if use and lam > 0.0]
+    from hsv_gym.rom.envelope import full_order_lowest
+
+    lam_nom = float(full_order_lowest(sm, nominal.Kstar, 1)[0])
     x_nom = bowing(nominal)
-    if not np.all(np.isfinite(x_nom)):
-        raise FloatingPointError("rom.ldrv_responses = 'design': the configured flight's "
-                                 "pre-heated surface has no static equilibrium (buckled)")
+    if lam_nom <= 0.0 or not np.all(np.isfinite(x_nom)):
+        raise FloatingPointError(
+            "rom.ldrv_responses = 'design': the configured flight's pre-heated surface is "
+            f"thermally buckled (lowest full-order eigenvalue {lam_nom:.4g} rad²/s² ≤ 0); "
+            "allowed: a flight (flight.mach, flight.alpha_deg, flight.altitude_km) whose "
+            "pre-heated surface is not buckled, or rom.ldrv_responses = 'reference'")
     return x_nom, (np.column_stack(others) if others else np.zeros((u.size, 0)))
 
 
@@ -618,6 +627,9 @@ def load_or_build(cfg: HsvConfig | str | Path | None = None, *, force: bool = Fa
             rebuild=force, announce=stderr_line if progress else None)
     else:
         bundle = build()
+    if _MEMORY.get(key) is not bundle:  # a new artifact: drop the old one's copies
+        for k in [k for k in _MEMORY if k.startswith(f"{key}|")]:
+            del _MEMORY[k]
     _MEMORY[key] = bundle
     return _with_config(bundle, cfg)
 
@@ -626,10 +638,14 @@ def _with_config(bundle: RomBundle, cfg: HsvConfig) -> RomBundle:
     """The bundle with the requested config: the same hash means the same physics, but
     the run-time-only settings (:data:`hsv_gym.config.RUNTIME_ONLY_FIELDS`, e.g. the
     buckling margin) are the caller's, not those of whoever built the artifact. One
-    copy per distinct config is kept in memory (sharing the arrays)."""
+    copy per distinct config is kept in memory (sharing the arrays and, once built, the
+    full-order structure)."""
     if bundle.cfg == cfg:
         return bundle
     mem = f"{bundle.config_hash}|{cfg.model_dump_json()}"
     if mem not in _MEMORY:
         _MEMORY[mem] = dataclasses.replace(bundle, cfg=cfg)
-    return _MEMORY[mem]
+    copy = _MEMORY[mem]
+    if copy._structure is None and bundle._structure is not None:
+        copy._structure = bundle._structure
+    return copy

@@ -27,7 +27,8 @@ The **buckling map** (``bundle.info["envelope_map"]``, built with the ROM on the
 ``rom.design_grid`` flights, :func:`hsv_gym.rom.bundle._envelope_map`) holds the lowest
 full-order eigenvalue of K*_uu at each grid flight's pre-heated state; the envs
 interpolate it (:func:`map_lowest_eigenvalue`, trilinear) and refuse a flight given
-explicitly, or redraw a sampled one, where it is ≤ 0 — whatever the ROM does there. The
+explicitly, or redraw a sampled one, where it is ≤ ``rom.buckling_margin`` × the map's
+median positive value (≤ 0 at the default margin 0) — whatever the ROM does there. The
 ROM itself buckles there too when its basis holds the divergent modes (the
 flexibility-weighted pool of :func:`hsv_gym.rom.structural.pooled_vibration_basis`).
 

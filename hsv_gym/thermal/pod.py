@@ -93,7 +93,8 @@ def sample_envelope(cfg: HsvConfig, n: int, seed: int = 0) -> Array:
 
 def cold_start_cases(cfg: HsvConfig, kind: str | None = None) -> Array:
     """Cold-start snapshot runs over the (M, α_net, h) box of Table 3, T0 = 293 K (the
-    envs' pre-heat start): ``"corners"`` the 8 corners, ``"corners_edges"`` those and the
+    envs' pre-heat start; the envelope's lowest initial temperature where that is above
+    293 K): ``"corners"`` the 8 corners, ``"corners_edges"`` those and the
     12 edge mid-points (20 runs), ``"none"`` none. Default kind:
     ``cfg.thermal.cold_start_runs``. Rows ``(mach, alpha_net [rad], altitude [m], T0)``.
 
