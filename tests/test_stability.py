@@ -91,11 +91,12 @@ def test_result_fields_and_bad_input(test_bundle):
 
 @pytest.mark.slow
 def test_paper_hot_corner_stable_in_rom_and_full_order():
-    """The hot, high-q∞ corner of Table 3 (M 8 and M 7 at 25 km, 400 s pre-heat). On the
-    round-2 structure it was thermally buckled and statically divergent; the calibrated
-    structure (5 ribs, 2,194 kg) is neither: the ROM's aeroelastic eigenvalues are stable
-    and the full-order heated K* is positive definite, its lowest mode within 10 % of the
-    ROM's (which extrapolates its kriging box there)."""
+    """The hot, high-q∞ corner of Table 3 at α 2° (M 8 and M 7 at 25 km, 400 s pre-heat).
+    On the round-2 structure it was thermally buckled and statically divergent; the
+    calibrated structure (5 ribs, 2,194 kg) is neither at α 2° (it buckles at α_net 4°,
+    M 8, 25 km: the envs' buckling map, test_envelope): the ROM's aeroelastic
+    eigenvalues are stable and the full-order heated K* is positive definite, its lowest
+    mode within 10 % of the ROM's (inside the kriging box since issue 17 §2)."""
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import load_or_build
     from hsv_gym.structure.survey import compute_modes
