@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -116,12 +115,10 @@ def test_all_panels_unit_weights_is_bitwise_the_full_set(test_bundle, fuselage):
         assert np.array_equal(out[0][key], out[1][key]), key
 
 
-def test_build_report_cached(test_bundle):
+def test_build_report_cached(test_bundle, monkeypatch):
     from hsv_gym.bench import hyperreduced_my_nrmse
 
-    t0 = time.perf_counter()
     rep = H.report(test_bundle)
-    first = time.perf_counter() - t0
     for key in ("my_nrmse", "accepted", "reason", "n_panels", "n_panels_full",
                 "area_coverage", "candidates", "training"):
         assert key in rep
@@ -129,9 +126,13 @@ def test_build_report_cached(test_bundle):
     if rep["accepted"]:
         assert rep["my_nrmse"] <= 0.005 and rep["n_panels"] < rep["n_panels_full"]
         assert rep["area_coverage"] == pytest.approx(1.0, abs=1e-10)
-    t0 = time.perf_counter()
+    # cached: a second load never builds (not a timing check: the builder must not run)
+
+    def no_build(*a, **k):
+        raise AssertionError("the cached hyper-reduction was rebuilt")
+
+    monkeypatch.setattr(H, "build_hyperreduction", no_build)
     hr = H.load_or_build(test_bundle)
-    assert time.perf_counter() - t0 < min(0.5, first)
     assert hr.report["my_nrmse"] == rep["my_nrmse"]
     assert (hr.sample is None) == (not rep["accepted"])
     val, why = hyperreduced_my_nrmse(test_bundle)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import pickle
-import time
 
 import numpy as np
 import pytest
@@ -132,10 +131,9 @@ def test_build_rom_check_and_speed(cfg, model):
     chk = rom_check(cfg, rom, model=model)
     print("\nrom_check (test config):", {k: v for k, v in chk.items() if k != "case"})
     assert np.isfinite(chk["linf_error"]) and chk["linf_error"] < 0.5
-    # the 400 s pre-heat (refresh every preheat_dt step) in well under a second
-    t0 = time.perf_counter()
+    # the 400 s pre-heat (refresh every preheat_dt step); its speed-up is measured by
+    # `hsv-gym thermal-rom check`, not asserted here (no timed unit tests)
     h = rom.march(293.0, 400.0, cfg.time.preheat_dt, FLIGHT, reconstruct=False)
-    assert time.perf_counter() - t0 < 0.5
     a = h.a[-1]
     lt = rom.layer_temperatures(a)
     assert lt["skin"].shape == (model.mesh.n_nodes,)
