@@ -138,6 +138,17 @@ def _sha256(p: Path) -> str:
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
+
+def _provisional(preset: Mapping) -> bool:
+    """Whether a benchmark's preset is short of the final one: another preset, or the
+    ``full`` preset with its budgets or seeds overridden (``--timesteps``, ``--seeds``)."""
+    from hsv_gym_agents.benchmark import get_preset
+
+    full = get_preset("full")
+    return (preset.get("name") != "full"
+            or dict(preset.get("timesteps", {})) != dict(full.timesteps)
+            or int(preset.get("seeds", 0)) < full.seeds)
+
 def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *,
                 pick: str = "representative") -> list[Path]:
     """Copy, per env of the benchmark in ``out``, the best learned controller's policy
@@ -194,8 +205,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
                 "eval_limit": trial["spec"]["eval_limit"],
                 "preheat_s": trial["spec"]["preheat_s"],
                 "env_kwargs": trial["spec"]["env_kwargs"],
-                # a policy from a preset other than the final one is a placeholder
-                "provisional": doc["meta"]["preset"]["name"] != "full",
+                "provisional": _provisional(doc["meta"]["preset"]),
                 "benchmark": {"preset": doc["meta"]["preset"]["name"],
                               "command": doc["meta"].get("command"), "pick": pick,
                               "learner_iqm_score": c["iqm_score"],

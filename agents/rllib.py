@@ -53,6 +53,7 @@ Policies in the harness
 
 from __future__ import annotations
 
+import abc
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -194,7 +195,7 @@ def load_controller(path: str | os.PathLike, name: str | None = None) -> Any:
     return load_policy(path, name=name)
 
 
-class _GreedyController:
+class _GreedyController(abc.ABC):
     """Deterministic single-observation controller around ``act(obs batch) -> actions``."""
 
     name = "policy"
@@ -202,8 +203,9 @@ class _GreedyController:
     def reset(self, env=None) -> None:  # stateless MLP policies
         return None
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """Actions (n, act_dim) for an observation batch (n, obs_dim)."""
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=np.float32)
