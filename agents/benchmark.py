@@ -138,9 +138,6 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
             "policy and critic"),
     Learner("sac", "sac", "sac.yml", "SAC, MLP policy"),
     Learner("tqc", "tqc", "tqc.yml", "TQC (sb3-contrib), MLP policy"),
-    Learner("ars", "ars", "ars.yml", "ARS V2-t (Mania et al. 2018), linear policy on the "
-            "normalised observation with gains affine in the flight condition and "
-            "temperatures, residual on the reference command"),
 )}
 
 
@@ -151,8 +148,6 @@ _ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
               "policy_kwargs": "dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]))"}
-#: tiny ARS for the smoke preset: 2 directions on 1 scenario (5 members)
-_SMOKE_ARS = {"n_delta": 2, "n_top": 2, "n_eval_episodes": 1}
 
 
 @dataclass(frozen=True)
@@ -214,14 +209,12 @@ class BenchmarkPreset:
 
 
 PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
-    # CI: test config, 30-step episodes, 2 seeds of a tiny PPO and a tiny ARS, two
-    # held-out scenarios
-    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo", "ars"), 2,
-                    {"ppo": 256, "ars": 600}, baselines=("open_loop", "zvd", "lqr",
-                                                         "zvd_fixed", "lqr_sched"),
+    # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
+    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo",), 2,
+                    {"ppo": 256}, baselines=("open_loop", "zvd", "lqr", "zvd_fixed",
+                                             "lqr_sched"),
                     eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},
-                    curve_points=2, design_grid="coarse",
-                    hp_overrides={"ppo": _SMOKE_PPO, "ars": _SMOKE_ARS},
+                    curve_points=2, design_grid="coarse", hp_overrides={"ppo": _SMOKE_PPO},
                     bootstrap_reps=2000),
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
@@ -403,8 +396,8 @@ def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
 
 
 #: files of a learner trial's workdir that a remote worker sends back (base64)
-_RETURNED_FILES = ("model/model.zip", "model/vecnormalize.pkl", "model/policy.npz",
-                   "model/run.json", "model/eval/evaluations.npz")
+_RETURNED_FILES = ("model/model.zip", "model/vecnormalize.pkl", "model/run.json",
+                   "model/eval/evaluations.npz")
 
 
 def run_trial(spec: Mapping[str, Any]) -> dict[str, Any]:

@@ -54,8 +54,6 @@ from typing import Any
 
 import numpy as np
 
-from .ars import POLICY_FILE, ScheduledLinearPolicy, load_ars_policy
-
 __all__ = ["SB3Policy", "load_policy", "EpisodeResult", "run_episode",
            "evaluate_controllers", "aggregate", "t_interval", "METRIC_KEYS"]
 
@@ -168,11 +166,9 @@ def _model_class(p: Path, run: Mapping[str, Any] | None):
     return out
 
 
-def load_policy(path: str | os.PathLike, name: str | None = None
-                ) -> SB3Policy | ScheduledLinearPolicy:
+def load_policy(path: str | os.PathLike, name: str | None = None) -> SB3Policy:
     """Load ``model.zip`` (PPO, SAC, RecurrentPPO or TQC: run.json's ``algo``, else
-    read from the archive) and, if present, ``vecnormalize.pkl`` beside it (frozen); a
-    folder holding an ARS ``policy.npz`` (:mod:`hsv_gym_agents.ars`) loads that instead.
+    read from the archive) and, if present, ``vecnormalize.pkl`` beside it (frozen).
     ``path`` may be the run directory; ``pretrained:<name>`` loads a policy shipped with
     the package (:func:`hsv_gym_agents.pretrained.load_pretrained`: it refuses an env of
     other physics)."""
@@ -183,13 +179,11 @@ def load_policy(path: str | os.PathLike, name: str | None = None
 
         return load_pretrained(str(path), label=name)
     p = Path(path)
-    if (p / POLICY_FILE).is_file() if p.is_dir() else p.name == POLICY_FILE:
-        return load_ars_policy(p, name=name)
     if p.is_dir():
         p = p / "model.zip"
     if not p.is_file():
-        raise FileNotFoundError(f"model file {p} not found (expected a model.zip or a "
-                                f"{POLICY_FILE} from `hsv-gym train`)")
+        raise FileNotFoundError(f"model file {p} not found (expected a model.zip from "
+                                "`hsv-gym train`)")
     run = None
     for cand in (p.parent / "run.json", p.parent.parent / "run.json"):
         if cand.is_file():

@@ -1,9 +1,8 @@
 """Policies shipped with the package: ``hsv-gym evaluate --model pretrained:<name>``.
 
 A shipped policy is a folder ``agents/pretrained/<family>-<learner>/`` (package data,
-installed with ``hsv_gym_agents``) holding the SB3 ``model.zip`` and the frozen VecNormalize
-statistics ``vecnormalize.pkl`` (or, for the ARS learner, its ``policy.npz``:
-:mod:`hsv_gym_agents.ars`), the training run's ``run.json`` (algorithm, residual
+installed with ``hsv_gym_agents``) holding the SB3 ``model.zip``, the frozen VecNormalize
+statistics ``vecnormalize.pkl``, the training run's ``run.json`` (algorithm, residual
 action mode, frame stack) and ``meta.json``: the env id, the physics it was trained on
 (configuration name and hash, identity of the ROM operators), the benchmark it came
 from and the held-out numbers it reproduces (its own per-scenario returns and its
@@ -36,7 +35,7 @@ __all__ = ["PRETRAINED_DIR", "MAX_BYTES", "PretrainedMismatch", "PretrainedSpec"
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: size limit of one shipped policy (all its files)
 MAX_BYTES = 1_048_576
-_FILES = ("model.zip", "vecnormalize.pkl", "policy.npz", "run.json")
+_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
 _REBUILD = ("re-run the benchmark on the current physics and export again: "
             "hsv-gym benchmark --preset full --out agents/results && "
             "hsv-gym benchmark export-best --out agents/results")

@@ -51,7 +51,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-__all__ = ["ALGOS", "OWN_ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
+__all__ = ["ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
            "parse_env_wrappers", "residual_scale_of",
            "Sb3VectorAdapter", "ScenarioCycleWrapper",
            "ScenarioSampleWrapper", "ResidualAction", "ResidualActionWrapper", "make_env",
@@ -61,9 +61,6 @@ __all__ = ["ALGOS", "OWN_ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_h
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 #: algorithm names as RL Zoo spells them (``ppo_lstm`` = sb3-contrib's RecurrentPPO)
 ALGOS = ("ppo", "sac", "ppo_lstm", "tqc")
-#: hsv_gym's own learners (not SB3 classes): ``ars`` = augmented random search of a
-#: gain-scheduled linear policy (:mod:`hsv_gym_agents.ars`)
-OWN_ALGOS = ("ars",)
 #: algorithms whose policy keeps a recurrent state between steps
 RECURRENT_ALGOS = ("ppo_lstm",)
 
@@ -236,17 +233,14 @@ def residual_scale_of(wrappers: Sequence[tuple[type, Mapping[str, Any]]]) -> flo
 
 def _check_algo(algo: str) -> str:
     a = algo.lower()
-    if a not in ALGOS + OWN_ALGOS:
-        raise ValueError(f"algo = {algo!r}; allowed: {list(ALGOS + OWN_ALGOS)}")
+    if a not in ALGOS:
+        raise ValueError(f"algo = {algo!r}; allowed: {list(ALGOS)}")
     return a
 
 
 def _algo_class(algo: str):
     """The SB3 / sb3-contrib class of an RL Zoo algorithm name."""
     a = _check_algo(algo)
-    if a in OWN_ALGOS:
-        raise ValueError(f"algo {algo!r} is hsv_gym's own (hsv_gym_agents.{a}), not an SB3 "
-                         "class")
     if a in ("ppo", "sac"):
         from stable_baselines3 import PPO, SAC
 
@@ -669,13 +663,6 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     from .scenarios import get_scenario_set
 
     algo = _check_algo(algo)
-    if algo == "ars":
-        return _train_ars(env_id, out_dir, timesteps=timesteps, seed=seed, config=config,
-                          hyperparams_file=hyperparams_file, env_kwargs=env_kwargs,
-                          n_envs=n_envs, eval_set=eval_set, eval_freq=eval_freq,
-                          eval_preheat_s=eval_preheat_s, progress_bar=progress_bar,
-                          vectorization=vectorization,
-                          hyperparams_overrides=hyperparams_overrides)
     hp = load_hyperparams(algo, env_id, hyperparams_file, hyperparams_overrides)
     cfg_label = config_label(config)
     config = resolve_config(config)
@@ -790,29 +777,3 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         eval_env.close()
     return TrainResult(model_path, vn_path, out, int(model.num_timesteps), wall,
                        fps if math.isfinite(fps) else 0.0, hp)
-
-
-def _train_ars(env_id: str, out_dir: str | os.PathLike, *, timesteps: int | None,
-               seed: int, config, hyperparams_file: str | None,
-               env_kwargs: Mapping[str, Any] | None, n_envs: int | None,
-               eval_set: str | None, eval_freq: int | None, eval_preheat_s: float | None,
-               progress_bar: bool, vectorization: str | None,
-               hyperparams_overrides: Mapping[str, Any] | None) -> TrainResult:
-    """:func:`train` for ``algo="ars"`` (:func:`hsv_gym_agents.ars.train_ars`): the
-    batch is the ARS candidates, so ``n_envs`` and ``vectorization`` do not apply."""
-    from .ars import ArsSettings, train_ars
-
-    if n_envs is not None:
-        raise ValueError("algo 'ars': n_envs does not apply (the batch is 2 * n_delta * "
-                         "n_eval_episodes candidates + n_eval_episodes)")
-    if vectorization not in (None, "native"):
-        raise ValueError(f"algo 'ars': vectorization = {vectorization!r}; ARS plays its "
-                         "candidates in the native vector env only")
-    entry = hyperparams_entry("ars", env_id, hyperparams_file, hyperparams_overrides)
-    kw = dict(entry.pop("env_kwargs", None) or {})
-    kw.update(env_kwargs or {})
-    settings = ArsSettings.from_entry(entry)
-    return train_ars(env_id, out_dir, settings=settings, timesteps=timesteps, seed=seed,
-                     config=config, env_kwargs=kw, eval_set=eval_set, eval_freq=eval_freq,
-                     eval_preheat_s=eval_preheat_s, progress_bar=progress_bar,
-                     hyperparams=entry)

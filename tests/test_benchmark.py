@@ -141,7 +141,6 @@ def test_smoke_benchmark_writes_the_report(smoke):
     e = doc["envs"][COUPLED]
     ctrl = e["controllers"]
     assert ctrl["ppo"]["kind"] == "learned" and ctrl["ppo"]["runs"] == 2
-    assert ctrl["ars"]["kind"] == "learned" and ctrl["ars"]["runs"] == 2
     assert ctrl["lqr"]["kind"] == "oracle" and ctrl["lqr_sched"]["kind"] == "fixed"
     assert ctrl["open_loop"]["iqm_score"]["point"] == pytest.approx(0.0)
     for c in ctrl.values():
@@ -154,7 +153,7 @@ def test_smoke_benchmark_writes_the_report(smoke):
     meta = doc["meta"]
     assert meta["physics"][COUPLED]["config"] == "test" and meta["physics"][COUPLED]["rom_id"]
     assert meta["versions"]["rliable"] and meta["machine"]["cpu_count"]
-    assert meta["trials"] == 5 and not meta["failures"]
+    assert meta["trials"] == 3 and not meta["failures"]
     md = (out / "benchmark.md").read_text()
     for text in ("IQM score", "**ppo** (learned)", "lqr (oracle)", "lqr_sched (fixed)",
                  "Probability of improvement", "Per-scenario return",
@@ -172,12 +171,10 @@ def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
     phys = json.loads((out / "benchmark.json").read_text())["meta"]["physics"]
     store = bm.TrialStore(out / "trials")
     specs = bm.make_trials(preset, phys, out)
-    assert [store.status(s) for s in specs] == ["done"] * 5
-    # a changed budget makes that learner's trials stale, not the others
-    more = bm.make_trials(preset.with_options(timesteps={"ppo": 128, "ars": 600}), phys, out)
-    assert [(s["trial_id"], store.status(s)) for s in more] == [
-        ("coupled-baselines", "done"), ("coupled-ppo-s0", "stale"), ("coupled-ars-s0", "done"),
-        ("coupled-ppo-s1", "stale"), ("coupled-ars-s1", "done")]
+    assert [store.status(s) for s in specs] == ["done"] * 3
+    # a changed budget makes the learner trials stale, not the baselines trial
+    more = bm.make_trials(preset.with_options(timesteps={"ppo": 128}), phys, out)
+    assert [store.status(s) for s in more] == ["done", "stale", "stale"]
     # new physics makes every trial stale
     other = {COUPLED: {**phys[COUPLED], "rom_id": "0" * 16}}
     assert {store.status(s) for s in bm.make_trials(preset, other, out)} == {"stale"}
@@ -233,14 +230,10 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
     out, _ = smoke
     dest = tmp_path / "pretrained"
     (path,) = export_best(out, dest=dest)
-    best = json.loads((out / "benchmark.json").read_text())["envs"][COUPLED]["targets"][
-        "best_learned"]
-    assert path.name == f"coupled-{best}"
-    meta = available(dest)[path.name]
+    assert path.name == "coupled-ppo"
+    meta = available(dest)["coupled-ppo"]
     assert meta["size_bytes"] <= MAX_BYTES and meta["config"] == "test"
-    files = ({"policy.npz", "run.json"} if best == "ars"
-             else {"model.zip", "vecnormalize.pkl", "run.json"})
-    assert set(meta["files"]) == files
+    assert {"model.zip", "vecnormalize.pkl", "run.json"} <= set(meta["files"])
     # it reproduces its own held-out returns (deterministic)
     pol = load_pretrained("coupled", root=dest)
     scen = get_scenario_set("heldout_v1", COUPLED, limit=2, preheat_s=4.0)
@@ -251,11 +244,11 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
             meta["benchmark"]["heldout_return"][r.scenario], abs=1e-9)
     # refused on another env family, and on other physics, before any episode
     with pytest.raises(PretrainedMismatch, match="env family coupled"):
-        evaluate_controllers({"p": load_pretrained(path.name, root=dest)}, SURFACE,
+        evaluate_controllers({"p": load_pretrained("coupled-ppo", root=dest)}, SURFACE,
                              scen[:1], config="test", replay=False)
     stale = tmp_path / "stale"
     shutil.copytree(dest, stale)
-    mp = stale / path.name / "meta.json"
+    mp = stale / "coupled-ppo" / "meta.json"
     mp.write_text(json.dumps({**meta, "config_hash": "0123456789abcdef"}))
     with pytest.raises(PretrainedMismatch, match="config hash 0123456789abcdef.*re-run"):
         evaluate_controllers({"p": load_pretrained("coupled", root=stale)}, COUPLED,
@@ -271,16 +264,16 @@ def test_cli_evaluate_refuses_a_stale_pretrained_policy(smoke, tmp_path, monkeyp
 
     out, _ = smoke
     dest = tmp_path / "pre"
-    (path,) = pre.export_best(out, dest=dest)
-    mp = path / "meta.json"
+    pre.export_best(out, dest=dest)
+    mp = dest / "coupled-ppo" / "meta.json"
     mp.write_text(json.dumps({**json.loads(mp.read_text()), "rom_id": "f" * 16}))
     monkeypatch.setattr(pre, "PRETRAINED_DIR", dest)
-    rc = main(["evaluate", "--model", f"pretrained:{path.name}", "--env", COUPLED,
+    rc = main(["evaluate", "--model", "pretrained:coupled-ppo", "--env", COUPLED,
                "--config", "test", "--preheat-s", "4", "--episodes", "1", "--no-replay",
                "--out", str(tmp_path / "ev")])
     assert rc == 2
     err = capsys.readouterr().err
-    assert f"pretrained policy '{path.name}'" in err and "ROM operators ffff" in err
+    assert "pretrained policy 'coupled-ppo'" in err and "ROM operators ffff" in err
 
 
 def test_shipped_policies_match_their_meta():

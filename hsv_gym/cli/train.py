@@ -1,4 +1,4 @@
-"""``hsv-gym train``: train a PPO, SAC, RecurrentPPO or TQC (SB3) or ARS pitch controller.
+"""``hsv-gym train``: train a PPO, SAC, RecurrentPPO or TQC pitch controller (SB3).
 
 Hyperparameters come from ``agents/hyperparams/<algo>.yml`` (RL Zoo format, one entry
 per env id; ``--hyperparams FILE`` for another file). The run directory receives
@@ -21,11 +21,10 @@ def register(subparsers: Any) -> None:
     p = add_command(subparsers, "train", run,
                     help="train a PPO/SAC pitch controller (Stable-Baselines3)",
                     description=__doc__.split("\n\n")[1].replace("\n", " "))
-    # hsv_gym_agents.train.ALGOS + OWN_ALGOS (not imported here: it loads SB3 and torch)
-    p.add_argument("--algo", choices=("ppo", "sac", "ppo_lstm", "tqc", "ars"), required=True,
+    # hsv_gym_agents.train.ALGOS (not imported here: it loads SB3 and torch)
+    p.add_argument("--algo", choices=("ppo", "sac", "ppo_lstm", "tqc"), required=True,
                    help="algorithm (RL Zoo names: ppo_lstm = RecurrentPPO, tqc = TQC, both "
-                        "from sb3-contrib; ars = augmented random search of a gain-scheduled "
-                        "linear policy, hsv_gym_agents.ars)")
+                        "from sb3-contrib)")
     p.add_argument("--env", default=ENV_IDS[0], choices=ENV_IDS, help="env id")
     p.add_argument("--timesteps", type=int, default=None,
                    help="total env steps (default: n_timesteps of the YAML entry)")
