@@ -74,6 +74,30 @@ the ROM's modal coordinates and rates, the actuator and fuselage states and the 
 condition) but learning an accurate, flight-dependent linear feedback through a 20 rad/s
 actuator against 22-55 Hz modes sampled at 100 Hz, from returns alone.
 
+Round 6, paper config ``dde145cc69d3a58a`` (v3 ids), CoupledPitch-v3, seed 0, 300k steps
+unless stated, one after the other on an otherwise idle machine; held-out mean return
+(IQM over the 12 scenarios in brackets), eval_v1 = the training curve's last point:
+
+| CoupledPitch-v3 | train | eval_v1 | held-out |
+|---|---|---|---|
+| ppo (ppo.yml) | 113 s | −1.95 | −2.82 (−2.73) |
+| log_std_init −3 (std 0.05) | 90 s | −1.69 (−1.78 at 30k; ppo: −3.89) | −2.82 (−3.02) |
+| ppo_lownoise: log_std_init −3, learning rate 1e-4 | 100 s | −1.49 | −2.49 (−2.52) |
+| log_std_init −3, 256 × 256 networks | 170 s | −2.24 | −3.50 (−3.37) |
+| ARS V2-t, gains affine in flight + temperatures, 2.7M steps | 134 s | −6.5 | −824 (4 term.) |
+| ARS V2-t, one fixed linear gain, 2.8M steps | 195 s | −5.7 | −16.8 |
+
+Why a quieter exploration: the oracle LQR's correction to the reference command has a
+standard deviation of ~0.04 in normalised action units (40 ``train_v1`` episodes), so
+``ppo.yml``'s initial action std of 0.22 is ~6× the signal to learn, and the noise itself
+rings the modes the reward penalises. A least-squares fit of the oracle's correction on
+the normalised observation explains 93 % of its variance with one fixed linear gain and
+98 % with gains affine in the flight condition and temperatures; ARS (Mania et al. 2018;
+all candidates of an iteration batched in one vector env on the same scenarios) searches
+exactly that class from returns alone, but its random directions destabilise some
+high-q∞ flights and the learned schedule extrapolates badly off the training grid, so
+it was removed again (commit ``8e192c2`` has the implementation).
+
 Commands: ``hsv-gym benchmark --preset full --out agents/results`` (the final run),
 ``hsv-gym benchmark --smoke`` (CI-sized, in the test suite), ``hsv-gym benchmark
 export-best --out agents/results`` (ship the best policy per env, see
@@ -132,6 +156,8 @@ class Learner:
 LEARNERS: dict[str, Learner] = {l.name: l for l in (
     Learner("ppo", "ppo", "ppo.yml", "PPO, MLP policy on the observation, residual on the "
             "reference command"),
+    Learner("ppo_lownoise", "ppo", "ppo_lownoise.yml", "PPO as ``ppo`` with initial action "
+            "std 0.05 (log_std_init -3) and learning rate 1e-4"),
     Learner("ppo_fs4", "ppo", "ppo_fs4.yml", "PPO on the last 4 observations (RL Zoo "
             "frame_stack: 4)"),
     Learner("ppo_lstm", "ppo_lstm", "ppo_lstm.yml", "RecurrentPPO (sb3-contrib), LSTM "
@@ -242,11 +268,13 @@ def _family(env_id: str) -> str:
 
 
 def physics_identity(config: Any, env_id: str, env_kwargs: Mapping[str, Any] | None = None
-                     ) -> dict[str, str]:
-    """``{"config", "config_hash", "rom_id"}`` of ``env_id`` on ``config``: the
-    configuration hash and the identity of the ROM operators the compiled step reads
-    (:func:`hsv_gym.envs.env_state.rom_identity`; loads, or builds, the ROM once)."""
-    from hsv_gym.envs.env_state import rom_identity
+                     ) -> dict[str, Any]:
+    """``{"config", "config_hash", "rom_id", "rom_fingerprint"}`` of ``env_id`` on
+    ``config``: the configuration hash, the bitwise identity of the ROM operators the
+    compiled step reads (:func:`hsv_gym.envs.env_state.rom_identity`) and their
+    round-off-tolerant fingerprint (:func:`~hsv_gym.envs.env_state.rom_fingerprint`, what
+    a shipped policy is checked against); loads, or builds, the ROM once."""
+    from hsv_gym.envs.env_state import rom_fingerprint, rom_identity
 
     from .train import config_label, make_env, resolve_config
 
@@ -254,7 +282,8 @@ def physics_identity(config: Any, env_id: str, env_kwargs: Mapping[str, Any] | N
     env = make_env(env_id, config=cfg, **dict(env_kwargs or {}))
     try:
         core: Any = getattr(env.unwrapped, "_core")  # noqa: B009 - the env's compiled core
-        return {**config_label(cfg), "rom_id": rom_identity(core)}
+        return {**config_label(cfg), "rom_id": rom_identity(core),
+                "rom_fingerprint": rom_fingerprint(core)}
     finally:
         env.close()
 

@@ -73,7 +73,11 @@ def pretrained_dir(name: str, root: str | os.PathLike | None = None) -> Path:
 
 @dataclass(frozen=True)
 class PretrainedSpec:
-    """What a shipped policy was trained on (from its meta.json)."""
+    """What a shipped policy was trained on (from its meta.json). ``rom_fingerprint``
+    (:func:`hsv_gym.envs.env_state.rom_fingerprint`; absent in exports before it existed)
+    is what the ROM is checked against: a rebuild of the same ROM on another machine or
+    with another thread count differs from the training one by round-off only and is
+    accepted; without a fingerprint the bitwise ``rom_id`` must match."""
 
     name: str
     family: str
@@ -81,16 +85,22 @@ class PretrainedSpec:
     config: str
     config_hash: str
     rom_id: str
+    rom_fingerprint: Mapping[str, Any] | None = None
 
     @classmethod
     def from_meta(cls, meta: Mapping[str, Any]) -> PretrainedSpec:
         return cls(meta["name"], meta["family"], meta["env_id"], meta["config"],
-                   meta["config_hash"], meta["rom_id"])
+                   meta["config_hash"], meta["rom_id"], meta.get("rom_fingerprint"))
 
     def differences(self, env) -> list[str]:
         """What differs between this policy's training env and ``env``."""
         from hsv_gym.config import config_hash
-        from hsv_gym.envs.env_state import rom_identity
+        from hsv_gym.envs.env_state import (
+            FINGERPRINT_TOL,
+            fingerprint_distance,
+            rom_fingerprint,
+            rom_identity,
+        )
 
         u = env.unwrapped
         fam = "surface" if u.settings.fuselage == "rigid" else "coupled"
@@ -102,7 +112,13 @@ class PretrainedSpec:
             diffs.append(f"config hash {self.config_hash} ({self.config!r}, policy) vs {h} "
                          f"({getattr(u.settings.cfg, 'name', '?')!r}, this env)")
         rid = rom_identity(u._core)
-        if rid != self.rom_id:
+        if self.rom_fingerprint is not None:
+            dist = fingerprint_distance(self.rom_fingerprint, rom_fingerprint(u._core))
+            if not dist <= FINGERPRINT_TOL:
+                diffs.append(f"ROM operators {self.rom_id} (policy) vs {rid} (this env), "
+                             f"fingerprint distance {dist:.3g} > {FINGERPRINT_TOL:g} (more "
+                             "than round-off)")
+        elif rid != self.rom_id:
             diffs.append(f"ROM operators {self.rom_id} (policy) vs {rid} (this env)")
         return diffs
 
@@ -201,6 +217,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
                 "algo": trial["spec"]["algo"], "seed": trial["spec"]["seed"],
                 "timesteps": trial["train"]["timesteps"], "config": phys["config"],
                 "config_hash": phys["config_hash"], "rom_id": phys["rom_id"],
+                "rom_fingerprint": phys.get("rom_fingerprint"),
                 "scenario_set": trial["spec"]["scenario_set"],
                 "eval_limit": trial["spec"]["eval_limit"],
                 "preheat_s": trial["spec"]["preheat_s"],

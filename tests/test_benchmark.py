@@ -264,16 +264,30 @@ def test_cli_evaluate_refuses_a_stale_pretrained_policy(smoke, tmp_path, monkeyp
 
     out, _ = smoke
     dest = tmp_path / "pre"
-    pre.export_best(out, dest=dest)
-    mp = dest / "coupled-ppo" / "meta.json"
-    mp.write_text(json.dumps({**json.loads(mp.read_text()), "rom_id": "f" * 16}))
+    (path,) = pre.export_best(out, dest=dest)
+    mp = path / "meta.json"
+    meta = json.loads(mp.read_text())
+    fp = meta["rom_fingerprint"]
+    # another bitwise identity alone (a rebuild: round-off) is accepted ...
+    mp.write_text(json.dumps({**meta, "rom_id": "f" * 16}))
+    from hsv_gym_agents.train import make_env
+
+    env = make_env(COUPLED, config="test", preheat_s=4.0)
+    try:
+        assert pre.load_pretrained(path.name, root=dest).requires.differences(env) == []
+    finally:
+        env.close()
+    # ... operators that differ beyond round-off are not
+    moved = {**fp, "chunks": [c + (0.1 if i == 3 else 0.0) for i, c in enumerate(fp["chunks"])]}
+    mp.write_text(json.dumps({**meta, "rom_id": "f" * 16, "rom_fingerprint": moved}))
     monkeypatch.setattr(pre, "PRETRAINED_DIR", dest)
-    rc = main(["evaluate", "--model", "pretrained:coupled-ppo", "--env", COUPLED,
+    rc = main(["evaluate", "--model", f"pretrained:{path.name}", "--env", COUPLED,
                "--config", "test", "--preheat-s", "4", "--episodes", "1", "--no-replay",
                "--out", str(tmp_path / "ev")])
     assert rc == 2
     err = capsys.readouterr().err
-    assert "pretrained policy 'coupled-ppo'" in err and "ROM operators ffff" in err
+    assert f"pretrained policy '{path.name}'" in err and "ROM operators ffff" in err
+    assert "fingerprint distance 0.1 > 1e-05" in err
 
 
 def test_shipped_policies_match_their_meta():
@@ -291,7 +305,8 @@ def test_shipped_policies_match_their_meta():
         assert math.isfinite(meta["benchmark"]["learner_iqm_return"]["point"])
 
 
-@pytest.mark.parametrize("algo,fname", [("ppo", "ppo_fs4.yml"), ("ppo_lstm", "ppo_lstm.yml"),
+@pytest.mark.parametrize("algo,fname", [("ppo", "ppo_fs4.yml"), ("ppo", "ppo_lownoise.yml"),
+                                        ("ppo_lstm", "ppo_lstm.yml"),
                                         ("tqc", "tqc.yml")])
 @pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
 def test_benchmark_learner_yaml_is_what_rl_zoo_accepts(algo, fname, env_id):

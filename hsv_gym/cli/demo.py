@@ -13,7 +13,9 @@ them on its 3 × 3 Mach-altitude sub-grid to keep the demo short; the benchmark 
 full grid).
 
 Steps: (1) load or build the ROM of the config (cached in ~/.cache/hsv_gym after the first
-build), (2) PPO with ``agents/hyperparams/ppo.yml`` for ``--timesteps`` steps per env,
+build), (2) PPO for ``--timesteps`` steps per env with the benchmark's best PPO entry for
+that env (:data:`DEMO_HYPERPARAMS`: ``agents/hyperparams/ppo_lownoise.yml`` on the coupled
+env, ``ppo.yml`` on the surface env; ``agents/results/benchmark.md``),
 (3) ``heldout_v1`` evaluation of the agent and the baselines, (4) ``report.md``,
 ``metrics.json`` and figures in ``--out``. The multi-seed comparison is ``hsv-gym
 benchmark``.
@@ -31,6 +33,10 @@ from hsv_gym.cli import CliError, add_command, add_config_option
 #: PPO budget of the demo per env (~80 s of training on the paper config on 2 cores)
 DEFAULT_TIMESTEPS = 300_000
 ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
+#: PPO hyperparameter file per env (in agents/hyperparams/): the better of the two PPO
+#: learners of the committed benchmark (5 seeds x 300k steps) on that env
+DEMO_HYPERPARAMS = {"hsv_gym/CoupledPitch-v3": "ppo_lownoise.yml",
+                    "hsv_gym/SurfacePitch-v3": "ppo.yml"}
 
 
 def register(subparsers: Any) -> None:
@@ -57,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from hsv_gym.cli.evaluate import DEFAULT_BASELINES, evaluate_to_dir
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import load_or_build
-    from hsv_gym_agents.train import train
+    from hsv_gym_agents.train import HYPERPARAMS_DIR, train
 
     if args.timesteps < 1:
         raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
@@ -76,15 +82,18 @@ def run(args: argparse.Namespace) -> int:
     for k, env_id in enumerate(envs):
         sub = out if len(envs) == 1 else out / env_id.split("/")[-1].split("Pitch")[0].lower()
         tag = f" ({k + 1}/{len(envs)})" if len(envs) > 1 else ""
-        print(f"[2/4] PPO on {env_id}: {args.timesteps} steps{tag}", flush=True)
+        hp_file = DEMO_HYPERPARAMS[env_id]
+        print(f"[2/4] PPO ({hp_file}) on {env_id}: {args.timesteps} steps{tag}", flush=True)
         res = train("ppo", env_id, sub / "ppo", timesteps=args.timesteps, seed=args.seed,
                     config=cfg, env_kwargs=env_kwargs, eval_preheat_s=args.preheat_s,
-                    progress_bar=not args.no_progress)
+                    progress_bar=not args.no_progress,
+                    hyperparams_file=str(HYPERPARAMS_DIR / hp_file))
         print(f"      {res.timesteps} steps in {res.wall_s:.1f} s ({res.fps:.0f} steps/s)",
               flush=True)
         print(f"[3/4] evaluation on heldout_v1{tag} (fixed baselines: {args.design_grid} grid)",
               flush=True)
-        training = {"algo": "PPO", "timesteps": res.timesteps,
+        training = {"algo": "PPO", "hyperparams": f"agents/hyperparams/{hp_file}",
+                    "timesteps": res.timesteps,
                     "train_wall_s": round(res.wall_s, 1), "steps_per_s": round(res.fps),
                     "seed": args.seed, "n_envs": res.hyperparams.get("n_envs"),
                     "scenario_distribution": "train_v1"}

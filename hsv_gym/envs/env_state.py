@@ -50,7 +50,8 @@ if TYPE_CHECKING:
     from hsv_gym.envs.pitch_base import PitchCore
 
 __all__ = ["PitchState", "StateMismatchError", "STATE_FORMAT_VERSION", "capture", "restore",
-           "rom_identity", "settings_fingerprint"]
+           "rom_identity", "rom_fingerprint", "fingerprint_distance", "FINGERPRINT_TOL",
+           "settings_fingerprint"]
 
 #: bumped whenever the meaning of a stored field changes (a state of another format is
 #: refused, never reinterpreted). 2: the force-summation interface loads (issue 17) —
@@ -147,6 +148,47 @@ def rom_identity(core: PitchCore) -> str:
         rid = h.hexdigest()[:16]
         core._rom_id = rid
     return rid
+
+
+#: contiguous chunks of the operator arena W summarised by :func:`rom_fingerprint`
+FINGERPRINT_CHUNKS = 64
+#: largest :func:`fingerprint_distance` of two builds of the same ROM (measured between
+#: the 1- and 2-thread builds of the test ROM: 3.6e-8; kriging weights, the worst-conditioned
+#: operator, differ by 5e-7 of their largest entry)
+FINGERPRINT_TOL = 1e-5
+
+
+def rom_fingerprint(core: PitchCore) -> dict[str, Any]:
+    """A round-off-tolerant identity of the operators the compiled step reads, for
+    artifacts that outlive a ROM build (shipped policies): ``layout`` — SHA-256 of the
+    integer arena WI (dimensions and offsets, exact) and W's length; ``chunks`` — W cut
+    into :data:`FINGERPRINT_CHUNKS` contiguous chunks, each projected on a fixed
+    pseudo-random vector r and divided by its Σ|r_i W_i| (so every chunk counts alike,
+    whatever its units), values in [-1, 1].
+
+    :func:`rom_identity` (bitwise) changes with any round-off, e.g. a ROM rebuilt with
+    another BLAS thread count; this one changes by ~1e-8 then and by O(0.1) when an
+    operator really differs (another basis sign, panel sample or model)."""
+    o = core.sim.operators
+    wi = np.ascontiguousarray(o.WI)
+    h = hashlib.sha256(str((wi.shape, np.asarray(o.W).shape)).encode() + wi.tobytes())
+    w = np.nan_to_num(np.asarray(o.W, dtype=float).ravel(), posinf=0.0, neginf=0.0)
+    r = np.random.default_rng(0).standard_normal(w.size)
+    chunks = []
+    for part_w, part_r in zip(np.array_split(w, FINGERPRINT_CHUNKS),
+                              np.array_split(r, FINGERPRINT_CHUNKS), strict=True):
+        rw = part_r * part_w
+        den = float(np.abs(rw).sum())
+        chunks.append(float(rw.sum() / den) if den > 0 else 0.0)
+    return {"layout": h.hexdigest()[:16], "chunks": chunks}
+
+
+def fingerprint_distance(a: Mapping[str, Any], b: Mapping[str, Any]) -> float:
+    """max |a − b| over the chunks of two :func:`rom_fingerprint` results; inf when the
+    layouts differ."""
+    if a.get("layout") != b.get("layout") or len(a["chunks"]) != len(b["chunks"]):
+        return float("inf")
+    return float(np.max(np.abs(np.asarray(a["chunks"]) - np.asarray(b["chunks"]))))
 
 
 def settings_fingerprint(core: PitchCore) -> tuple[tuple[str, str], ...]:

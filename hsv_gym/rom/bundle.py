@@ -83,8 +83,8 @@ from hsv_gym.structure.model import StructuralModel, build_structure
 __all__ = ["RomBundle", "build_bundle", "load_or_build", "artifact_path", "FORMAT_VERSION",
            "StiffnessSample"]
 
-FORMAT_VERSION = 6  # bump whenever the artifact layout or the build changes (5: npz, no pickle;
-#                    6: force-summation interface operators)
+FORMAT_VERSION = 7  # bump whenever the artifact layout or the build changes (5: npz, no pickle;
+#                    6: force-summation interface operators; 7: canonical Ritz vector signs)
 
 
 @dataclass(frozen=True, eq=False)

@@ -56,7 +56,8 @@ import scipy.sparse.linalg as spla
 from hsv_gym.structure.model import StructuralModel, ThermalStructuralState
 
 __all__ = ["RitzBasis", "build_ritz_basis", "ReducedOperators", "reduce_operators",
-           "probe_rows", "mass_orthonormalise", "pooled_vibration_basis", "PooledModes"]
+           "probe_rows", "mass_orthonormalise", "pooled_vibration_basis", "PooledModes",
+           "canonical_signs", "SIGN_PROBE_SEED"]
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,28 @@ class RitzBasis:
     n_pooled_states: int = 0
     n_buckled_skipped: int = 0
     pool_energy: float = 1.0
+
+
+#: seed of the fixed probe vector of :func:`canonical_signs` (part of the ROM build)
+SIGN_PROBE_SEED = 20261217
+
+
+def canonical_signs(Phi: np.ndarray) -> np.ndarray:
+    """The columns of Φ (n_u, k), each with the sign that makes p·φ_j > 0 for a fixed
+    pseudo-random probe p (seed :data:`SIGN_PROBE_SEED`, length n_u).
+
+    Eigen-solvers and SVDs return a vector or its negative, and which one can change with
+    the BLAS/ARPACK thread count or the CPU (measured: two builds of the test ROM with 1
+    and 2 threads had 6 of 9 Ritz vectors negated, equal to 1e-11 otherwise). The envs
+    observe the modal coordinates in this basis, so a policy trained on one build plays a
+    sign-flipped plant on the other; with the signs fixed, builds agree to round-off. A
+    random probe (not the largest entry) keeps the choice away from ties: p·φ_j is never
+    near zero for a generic vector, while the largest |entry| of a torsion mode of a
+    near-symmetric plate can sit at either of two mirror nodes."""
+    Phi = np.asarray(Phi, dtype=float)
+    p = np.random.default_rng(SIGN_PROBE_SEED).standard_normal(Phi.shape[0])
+    s = np.where(p @ Phi < 0.0, -1.0, 1.0)
+    return Phi * s
 
 
 def mass_orthonormalise(V: np.ndarray, Muu, basis: np.ndarray | None = None,
@@ -244,6 +267,7 @@ def build_ritz_basis(model: StructuralModel, ref: ThermalStructuralState, loads_
             extra = mass_orthonormalise(keep, Muu, basis=Phi)[:, :n_rest]
             n_added += extra.shape[1]
             Phi = np.column_stack([Phi, extra])
+    Phi = canonical_signs(Phi)
     mtil = Phi.T @ (Muu @ Phi)
     err = float(np.max(np.abs(mtil - np.eye(Phi.shape[1]))))
     if err > 1e-8:
