@@ -11,7 +11,6 @@ import sys
 import textwrap
 
 import numpy as np
-import pytest
 
 from hsv_gym.envs.env_state import FINGERPRINT_TOL, fingerprint_distance, rom_fingerprint
 from hsv_gym.rom.structural import canonical_signs
@@ -60,7 +59,31 @@ def test_a_single_thread_rebuild_matches_the_session_rom(test_bundle, tmp_path):
     np.testing.assert_allclose(phi, test_bundle.basis.Phi, atol=1e-8 * np.abs(phi).max())
     dist = fingerprint_distance(fp, doc["fp"])
     assert dist <= FINGERPRINT_TOL, dist
-    # and the fingerprint does see a real change of the operators
-    moved = {**fp, "chunks": [c + 1e-3 for c in fp["chunks"]]}
-    assert fingerprint_distance(fp, moved) == pytest.approx(1e-3)
     assert fingerprint_distance(fp, {**fp, "layout": "0" * 16}) == float("inf")
+
+
+def test_fingerprint_sees_one_flipped_entry_but_not_round_off(test_bundle):
+    """One negated operator entry of moderate size (say one mode-shape value) among
+    ~23k moves the fingerprint far beyond the tolerance (measured 4e-3); a relative
+    noise of 1e-9 on every entry does not (1e-10)."""
+    import types
+
+    import gymnasium as gym
+
+    env = gym.make("hsv_gym/CoupledPitch-v3", config="test", preheat_s=4.0)
+    ops = env.unwrapped._core.sim.operators
+    W, WI = np.array(ops.W, copy=True), ops.WI
+    env.close()
+
+    def fp(w):
+        return rom_fingerprint(types.SimpleNamespace(
+            sim=types.SimpleNamespace(operators=types.SimpleNamespace(W=w, WI=WI))))
+
+    f0 = fp(W)
+    rng = np.random.default_rng(1)
+    mid = np.flatnonzero((np.abs(W) > 1e-3) & (np.abs(W) < 1.0))
+    flipped = W.copy()
+    flipped[rng.choice(mid)] *= -1.0
+    assert fingerprint_distance(f0, fp(flipped)) > 100 * FINGERPRINT_TOL
+    noisy = W * (1.0 + 1e-9 * rng.standard_normal(W.size))
+    assert fingerprint_distance(f0, fp(noisy)) < 1e-3 * FINGERPRINT_TOL

@@ -153,7 +153,7 @@ def rom_identity(core: PitchCore) -> str:
 #: contiguous chunks of the operator arena W summarised by :func:`rom_fingerprint`
 FINGERPRINT_CHUNKS = 64
 #: largest :func:`fingerprint_distance` of two builds of the same ROM (measured between
-#: the 1- and 2-thread builds of the test ROM: 3.6e-8; kriging weights, the worst-conditioned
+#: the 1- and 2-thread builds of the test ROM: 6.4e-8; kriging weights, the worst-conditioned
 #: operator, differ by 5e-7 of their largest entry)
 FINGERPRINT_TOL = 1e-5
 
@@ -161,10 +161,12 @@ FINGERPRINT_TOL = 1e-5
 def rom_fingerprint(core: PitchCore) -> dict[str, Any]:
     """A round-off-tolerant identity of the operators the compiled step reads, for
     artifacts that outlive a ROM build (shipped policies): ``layout`` — SHA-256 of the
-    integer arena WI (dimensions and offsets, exact) and W's length; ``chunks`` — W cut
-    into :data:`FINGERPRINT_CHUNKS` contiguous chunks, each projected on a fixed
-    pseudo-random vector r and divided by its Σ|r_i W_i| (so every chunk counts alike,
-    whatever its units), values in [-1, 1].
+    integer arena WI (dimensions and offsets, exact) and W's length; ``chunks`` — the
+    entries of W compressed to a_i = asinh(W_i / τ) (τ = 1e-12 max|W|: the sign and the
+    logarithm of the magnitude, so a stiffness of 1e7 and a mode-shape entry of 0.1 weigh
+    alike and relative round-off stays round-off), cut into :data:`FINGERPRINT_CHUNKS`
+    contiguous chunks, each projected on a fixed pseudo-random vector r and divided by
+    its Σ|r_i a_i|; values in [-1, 1].
 
     :func:`rom_identity` (bitwise) changes with any round-off, e.g. a ROM rebuilt with
     another BLAS thread count; this one changes by ~1e-8 then and by O(0.1) when an
@@ -173,6 +175,8 @@ def rom_fingerprint(core: PitchCore) -> dict[str, Any]:
     wi = np.ascontiguousarray(o.WI)
     h = hashlib.sha256(str((wi.shape, np.asarray(o.W).shape)).encode() + wi.tobytes())
     w = np.nan_to_num(np.asarray(o.W, dtype=float).ravel(), posinf=0.0, neginf=0.0)
+    tau = 1e-12 * float(np.max(np.abs(w))) if w.size else 1.0
+    w = np.arcsinh(w / (tau if tau > 0 else 1.0))
     r = np.random.default_rng(0).standard_normal(w.size)
     chunks = []
     for part_w, part_r in zip(np.array_split(w, FINGERPRINT_CHUNKS),
