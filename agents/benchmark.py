@@ -244,11 +244,13 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
                     bootstrap_reps=2000),
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
-    # the final benchmark (README "Benchmark": ~2 h on an idle 2-core machine). PPO only:
-    # at 300k steps on CoupledPitch-v2 (one seed each) frame stacking (ppo_fs4) and
-    # faster updates did worse and RecurrentPPO ran 16x slower per step (see
-    # hsv_gym_agents.benchmark's "Learner measurements"); the budget is the lever left
-    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo",), 5, {"ppo": 2_000_000}),
+    # the final benchmark (README "Benchmark": ~4 h on an idle 2-core machine). The two
+    # PPO entries: ppo_lownoise is the better one on CoupledPitch-v3, ppo on
+    # SurfacePitch-v3 (5 seeds x 300k, round 6); frame stacking (ppo_fs4), faster
+    # updates, RecurrentPPO, TQC and ARS did worse (see hsv_gym_agents.benchmark's
+    # "Learner measurements"); the budget is the lever left
+    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_lownoise"), 5,
+                    {"ppo": 2_000_000, "ppo_lownoise": 2_000_000}),
 )}
 
 
