@@ -12,7 +12,12 @@ import textwrap
 
 import numpy as np
 
-from hsv_gym.envs.env_state import FINGERPRINT_TOL, fingerprint_distance, rom_fingerprint
+from hsv_gym.envs.env_state import (
+    FINGERPRINT_TOL,
+    fingerprint_distance,
+    operators_fingerprint,
+    rom_fingerprint,
+)
 from hsv_gym.rom.structural import canonical_signs
 
 
@@ -66,20 +71,18 @@ def test_fingerprint_sees_one_flipped_entry_but_not_round_off(test_bundle):
     """One negated operator entry of moderate size (say one mode-shape value) among
     ~23k moves the fingerprint far beyond the tolerance (measured 4e-3); a relative
     noise of 1e-9 on every entry does not (1e-10)."""
-    import types
-
     import gymnasium as gym
 
     env = gym.make("hsv_gym/CoupledPitch-v3", config="test", preheat_s=4.0)
     ops = env.unwrapped._core.sim.operators
     W, WI = np.array(ops.W, copy=True), ops.WI
+    f0 = rom_fingerprint(env.unwrapped._core)
     env.close()
 
     def fp(w):
-        return rom_fingerprint(types.SimpleNamespace(
-            sim=types.SimpleNamespace(operators=types.SimpleNamespace(W=w, WI=WI))))
+        return operators_fingerprint(w, WI)
 
-    f0 = fp(W)
+    assert fp(W) == f0
     rng = np.random.default_rng(1)
     mid = np.flatnonzero((np.abs(W) > 1e-3) & (np.abs(W) < 1.0))
     flipped = W.copy()

@@ -50,7 +50,8 @@ if TYPE_CHECKING:
     from hsv_gym.envs.pitch_base import PitchCore
 
 __all__ = ["PitchState", "StateMismatchError", "STATE_FORMAT_VERSION", "capture", "restore",
-           "rom_identity", "rom_fingerprint", "fingerprint_distance", "FINGERPRINT_TOL",
+           "rom_identity", "rom_fingerprint", "operators_fingerprint", "fingerprint_distance",
+           "FINGERPRINT_TOL",
            "settings_fingerprint"]
 
 #: bumped whenever the meaning of a stored field changes (a state of another format is
@@ -170,11 +171,21 @@ def rom_fingerprint(core: PitchCore) -> dict[str, Any]:
 
     :func:`rom_identity` (bitwise) changes with any round-off, e.g. a ROM rebuilt with
     another BLAS thread count; this one changes by ~1e-8 then and by O(0.1) when an
-    operator really differs (another basis sign, panel sample or model)."""
-    o = core.sim.operators
-    wi = np.ascontiguousarray(o.WI)
-    h = hashlib.sha256(str((wi.shape, np.asarray(o.W).shape)).encode() + wi.tobytes())
-    w = np.nan_to_num(np.asarray(o.W, dtype=float).ravel(), posinf=0.0, neginf=0.0)
+    operator really differs (another basis sign, panel sample or model). Computed once
+    per core."""
+    fp = getattr(core, "_rom_fp", None)
+    if fp is None:
+        o = core.sim.operators
+        fp = core._rom_fp = operators_fingerprint(o.W, o.WI)
+    return fp
+
+
+def operators_fingerprint(W: np.ndarray, WI: np.ndarray) -> dict[str, Any]:
+    """:func:`rom_fingerprint` of the packed operator arenas ``W`` (float) and ``WI``
+    (integer)."""
+    wi = np.ascontiguousarray(WI)
+    h = hashlib.sha256(str((wi.shape, np.asarray(W).shape)).encode() + wi.tobytes())
+    w = np.nan_to_num(np.asarray(W, dtype=float).ravel(), posinf=0.0, neginf=0.0)
     tau = 1e-12 * float(np.max(np.abs(w))) if w.size else 1.0
     w = np.arcsinh(w / (tau if tau > 0 else 1.0))
     r = np.random.default_rng(0).standard_normal(w.size)
