@@ -98,6 +98,31 @@ exactly that class from returns alone, but its random directions destabilise som
 high-q∞ flights and the learned schedule extrapolates badly off the training grid, so
 it was removed again (commit ``8e192c2`` has the implementation).
 
+Round 7: imitation of the oracle (:mod:`hsv_gym_agents.imitation`). The fit above says
+the oracle's action is, to 93-98 %, a smooth function of the observation; DAgger learns
+that function from the oracle's own actions at the states the student visits instead of
+from returns. ``dagger_lqr`` (the ``ppo_lownoise`` network, 700 ``train_v1`` episodes =
+140k env steps, ~3 min per seed, no PPO step), 5 seeds, held-out IQM return [95 % CI]
+(mean return), same baselines trial as round 6's format-7 re-runs:
+
+| env | dagger_lqr | oracle LQR | best fixed | best reward-only |
+|---|---|---|---|---|
+| Coupled | −1.56 [−1.63, −1.48] (−1.77) | −1.54 (−2.19) | lqr_sched −2.13 | ppo_lownoise −2.77 |
+| Surface | −10.56 [−10.85, −10.29] (−10.63) | −10.01 (−9.81) | zvd_fixed −10.56 | ppo −12.73 |
+
+The student beats its teacher where the teacher's per-episode linearisation is poor
+(CoupledPitch M8/30 km step: −4.27 vs −10.01; SurfacePitch M8/30 km: −10.98 vs −12.26)
+and loses where the held-out heating is outside the training distribution (pre-heat
+100 s and 1200 s against the 400 s of ``train_v1``: SurfacePitch ``preheat1200_step``
+−15.49 vs −9.15). Fitting harder did not help (CoupledPitch-v3 seed 0, held-out mean
+return −1.75 as shipped): 60/30 epochs per round at learning rate 5e-4 −1.93, a
+128 × 128 actor −2.09 (both fit the training labels closer and generalise worse, most of
+it on the pre-heat scenarios). PPO after the imitation (``dagger_lqr_ppo``: ``ppo_finetune.yml``,
+action std 0.011, learning rate 3e-5, 40,960 steps of critic warm-up with the actor
+frozen, 300k steps) made it worse on SurfacePitch-v3 seed 0: held-out mean −10.29 vs
+−10.08, its ``eval_v1`` curve drifting from −8.03 to −8.07…−8.30; it is kept as a
+learner (and in the smoke preset) but not in ``full``.
+
 Commands: ``hsv-gym benchmark --preset full --out agents/results`` (the final run),
 ``hsv-gym benchmark --smoke`` (CI-sized, in the test suite), ``hsv-gym benchmark
 export-best --out agents/results`` (ship the best policy per env, see
@@ -146,12 +171,29 @@ class Learner:
     algo: str
     hyperparams: str
     description: str
+    #: DAgger pre-training on a teacher (:class:`~hsv_gym_agents.imitation.
+    #: ImitationSettings` as a mapping; ``None``: none), then ``timesteps`` of PPO
+    imitation: Mapping[str, Any] | None = None
+    critic_warmup_steps: int = 0
+
+    @property
+    def training_signal(self) -> str:
+        """What the learner is trained from: ``"reward"`` (the env reward alone) or
+        ``"teacher+reward"`` (a training-time teacher's actions, then the reward)."""
+        return "reward" if self.imitation is None else "teacher+reward"
 
     def hyperparams_path(self) -> Path:
         from .train import HYPERPARAMS_DIR
 
         return HYPERPARAMS_DIR / self.hyperparams
 
+
+#: the imitation learners' DAgger schedule (:class:`~hsv_gym_agents.imitation.
+#: ImitationSettings`): 200 teacher episodes, then 5 rounds of 100, the student flying
+#: half, a quarter, then all of them (700 episodes, 140k env steps on the paper config)
+_DAGGER: Mapping[str, Any] = {"teacher": "lqr", "rounds": [[200, 1.0], [100, 0.5],
+                                                           [100, 0.25], [100, 0.0],
+                                                           [100, 0.0], [100, 0.0]]}
 
 LEARNERS: dict[str, Learner] = {l.name: l for l in (
     Learner("ppo", "ppo", "ppo.yml", "PPO, MLP policy on the observation, residual on the "
@@ -164,6 +206,13 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
             "policy and critic"),
     Learner("sac", "sac", "sac.yml", "SAC, MLP policy"),
     Learner("tqc", "tqc", "tqc.yml", "TQC (sb3-contrib), MLP policy"),
+    Learner("dagger_lqr", "ppo", "ppo_lownoise.yml", "the PPO policy of ``ppo_lownoise`` "
+            "fitted by DAgger to the oracle LQR's actions (a training-time teacher; the "
+            "policy sees only the observation), no PPO steps",
+            imitation=_DAGGER),
+    Learner("dagger_lqr_ppo", "ppo", "ppo_finetune.yml", "``dagger_lqr``, then PPO on the "
+            "env reward (actor frozen for the first 40k steps while the critic is fitted)",
+            imitation=_DAGGER, critic_warmup_steps=40_960),
 )}
 
 
@@ -205,6 +254,8 @@ class BenchmarkPreset:
     design_grid: str = "train"
     hp_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     bootstrap_reps: int = 10_000
+    #: per imitation learner, settings replacing its ``imitation`` mapping
+    imitation_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         from .baselines import BASELINES, DESIGN_GRIDS
@@ -215,6 +266,12 @@ class BenchmarkPreset:
         missing = [n for n in self.learners if n not in self.timesteps]
         if missing:
             raise ValueError(f"preset {self.name!r}: no timesteps for learner(s) {missing}")
+        for n in self.learners:
+            low = 0 if LEARNERS[n].imitation is not None else 1
+            if int(self.timesteps[n]) < low:
+                raise ValueError(f"preset {self.name!r}: timesteps[{n!r}] = "
+                                 f"{self.timesteps[n]}; allowed: >= {low}"
+                                 + (" (0: imitation only)" if low == 0 else ""))
         bad = [n for n in self.baselines if n not in BASELINES]
         if bad:
             raise ValueError(f"baseline(s) {bad} unknown; available: {sorted(BASELINES)}")
@@ -236,21 +293,27 @@ class BenchmarkPreset:
 
 PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
-    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo",), 2,
-                    {"ppo": 256}, baselines=("open_loop", "zvd", "lqr", "zvd_fixed",
-                                             "lqr_sched"),
+    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo", "dagger_lqr_ppo"),
+                    2, {"ppo": 256, "dagger_lqr_ppo": 256},
+                    baselines=("open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched"),
                     eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},
-                    curve_points=2, design_grid="coarse", hp_overrides={"ppo": _SMOKE_PPO},
-                    bootstrap_reps=2000),
+                    curve_points=2, design_grid="coarse",
+                    hp_overrides={"ppo": _SMOKE_PPO, "dagger_lqr_ppo": _SMOKE_PPO},
+                    bootstrap_reps=2000,
+                    imitation_overrides={"dagger_lqr_ppo": {
+                        "teacher": "lqr", "rounds": [[6, 1.0], [4, 0.0]], "epochs_first": 5,
+                        "epochs": 3}}),
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
     # the final benchmark (README "Benchmark": ~4 h on an idle 2-core machine). The two
     # PPO entries: ppo_lownoise is the better one on CoupledPitch-v3, ppo on
     # SurfacePitch-v3 (5 seeds x 300k, round 6); frame stacking (ppo_fs4), faster
     # updates, RecurrentPPO, TQC and ARS did worse (see hsv_gym_agents.benchmark's
-    # "Learner measurements"); the budget is the lever left
-    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_lownoise"), 5,
-                    {"ppo": 2_000_000, "ppo_lownoise": 2_000_000}),
+    # "Learner measurements"). dagger_lqr (imitation of the oracle LQR, ~3 min per seed)
+    # is the best learner on both envs; PPO after it (dagger_lqr_ppo) did not help
+    BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr"), 5,
+                    {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
+                     "dagger_lqr_ppo": 300_000}),
 )}
 
 
@@ -329,6 +392,9 @@ def make_trials(preset: BenchmarkPreset, physics: Mapping[str, Mapping[str, str]
                               "timesteps": int(preset.timesteps[name]),
                               "curve_points": preset.curve_points,
                               "workdir": str(root / tid)})
+                if lr.imitation is not None:  # (absent otherwise: old spec hashes hold)
+                    specs[-1].update(imitation=dict(preset.imitation_overrides.get(
+                        name, lr.imitation)), critic_warmup_steps=lr.critic_warmup_steps)
     for s in specs:
         s["progress"] = progress
         s["spec_hash"] = spec_hash(s)
@@ -406,13 +472,21 @@ def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
                 hyperparams_overrides=spec["hp_overrides"], env_kwargs=env_kwargs,
                 eval_set=spec["curve_set"], eval_freq=max(total // spec["curve_points"], 1),
                 eval_preheat_s=spec["preheat_s"], checkpoint_freq=0,
-                progress_bar=bool(spec.get("progress")), tensorboard=False)
-    curve: dict[str, Any] = {"timesteps": [], "returns": []}
+                progress_bar=bool(spec.get("progress")), tensorboard=False,
+                imitation=spec.get("imitation"),
+                critic_warmup_steps=int(spec.get("critic_warmup_steps", 0)))
+    # learning curve in env steps: the imitation rounds, then the PPO evaluations
+    from .imitation import curve_points
+
+    imit = res.imitation or {}
+    steps0, rets0 = curve_points(imit)
+    offset = int(imit.get("env_steps", 0))
+    curve: dict[str, Any] = {"timesteps": list(steps0), "returns": list(rets0)}
     ev = model_dir / "eval" / "evaluations.npz"
     if ev.is_file():
         with np.load(ev) as z:
-            curve = {"timesteps": z["timesteps"].astype(int).tolist(),
-                     "returns": z["results"].mean(axis=1).tolist()}
+            curve["timesteps"] += (z["timesteps"].astype(int) + offset).tolist()
+            curve["returns"] += z["results"].mean(axis=1).tolist()
     for extra in ("eval/best_model.zip",):  # not part of the benchmark: the final model is
         p = model_dir / extra
         if p.is_file():
@@ -421,8 +495,10 @@ def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
     heldout = _play({spec["learner"]: load_policy(model_dir, name=spec["learner"])}, spec,
                     config, spec["scenario_set"], spec["eval_limit"])
     return {"heldout": heldout[spec["learner"]], "curve": curve,
-            "train": {"timesteps": res.timesteps, "wall_s": res.wall_s, "fps": res.fps,
-                      "n_envs": res.hyperparams.get("n_envs")},
+            "train": {"timesteps": res.timesteps, "fps": res.fps,
+                      "wall_s": res.wall_s + float(imit.get("wall_s", 0.0)),
+                      "n_envs": res.hyperparams.get("n_envs"),
+                      **({"imitation": imit} if imit else {})},
             "eval_wall_s": time.perf_counter() - t0, "model_dir": "model"}
 
 
@@ -593,7 +669,9 @@ def estimate_wall_s(specs: Sequence[Mapping[str, Any]], steps_per_s: float = 350
     ``steps_per_s`` (paper config; measured 3.9k steps/s idle, ~0.7k with the machine
     shared by four jobs), RecurrentPPO 16× and TQC/SAC ~15× slower per step (measured),
     plus the curve and held-out evaluations; a baselines trial designs the fixed
-    baselines on the training grid (405 flights for CoupledPitch, once per physics)."""
+    baselines on the training grid (405 flights for CoupledPitch, once per physics); a
+    DAgger stage ~0.2 s per episode (measured: 700 episodes of CoupledPitch-v3 with the
+    oracle LQR as teacher, fits and round evaluations included, in ~170 s)."""
     slow = {"ppo_lstm": 16.0, "tqc": 15.0, "sac": 15.0}
     tot = 0.0
     for s in specs:
@@ -601,6 +679,8 @@ def estimate_wall_s(specs: Sequence[Mapping[str, Any]], steps_per_s: float = 350
             tot += baselines_s
         else:
             tot += s["timesteps"] / steps_per_s * slow.get(s["algo"], 1.0) + eval_s
+            if s.get("imitation"):
+                tot += 0.23 * sum(int(n) for n, _ in s["imitation"]["rounds"])
     return tot
 
 
@@ -757,6 +837,11 @@ def summarize(preset: BenchmarkPreset, results: Sequence[Mapping[str, Any]],
                 ctrl[n]["seed_mean_score"] = S.mean(axis=1).tolist()
                 ctrl[n]["train_wall_s"] = [t["train"]["wall_s"] for t in ts]
                 ctrl[n]["timesteps"] = ts[0]["train"]["timesteps"]
+                ctrl[n]["training_signal"] = LEARNERS[n].training_signal
+                imit = ts[0]["train"].get("imitation")
+                if imit:
+                    ctrl[n]["imitation_env_steps"] = int(imit["env_steps"])
+                    ctrl[n]["teacher"] = imit["settings"]["teacher"]
                 ctrl[n]["trial_ids"] = [t["trial_id"] for t in ts]
         learned = [n for n in ctrl if ctrl[n]["kind"] == "learned"]
         others = [n for n in ctrl if ctrl[n]["kind"] != "learned"]
@@ -793,7 +878,12 @@ def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         return {"status": "no learned controller"}
     best = max(learned, key=lambda n: ctrl[n]["iqm_return"]["point"])
     b = ctrl[best]
-    out: dict[str, Any] = {"best_learned": best}
+    out: dict[str, Any] = {"best_learned": best,
+                           "training_signal": b.get("training_signal", "reward")}
+    pure = [n for n in learned if ctrl[n].get("training_signal", "reward") == "reward"]
+    if pure and best not in pure:  # the targets of the best reward-only learner too
+        out["reward_only"] = _targets({n: c for n, c in ctrl.items()
+                                       if c["kind"] != "learned" or n in pure})
     if "lqr" in ctrl:
         out["oracle_lqr_iqm_return"] = ctrl["lqr"]["iqm_return"]["point"]
         out["reaches_oracle_lqr"] = bool(b["iqm_return"]["point"]
@@ -817,9 +907,20 @@ def _fmt(d: Mapping[str, Any] | None, f: str = "{:.3f}") -> str:
     return s
 
 
-def _label(name: str, kind: str) -> str:
+def _label(name: str, kind: str, signal: str = "reward") -> str:
+    if kind == "learned" and signal != "reward":
+        return f"**{name}** (learned, {signal})"
     return {"learned": f"**{name}** (learned)", "oracle": f"{name} (oracle)",
             "fixed": f"{name} (fixed)", "open_loop": f"{name}"}.get(kind, name)
+
+
+def _target_line(t: Mapping[str, Any]) -> str:
+    return (f"Reaches the oracle LQR's IQM return: "
+            f"**{'yes' if t.get('reaches_oracle_lqr') else 'no'}**. Above every fixed "
+            f"baseline with non-overlapping intervals: "
+            f"**{'yes' if t['beats_every_fixed'] else 'no'}** ("
+            + ", ".join(f"{n} {'✓' if ok else '✗'}" for n, ok in t["beats_fixed"].items())
+            + ").")
 
 
 def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
@@ -860,7 +961,11 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
               "identified at the episode's exact flight condition and thermal state; "
               "*fixed*: designed once on the training grid, in an episode using only what "
               "the observation shows (see `agents/baselines.py`); *learned*: sees only "
-              "the env observation.", ""]
+              "the env observation when it flies; trained from the env reward, or "
+              "(*teacher+reward*) first fitted by DAgger to the oracle LQR's actions at "
+              "the states it visits during training (a privileged teacher at training "
+              "time only, see `agents/imitation.py`; its env steps are counted in the "
+              "learning curve, not in the budget column).", ""]
     for env_id, e in doc["envs"].items():
         lines += [f"## {env_id}", ""]
         if "error" in e:
@@ -873,7 +978,8 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                   "|---|---|---|---|---|---|---|---|"]
         for n in order:
             c = ctrl[n]
-            lines.append(f"| {_label(n, c['kind'])} | {c['runs']} | "
+            lines.append(f"| {_label(n, c['kind'], c.get('training_signal', 'reward'))} | "
+                         f"{c['runs']} | "
                          f"{_fmt(c['iqm_return'], '{:.2f}')} | {_fmt(c['iqm_score'])} | "
                          f"{_fmt(c['mean_return'], '{:.2f}')} | "
                          f"{c['mean_rms_moment_norm']:.3f} | "
@@ -881,12 +987,12 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                          f"{c['terminations']}/{c['episodes']} |")
         t = e["targets"]
         if "best_learned" in t:
-            lines += ["", f"Best learned: `{t['best_learned']}`. Reaches the oracle LQR's "
-                      f"IQM return: **{'yes' if t.get('reaches_oracle_lqr') else 'no'}**. "
-                      "Above every fixed baseline with non-overlapping intervals: "
-                      f"**{'yes' if t['beats_every_fixed'] else 'no'}** ("
-                      + ", ".join(f"{n} {'✓' if ok else '✗'}"
-                                  for n, ok in t["beats_fixed"].items()) + ")."]
+            lines += ["", f"Best learned: `{t['best_learned']}` (trained from: "
+                      f"{t['training_signal']}). " + _target_line(t)]
+            if "reward_only" in t:
+                r = t["reward_only"]
+                lines += ["", f"Best learned from the reward alone: `{r['best_learned']}`. "
+                          + _target_line(r)]
         for n, why in e.get("unsupported", {}).items():
             lines += ["", f"`{n}`: not available on this env ({why})."]
         if e["poi"]:
@@ -908,10 +1014,12 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
             lines.append(f"| {s} | " + " | ".join(cells) + " |")
         for n, c in ctrl.items():
             if c["kind"] == "learned":
+                imit = (f" after {c['imitation_env_steps']:,} env steps of DAgger on "
+                        f"`{c['teacher']}`" if "imitation_env_steps" in c else "")
                 lines += ["", f"`{n}`: seeds {c['seeds']}, per-seed mean return "
                           + ", ".join(f"{x:.2f}" for x in c["seed_mean_return"])
                           + f"; training {np.mean(c['train_wall_s']):.0f} s per seed "
-                          f"({c['timesteps']:,} steps)."]
+                          f"({c['timesteps']:,} PPO steps{imit})."]
         fam = env_id.split("/")[-1]
         for key in (f"curves_{fam}", f"scores_{fam}"):
             if key in figures:

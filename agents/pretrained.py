@@ -155,15 +155,17 @@ def _sha256(p: Path) -> str:
 
 
 
-def _provisional(preset: Mapping) -> bool:
-    """Whether a benchmark's preset is short of the final one: another preset, or the
-    ``full`` preset with its budgets or seeds overridden (``--timesteps``, ``--seeds``)."""
+def _provisional(preset: Mapping, learner: str) -> bool:
+    """Whether ``learner``'s run in a benchmark's preset is short of the final one:
+    another preset, or the ``full`` preset with that learner's budget or the seeds
+    overridden (``--timesteps``, ``--seeds``)."""
     from hsv_gym_agents.benchmark import get_preset
 
     full = get_preset("full")
     return (preset.get("name") != "full"
-            or dict(preset.get("timesteps", {})) != dict(full.timesteps)
+            or dict(preset.get("timesteps", {})).get(learner) != full.timesteps.get(learner)
             or int(preset.get("seeds", 0)) < full.seeds)
+
 
 def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *,
                 pick: str = "representative") -> list[Path]:
@@ -215,6 +217,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
         phys = e["physics"]
         meta = {"name": name, "family": family, "env_id": env_id, "learner": best,
                 "algo": trial["spec"]["algo"], "seed": trial["spec"]["seed"],
+                "training_signal": c.get("training_signal", "reward"),
                 "timesteps": trial["train"]["timesteps"], "config": phys["config"],
                 "config_hash": phys["config_hash"], "rom_id": phys["rom_id"],
                 "rom_fingerprint": phys.get("rom_fingerprint"),
@@ -222,7 +225,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
                 "eval_limit": trial["spec"]["eval_limit"],
                 "preheat_s": trial["spec"]["preheat_s"],
                 "env_kwargs": trial["spec"]["env_kwargs"],
-                "provisional": _provisional(doc["meta"]["preset"]),
+                "provisional": _provisional(doc["meta"]["preset"], best),
                 "benchmark": {"preset": doc["meta"]["preset"]["name"],
                               "command": doc["meta"].get("command"), "pick": pick,
                               "learner_iqm_score": c["iqm_score"],

@@ -632,6 +632,7 @@ class TrainResult:
     wall_s: float
     fps: float
     hyperparams: dict[str, Any]
+    imitation: dict[str, Any] | None = None
 
 
 def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int | None = None,
@@ -641,7 +642,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
           eval_preheat_s: float | None = None, checkpoint_freq: int | None = None,
           progress_bar: bool = True, tensorboard: bool = True, verbose: int = 0,
           vectorization: str | None = None,
-          hyperparams_overrides: Mapping[str, Any] | None = None) -> TrainResult:
+          hyperparams_overrides: Mapping[str, Any] | None = None,
+          imitation: Any = None, critic_warmup_steps: int = 0) -> TrainResult:
     """Train ``algo`` on ``env_id`` and save the model and its VecNormalize statistics.
 
     ``timesteps`` overrides the YAML ``n_timesteps``; ``eval_freq``/``checkpoint_freq``
@@ -653,6 +655,14 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     observations (SB3's ``VecFrameStack``, applied after VecNormalize, as RL Zoo does:
     the statistics are those of one observation, the policy sees k normalised frames,
     zero-filled at an episode start).
+    ``imitation`` (an :class:`~hsv_gym_agents.imitation.ImitationSettings` or its mapping;
+    PPO without frame stacking only): before any PPO step, fit the policy to a teacher
+    controller by DAgger (:func:`~hsv_gym_agents.imitation.imitate`, on the training
+    distribution and physics; its observation statistics become the VecNormalize ones);
+    the PPO stage that follows (``timesteps`` may then be 0: imitation only) starts with
+    ``critic_warmup_steps`` env steps of value-function fitting with the actor frozen
+    (:class:`~hsv_gym_agents.imitation.CriticWarmup`). The report is in run.json's
+    ``imitation`` (its env steps are not counted in ``timesteps``).
     Writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``, ``tb/``, ``checkpoints/``,
     ``eval/`` (``evaluations.npz``, ``best_model.zip``) in ``out_dir``.
     """
@@ -670,8 +680,19 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     out.mkdir(parents=True, exist_ok=True)
     n_envs = int(n_envs or hp.get("n_envs", 1))
     total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
-    if total < 1:
-        raise ValueError(f"timesteps = {total} must be >= 1")
+    settings = None
+    if imitation is not None:
+        from .imitation import ImitationSettings
+
+        settings = (imitation if isinstance(imitation, ImitationSettings)
+                    else ImitationSettings.from_mapping(imitation))
+        if algo != "ppo" or int(hp.get("frame_stack") or 1) > 1:
+            raise ValueError(f"imitation: PPO on single observations only (algo {algo!r}, "
+                             f"frame_stack {hp.get('frame_stack') or 1})")
+    if total < (0 if settings is not None else 1):
+        raise ValueError(f"timesteps = {total} must be >= 1 (>= 0 with imitation)")
+    if int(critic_warmup_steps) < 0:
+        raise ValueError(f"critic_warmup_steps = {critic_warmup_steps}; allowed: >= 0")
     kw = dict(hp.get("env_kwargs") or {})
     kw.update(env_kwargs or {})
     kw.pop("config", None)  # one physics: the ``config`` argument (resolved above)
@@ -685,6 +706,9 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     res_scale = residual_scale_of(wrappers)
     mode = "absolute" if res_scale is None else "residual"
     others = [(c, w) for c, w in wrappers if not issubclass(c, ResidualActionWrapper)]
+    if settings is not None and others:
+        raise ValueError(f"imitation: env_wrapper {[c.__name__ for c, _ in others]} is not "
+                         "supported (the student is fitted on the env's own observation)")
     venv = VecMonitor(make_train_env(env_id, n_envs, seed=seed, config=config, env_kwargs=kw,
                                      vectorization=vec_mode, residual_scale=res_scale,
                                      prime_budget=total, progress=progress_bar,
@@ -751,9 +775,19 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     if progress_bar and not use_sb3_bar:
         callbacks.append(TqdmProgressCallback(total))
 
+    imitation_report = None
+    if settings is not None:
+        imitation_report = _imitation_stage(model, vecnorm, venv, eval_env, len(scen) if
+                                            eval_set else 0, env_id, config, kw, res_scale,
+                                            ref_index, settings, seed, progress_bar)
     t0 = time.perf_counter()
-    model.learn(total_timesteps=total, callback=CallbackList(callbacks),
-                progress_bar=use_sb3_bar, tb_log_name=algo)
+    if total > 0:
+        if settings is not None and critic_warmup_steps > 0:
+            from .imitation import CriticWarmup
+
+            callbacks.insert(0, CriticWarmup(int(critic_warmup_steps)))
+        model.learn(total_timesteps=total, callback=CallbackList(callbacks),
+                    progress_bar=use_sb3_bar, tb_log_name=algo)
     wall = time.perf_counter() - t0
     model_path = out / "model.zip"
     model.save(model_path)
@@ -770,10 +804,47 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
                                else repr(v)) for k, v in hp.items()},
            "eval_set": eval_set, "training_distribution": "train_v1",
            "action_mode": mode, "residual_scale": res_scale, "ref_index": ref_index,
-           "frame_stack": n_stack, "recurrent": algo in RECURRENT_ALGOS}
+           "frame_stack": n_stack, "recurrent": algo in RECURRENT_ALGOS,
+           "imitation": imitation_report, "critic_warmup_steps": int(critic_warmup_steps)
+           if settings is not None else 0}
     (out / "run.json").write_text(json.dumps(run, indent=2, default=str))
     venv.close()
     if eval_env is not None:
         eval_env.close()
     return TrainResult(model_path, vn_path, out, int(model.num_timesteps), wall,
-                       fps if math.isfinite(fps) else 0.0, hp)
+                       fps if math.isfinite(fps) else 0.0, hp, imitation_report)
+
+
+def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, config,
+                     env_kwargs: Mapping[str, Any], res_scale: float | None,
+                     ref_index: int | None, settings, seed: int, progress: bool
+                     ) -> dict[str, Any]:
+    """The DAgger stage of :func:`train` (see there); returns the report as a dict."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
+
+    from .imitation import imitate
+    from .scenarios import TrainingDistribution
+
+    dist = TrainingDistribution(env_id)
+
+    def env_factory() -> gym.Env:
+        env = make_env(env_id, **_env_kwargs(config, env_kwargs))
+        env.unwrapped.prime_thermal_cache(dist.flights())
+        return env
+
+    evaluate = None
+    if eval_env is not None and n_eval > 0:
+        def evaluate() -> float:
+            if vecnorm is not None:
+                sync_envs_normalization(venv, eval_env)
+            eval_env.env_method("rewind")
+            rets, _ = evaluate_policy(model, eval_env, n_eval_episodes=n_eval,
+                                      deterministic=True, return_episode_rewards=True)
+            return float(np.mean(rets))
+
+    transform = None if res_scale is None else ResidualAction(int(ref_index), res_scale)
+    report = imitate(model.policy, vecnorm, env_factory, dist.sample, settings, seed=seed,
+                     transform=transform, design_preheat_s=env_kwargs.get("preheat_s"),
+                     evaluate=evaluate, progress=progress)
+    return report.as_dict()

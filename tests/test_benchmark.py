@@ -153,9 +153,17 @@ def test_smoke_benchmark_writes_the_report(smoke):
     meta = doc["meta"]
     assert meta["physics"][COUPLED]["config"] == "test" and meta["physics"][COUPLED]["rom_id"]
     assert meta["versions"]["rliable"] and meta["machine"]["cpu_count"]
-    assert meta["trials"] == 3 and not meta["failures"]
+    assert meta["trials"] == 5 and not meta["failures"]
+    # the imitation learner: DAgger rounds first on its learning curve, then PPO
+    d = ctrl["dagger_lqr_ppo"]
+    assert d["kind"] == "learned" and d["training_signal"] == "teacher+reward"
+    assert d["teacher"] == "lqr" and d["imitation_env_steps"] == 10 * 30
+    dc = e["curves"]["dagger_lqr_ppo"]
+    assert dc["timesteps"][:2] == [6 * 30, 10 * 30] and len(dc["timesteps"]) == 4
+    assert e["targets"]["training_signal"] in ("reward", "teacher+reward")
     md = (out / "benchmark.md").read_text()
     for text in ("IQM score", "**ppo** (learned)", "lqr (oracle)", "lqr_sched (fixed)",
+                 "**dagger_lqr_ppo** (learned, teacher+reward)", "env steps of DAgger",
                  "Probability of improvement", "Per-scenario return",
                  meta["physics"][COUPLED]["config_hash"], "curves_CoupledPitch-v3.png"):
         assert text in md, text
@@ -171,10 +179,15 @@ def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
     phys = json.loads((out / "benchmark.json").read_text())["meta"]["physics"]
     store = bm.TrialStore(out / "trials")
     specs = bm.make_trials(preset, phys, out)
-    assert [store.status(s) for s in specs] == ["done"] * 3
-    # a changed budget makes the learner trials stale, not the baselines trial
-    more = bm.make_trials(preset.with_options(timesteps={"ppo": 128}), phys, out)
-    assert [store.status(s) for s in more] == ["done", "stale", "stale"]
+    assert [store.status(s) for s in specs] == ["done"] * 5
+    # a changed budget makes that learner's trials stale, not the others
+    more = bm.make_trials(preset.with_options(timesteps={**preset.timesteps, "ppo": 128}),
+                          phys, out)
+    assert [store.status(s) for s in more] == ["done", "stale", "done", "stale", "done"]
+    # so do changed imitation settings
+    imit = {"dagger_lqr_ppo": {"teacher": "lqr", "rounds": [[5, 1.0]]}}
+    more = bm.make_trials(preset.with_options(imitation_overrides=imit), phys, out)
+    assert [store.status(s) for s in more] == ["done", "done", "stale", "done", "stale"]
     # new physics makes every trial stale
     other = {COUPLED: {**phys[COUPLED], "rom_id": "0" * 16}}
     assert {store.status(s) for s in bm.make_trials(preset, other, out)} == {"stale"}
@@ -230,8 +243,11 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
     out, _ = smoke
     dest = tmp_path / "pretrained"
     (path,) = export_best(out, dest=dest)
-    assert path.name == "coupled-ppo"
-    meta = available(dest)["coupled-ppo"]
+    best = json.loads((out / "benchmark.json").read_text())["envs"][COUPLED]["targets"][
+        "best_learned"]
+    assert path.name == f"coupled-{best}"
+    meta = available(dest)[path.name]
+    assert meta["training_signal"] == ("reward" if best == "ppo" else "teacher+reward")
     assert meta["size_bytes"] <= MAX_BYTES and meta["config"] == "test"
     assert {"model.zip", "vecnormalize.pkl", "run.json"} <= set(meta["files"])
     # it reproduces its own held-out returns (deterministic)
@@ -244,11 +260,11 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
             meta["benchmark"]["heldout_return"][r.scenario], abs=1e-9)
     # refused on another env family, and on other physics, before any episode
     with pytest.raises(PretrainedMismatch, match="env family coupled"):
-        evaluate_controllers({"p": load_pretrained("coupled-ppo", root=dest)}, SURFACE,
+        evaluate_controllers({"p": load_pretrained(path.name, root=dest)}, SURFACE,
                              scen[:1], config="test", replay=False)
     stale = tmp_path / "stale"
     shutil.copytree(dest, stale)
-    mp = stale / "coupled-ppo" / "meta.json"
+    mp = stale / path.name / "meta.json"
     mp.write_text(json.dumps({**meta, "config_hash": "0123456789abcdef"}))
     with pytest.raises(PretrainedMismatch, match="config hash 0123456789abcdef.*re-run"):
         evaluate_controllers({"p": load_pretrained("coupled", root=stale)}, COUPLED,
@@ -306,6 +322,7 @@ def test_shipped_policies_match_their_meta():
 
 
 @pytest.mark.parametrize("algo,fname", [("ppo", "ppo_fs4.yml"), ("ppo", "ppo_lownoise.yml"),
+                                        ("ppo", "ppo_finetune.yml"),
                                         ("ppo_lstm", "ppo_lstm.yml"),
                                         ("tqc", "tqc.yml")])
 @pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
@@ -342,3 +359,43 @@ def test_demo_trains_and_evaluates_on_the_coupled_env(tmp_path, test_bundle):
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["meta"]["env_id"] == COUPLED
     assert {"ppo", "lqr", "lqr_sched", "zvd_fixed", "open_loop"} <= set(doc["aggregate"])
+
+
+def test_cli_budgets_per_learner():
+    """``--timesteps N`` sets every learner's budget, ``--timesteps LEARNER=N`` one's; an
+    imitation learner may have 0 PPO steps, a reward-only learner may not."""
+    import argparse
+
+    from hsv_gym.cli import CliError
+    from hsv_gym.cli.benchmark import _preset
+
+    def args(**kw):
+        base = {"smoke": False, "preset": "full", "config": None, "seeds": None, "env": None,
+                "learner": None, "timesteps": None}
+        return argparse.Namespace(**{**base, **kw})
+
+    p = _preset(args(learner=["ppo", "dagger_lqr"], timesteps=["ppo=1000"]))
+    assert p.learners == ("ppo", "dagger_lqr") and p.timesteps["ppo"] == 1000
+    assert p.timesteps["dagger_lqr"] == 0
+    p = _preset(args(learner=["ppo_lownoise"], timesteps=["5000"]))
+    assert p.timesteps["ppo_lownoise"] == 5000
+    with pytest.raises(CliError, match="give N or LEARNER=N"):
+        _preset(args(timesteps=["ppo=lots"]))
+    with pytest.raises(CliError, match="must be >= 1"):
+        _preset(args(timesteps=["0"]))
+    with pytest.raises(ValueError, match=r"timesteps\['ppo'\] = 0; allowed: >= 1"):
+        _preset(args(learner=["ppo"], timesteps=["ppo=0"]))
+    with pytest.raises(CliError, match="no budget for learner"):
+        _preset(args(preset="quick", learner=["tqc"]))
+
+
+def test_a_shipped_policy_is_provisional_by_its_own_learners_budget():
+    import hsv_gym_agents.benchmark as bm
+    from hsv_gym_agents.pretrained import _provisional
+
+    full = bm.get_preset("full")
+    short = full.with_options(timesteps={**full.timesteps, "ppo": 300_000}).as_dict()
+    assert _provisional(short, "ppo") and not _provisional(short, "dagger_lqr")
+    assert _provisional(full.with_options(seeds=2).as_dict(), "dagger_lqr")
+    assert _provisional(bm.get_preset("quick").as_dict(), "ppo")
+    assert not _provisional(full.as_dict(), "ppo")

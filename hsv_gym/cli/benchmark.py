@@ -40,8 +40,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--learner", action="append", default=None,
                    help="restrict to these learners (repeatable; see agents/benchmark.py)")
     p.add_argument("--seeds", type=int, default=None, help="seeds per learner")
-    p.add_argument("--timesteps", type=int, default=None,
-                   help="training budget of every learner (env steps)")
+    p.add_argument("--timesteps", action="append", default=None, metavar="[LEARNER=]N",
+                   help="training budget (env steps) of every learner, or LEARNER=N for "
+                        "one (repeatable)")
     p.add_argument("--backend", default="local", choices=("local", "ray"),
                    help="trial executor (ray: issue 20's cluster executor)")
     p.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
@@ -65,12 +66,11 @@ def _preset(args: argparse.Namespace):
         changes["env_ids"] = tuple(args.env)
     if args.learner:
         changes["learners"] = tuple(args.learner)
-    if args.timesteps is not None:
-        if args.timesteps < 1:
-            raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
-        changes["timesteps"] = {n: args.timesteps for n in (args.learner or p.learners)}
-    elif args.learner:
-        missing = [n for n in args.learner if n not in p.timesteps]
+    budgets = _budgets(args.timesteps, args.learner or p.learners)
+    if budgets:
+        changes["timesteps"] = {**p.timesteps, **budgets}
+    if args.learner:
+        missing = [n for n in args.learner if n not in {**p.timesteps, **budgets}]
         if missing:
             raise CliError(f"preset {name!r} has no budget for learner(s) {missing}: give "
                            "--timesteps")
@@ -79,14 +79,33 @@ def _preset(args: argparse.Namespace):
     return p.with_options(**changes)
 
 
+def _budgets(values: list[str] | None, learners) -> dict[str, int]:
+    """``--timesteps`` values → budget per learner (``N``: every one of ``learners``)."""
+    out: dict[str, int] = {}
+    for v in values or ():
+        name, sep, num = v.rpartition("=")
+        try:
+            n = int(num)
+        except ValueError:
+            raise CliError(f"--timesteps {v!r}: give N or LEARNER=N (N an integer)") from None
+        names = [name] if sep else list(learners)
+        if sep and not name:
+            raise CliError(f"--timesteps {v!r}: empty learner name")
+        if n < (0 if sep else 1):
+            raise CliError(f"--timesteps {v!r}: the budget must be >= 1 (LEARNER=0 allowed "
+                           "for a learner that trains without env steps of its own)")
+        out.update(dict.fromkeys(names, n))
+    return out
+
+
 def _command_line(args: argparse.Namespace, preset: str, out: str) -> str:
     """The command that reproduces this run (for the report)."""
     parts = ["hsv-gym", "benchmark", "--preset", preset, "--out", out]
-    for flag, val in (("--config", args.config), ("--seeds", args.seeds),
-                      ("--timesteps", args.timesteps)):
+    for flag, val in (("--config", args.config), ("--seeds", args.seeds)):
         if val is not None:
             parts += [flag, str(val)]
-    for flag, vals in (("--env", args.env), ("--learner", args.learner)):
+    for flag, vals in (("--env", args.env), ("--learner", args.learner),
+                       ("--timesteps", args.timesteps)):
         for v in vals or ():
             parts += [flag, v]
     return " ".join(shlex.quote(p) for p in parts)

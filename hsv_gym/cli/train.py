@@ -40,6 +40,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--eval-freq", type=int, default=None, help="evaluate every N env steps")
     p.add_argument("--vectorization", choices=("native", "dummy", "subproc"), default=None,
                    help="training VecEnv (default: native)")
+    p.add_argument("--imitate", default=None, metavar="TEACHER",
+                   help="PPO only: first fit the policy by DAgger to this baseline's actions "
+                        "(lqr = the oracle LQR; see agents/imitation.py), default schedule "
+                        "of the benchmark's dagger_lqr; --timesteps 0 = imitation only")
+    p.add_argument("--critic-warmup", type=int, default=0, metavar="N",
+                   help="with --imitate: the first N PPO steps fit the critic only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="run directory")
@@ -48,15 +54,29 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from hsv_gym_agents.train import train
 
-    if args.timesteps is not None and args.timesteps < 1:
-        raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
+    imitation = None
+    if args.imitate is not None:
+        from hsv_gym_agents.benchmark import LEARNERS
+
+        imitation = {**dict(LEARNERS["dagger_lqr"].imitation or {}), "teacher": args.imitate}
+    elif args.critic_warmup:
+        raise CliError("--critic-warmup needs --imitate (it protects an imitated actor)")
+    low = 0 if imitation is not None else 1
+    if args.timesteps is not None and args.timesteps < low:
+        raise CliError(f"--timesteps = {args.timesteps} must be >= {low}"
+                       + (" (0 with --imitate: imitation only)" if low == 0 else ""))
     env_kwargs = {} if args.preheat_s is None else {"preheat_s": args.preheat_s}
     eval_set = None if str(args.eval_set).lower() == "none" else args.eval_set
     res = train(args.algo, args.env, args.out, timesteps=args.timesteps, seed=args.seed,
                 config=args.config, hyperparams_file=args.hyperparams, env_kwargs=env_kwargs,
                 n_envs=args.n_envs, eval_set=eval_set, eval_freq=args.eval_freq,
                 eval_preheat_s=args.preheat_s, progress_bar=not args.no_progress,
-                verbose=args.verbose, vectorization=args.vectorization)
+                verbose=args.verbose, vectorization=args.vectorization,
+                imitation=imitation, critic_warmup_steps=args.critic_warmup)
+    if res.imitation is not None:
+        r = res.imitation
+        print(f"imitated {r['settings']['teacher']!r} by DAgger: {len(r['rounds'])} rounds, "
+              f"{r['env_steps']} env steps in {r['wall_s']:.1f} s")
     print(f"trained {args.algo} on {args.env}: {res.timesteps} steps in {res.wall_s:.1f} s "
           f"({res.fps:.0f} steps/s)")
     print(f"model: {res.model_path}")
