@@ -103,7 +103,9 @@ the oracle's action is, to 93-98 %, a smooth function of the observation; DAgger
 that function from the oracle's own actions at the states the student visits instead of
 from returns. ``dagger_lqr`` (the ``ppo_lownoise`` network, 700 ``train_v1`` episodes =
 140k env steps, ~3 min per seed, no PPO step), 5 seeds, held-out IQM return [95 % CI]
-(mean return), same baselines trial as round 6's format-7 re-runs:
+(mean return); the committed run ``agents/results/benchmark.md`` (``ppo`` and
+``ppo_lownoise`` at 300k steps beside it: coupled −3.77 and −2.77, surface −12.73 and
+−12.15):
 
 | env | dagger_lqr | oracle LQR | best fixed | best reward-only |
 |---|---|---|---|---|
