@@ -166,8 +166,10 @@ BACKENDS = ("local", "ray")
 @dataclass(frozen=True)
 class Learner:
     """A learned controller of the benchmark: ``algo`` (RL Zoo name) trained with the
-    entry of ``hyperparams`` (a file in ``agents/hyperparams/``). Every learner sees only
-    the env observation (no per-episode identification, no privileged model)."""
+    entry of ``hyperparams`` (a file in ``agents/hyperparams/``). Every learner flies on
+    the env observation alone (no per-episode identification, no model); one with
+    ``imitation`` is first fitted to a privileged teacher's actions during training
+    (:mod:`hsv_gym_agents.imitation`), which the report states (:attr:`training_signal`)."""
 
     name: str
     algo: str
