@@ -214,6 +214,10 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
             "fitted by DAgger to the oracle LQR's actions (a training-time teacher; the "
             "policy sees only the observation), no PPO steps",
             imitation=_DAGGER),
+    Learner("dagger_lqr_clamp", "ppo", "ppo_lownoise.yml", "``dagger_lqr`` with its "
+            "flight and thermal inputs clamped to the range its training episodes covered "
+            "(no extrapolation of the learned schedule)",
+            imitation={**_DAGGER, "clamp_schedule": True}),
     Learner("dagger_lqr_ppo", "ppo", "ppo_finetune.yml", "``dagger_lqr``, then PPO on the "
             "env reward (actor frozen for the first 40k steps while the critic is fitted)",
             imitation=_DAGGER, critic_warmup_steps=40_960),

@@ -49,12 +49,14 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 __all__ = ["ImitationSettings", "ImitationReport", "imitate", "CriticWarmup",
-           "actor_parameters", "curve_points", "TEACHERS"]
+           "actor_parameters", "curve_points", "TEACHERS", "SCHEDULE_BLOCKS"]
 
 #: teachers a student may imitate: baselines whose action at a state depends only on the
 #: observation and on memory driven by the reference (not on their own past actions), so
 #: that their label at a state the student visits is the action they would take there
 TEACHERS = ("lqr", "lqr_sched", "zvd", "zvd_fixed")
+#: the observation blocks a student's gains are scheduled on (``clamp_schedule``)
+SCHEDULE_BLOCKS = ("flight", "thermal")
 
 
 def _default_rounds() -> tuple[tuple[int, float], ...]:
@@ -69,7 +71,11 @@ class ImitationSettings:
     teacher's episodes define the observation statistics); ``epochs_first`` /
     ``epochs``: passes over the aggregated dataset after round 0 / later rounds;
     ``learning_rate`` (Adam) and ``batch_size`` of the fit; ``teacher``: one of
-    :data:`TEACHERS`."""
+    :data:`TEACHERS`; ``clamp_schedule``: clamp the observation's scheduling inputs
+    (the :data:`SCHEDULE_BLOCKS`) to the range round 0's episodes covered, in the saved
+    statistics (:class:`~hsv_gym_agents.train.ScheduleClampVecNormalize`), so that the
+    policy holds its schedule at the edge of what it was trained on instead of
+    extrapolating it."""
 
     teacher: str = "lqr"
     rounds: tuple[tuple[int, float], ...] = field(default_factory=_default_rounds)
@@ -77,6 +83,7 @@ class ImitationSettings:
     epochs: int = 15
     learning_rate: float = 1e-3
     batch_size: int = 256
+    clamp_schedule: bool = False
 
     def __post_init__(self) -> None:
         if self.teacher not in TEACHERS:
@@ -97,6 +104,9 @@ class ImitationSettings:
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise ValueError(f"imitation {name} = {v!r}; allowed: an integer >= 1")
+        if not isinstance(self.clamp_schedule, bool):
+            raise ValueError(f"imitation clamp_schedule = {self.clamp_schedule!r}; allowed: "
+                             "true or false")
         if not (math.isfinite(self.learning_rate) and 0 < self.learning_rate <= 1):
             raise ValueError(f"imitation learning_rate = {self.learning_rate!r}; allowed: "
                              "(0, 1]")
@@ -129,6 +139,8 @@ class ImitationReport:
     env_steps: int
     teacher_designs: int
     wall_s: float
+    #: the scheduling inputs' clamp (indices, raw lo/hi), ``None`` without one
+    clamp: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -263,6 +275,7 @@ def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Cal
     obs_chunks: list[np.ndarray] = []
     lab_chunks: list[np.ndarray] = []
     rounds: list[dict[str, Any]] = []
+    clamp: dict[str, Any] | None = None
     steps = designs = 0
     bar = None
     if progress:
@@ -298,6 +311,8 @@ def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Cal
                 vecnorm.obs_rms.mean = raw.mean(axis=0)
                 vecnorm.obs_rms.var = raw.var(axis=0)
                 vecnorm.obs_rms.count = float(len(raw))
+            if r == 0 and settings.clamp_schedule:
+                clamp = _schedule_clamp(vecnorm, raw, env.unwrapped.observation_structure)
             X = raw if vecnorm is None else vecnorm.normalize_obs(raw.astype(np.float32))
             mse = _fit(policy, X, Y, settings.epochs_first if r == 0 else settings.epochs,
                        settings.learning_rate, settings.batch_size, gen)
@@ -314,7 +329,23 @@ def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Cal
             bar.close()
         env.close()
     return ImitationReport(settings.as_dict(), rounds, steps, designs,
-                           time.perf_counter() - t0)
+                           time.perf_counter() - t0, clamp)
+
+
+def _schedule_clamp(vecnorm, raw: np.ndarray, structure: Mapping[str, slice]
+                    ) -> dict[str, Any]:
+    """Set ``vecnorm``'s clamp to the range of the :data:`SCHEDULE_BLOCKS` in ``raw``."""
+    if not hasattr(vecnorm, "set_clamp"):
+        raise ValueError("imitation clamp_schedule needs the policy's observation "
+                         "normalisation (normalize: true) as a ScheduleClampVecNormalize")
+    lo = np.full(raw.shape[1], -np.inf)
+    hi = np.full(raw.shape[1], np.inf)
+    idx = np.concatenate([np.arange(structure[b].start, structure[b].stop)
+                          for b in SCHEDULE_BLOCKS])
+    lo[idx] = raw[:, idx].min(axis=0)
+    hi[idx] = raw[:, idx].max(axis=0)
+    vecnorm.set_clamp(lo, hi)
+    return {"indices": idx.tolist(), "lo": lo[idx].tolist(), "hi": hi[idx].tolist()}
 
 
 class CriticWarmup(BaseCallback):

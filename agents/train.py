@@ -49,9 +49,10 @@ import gymnasium as gym
 import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 __all__ = ["ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
+           "ScheduleClampVecNormalize",
            "parse_env_wrappers", "residual_scale_of",
            "Sb3VectorAdapter", "ScenarioCycleWrapper",
            "ScenarioSampleWrapper", "ResidualAction", "ResidualActionWrapper", "make_env",
@@ -305,6 +306,35 @@ class ResidualActionWrapper(gym.Wrapper):
         out = self.env.step(self.transform(self._obs, action))
         self._obs = out[0]
         return out
+
+
+class ScheduleClampVecNormalize(VecNormalize):
+    """SB3 ``VecNormalize`` that first clamps chosen raw observation entries to
+    ``[clamp_lo, clamp_hi]`` (raw units; ±inf = not clamped), so that a policy is not
+    asked to extrapolate in them. Used for the scheduling inputs (flight condition,
+    temperatures) of an imitation student, clamped to the range its training episodes
+    covered (:class:`~hsv_gym_agents.imitation.ImitationSettings` ``clamp_schedule``).
+    Pickled with the bounds in ``vecnormalize.pkl``, so a loaded policy clamps too;
+    without bounds it is a plain VecNormalize."""
+
+    clamp_lo: np.ndarray | None = None
+    clamp_hi: np.ndarray | None = None
+
+    def set_clamp(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = np.asarray(hi, dtype=np.float64)
+        shape = self.observation_space.shape
+        if lo.shape != shape or hi.shape != shape:
+            raise ValueError(f"clamp bounds of shape {lo.shape}/{hi.shape}; the "
+                             f"observation has shape {shape}")
+        if np.isnan(lo).any() or np.isnan(hi).any() or (lo > hi).any():
+            raise ValueError("clamp bounds must be non-NaN with lo <= hi")
+        self.clamp_lo, self.clamp_hi = lo, hi
+
+    def _normalize_obs(self, obs: np.ndarray, obs_rms) -> np.ndarray:
+        if self.clamp_lo is not None:
+            obs = np.clip(obs, self.clamp_lo, self.clamp_hi)
+        return super()._normalize_obs(obs, obs_rms)
 
 
 # ---------------------------------------------------------------------------- adapters
@@ -668,7 +698,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
 
     from .scenarios import get_scenario_set
 
@@ -721,7 +751,9 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     vecnorm = None
     if norm_kwargs is not None:
         norm_kwargs = {"gamma": hp.get("gamma", 0.99), **norm_kwargs}
-        venv = vecnorm = VecNormalize(venv, **norm_kwargs)
+        vn_cls = (ScheduleClampVecNormalize if settings is not None
+                  and settings.clamp_schedule else VecNormalize)
+        venv = vecnorm = vn_cls(venv, **norm_kwargs)
     n_stack = int(hp.get("frame_stack") or 1)
     if n_stack < 1:
         raise ValueError(f"frame_stack = {n_stack} must be >= 1")
@@ -753,7 +785,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         eval_env = make_eval_env(env_id, scen, config=config, env_kwargs=kw,
                                  residual_scale=res_scale, wrappers=others)
         if norm_kwargs is not None:
-            eval_env = VecNormalize(eval_env, training=False, norm_reward=False,
+            eval_env = type(vecnorm)(eval_env, training=False, norm_reward=False,
                                     **{k: v for k, v in norm_kwargs.items()
                                        if k not in ("norm_reward", "training")})
         if n_stack > 1:
@@ -838,6 +870,8 @@ def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, c
         def evaluate() -> float:
             if vecnorm is not None:
                 sync_envs_normalization(venv, eval_env)
+                if getattr(vecnorm, "clamp_lo", None) is not None:
+                    eval_env.set_clamp(vecnorm.clamp_lo, vecnorm.clamp_hi)
             eval_env.env_method("rewind")
             rets, _ = evaluate_policy(model, eval_env, n_eval_episodes=n_eval,
                                       deterministic=True, return_episode_rewards=True)

@@ -171,3 +171,59 @@ def test_cli_train_imitate_flags(tmp_path, capsys):
     assert "imitation teacher 'pid'; allowed: ['lqr'" in capsys.readouterr().err
     assert main(base + ["--timesteps", "0"]) == 2
     assert "--timesteps = 0 must be >= 1" in capsys.readouterr().err
+
+
+def test_schedule_clamp_vecnormalize_clamps_and_pickles(tmp_path):
+    import pickle
+
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from hsv_gym_agents.train import ScheduleClampVecNormalize
+
+    vn = ScheduleClampVecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    x = np.array([[0.3, 5.0, -2.0]], dtype=np.float32)
+    plain = vn.normalize_obs(x)
+    vn.set_clamp(np.array([-np.inf, -0.5, -np.inf]), np.array([np.inf, 0.5, np.inf]))
+    at_edge = x.copy()
+    at_edge[0, 1] = 0.5
+    assert np.array_equal(vn.normalize_obs(x), vn.normalize_obs(at_edge))
+    assert vn.normalize_obs(x)[0, 0] == plain[0, 0] and vn.normalize_obs(x)[0, 2] == plain[0, 2]
+    with pytest.raises(ValueError, match="lo <= hi"):
+        vn.set_clamp(np.ones(3), np.zeros(3))
+    with pytest.raises(ValueError, match=r"shape \(2,\)/\(3,\); the observation has shape"):
+        vn.set_clamp(np.zeros(2), np.ones(3))
+    (tmp_path / "vn.pkl").write_bytes(pickle.dumps(vn))
+    back = pickle.loads((tmp_path / "vn.pkl").read_bytes())
+    assert np.array_equal(back.normalize_obs(x), vn.normalize_obs(x))
+    vn.close()
+
+
+def test_clamped_student_holds_its_schedule_at_the_training_edge(tmp_path, test_bundle):
+    """``clamp_schedule``: the saved statistics clamp the flight and thermal inputs to the
+    range of round 0's episodes; a hotter-than-trained observation acts as the edge."""
+    from hsv_gym_agents.evaluate import load_policy
+    from hsv_gym_agents.imitation import SCHEDULE_BLOCKS
+    from hsv_gym_agents.train import HYPERPARAMS_DIR, ScheduleClampVecNormalize, make_env, train
+
+    res = train("ppo", COUPLED, tmp_path, timesteps=0, config="test",
+                hyperparams_file=str(HYPERPARAMS_DIR / "ppo_lownoise.yml"),
+                hyperparams_overrides=TINY, env_kwargs=TEST_KW, eval_set=None,
+                checkpoint_freq=0, progress_bar=False, tensorboard=False,
+                imitation={"rounds": [[8, 1.0], [4, 0.0]], "epochs_first": 3, "epochs": 2,
+                           "clamp_schedule": True})
+    env = make_env(COUPLED, config="test", **TEST_KW)
+    st = env.unwrapped.observation_structure
+    idx = [i for b in SCHEDULE_BLOCKS for i in range(st[b].start, st[b].stop)]
+    assert res.imitation["clamp"]["indices"] == idx
+    pol = load_policy(tmp_path)
+    vn = pol.vecnormalize
+    assert isinstance(vn, ScheduleClampVecNormalize)
+    assert np.isfinite(vn.clamp_lo[idx]).all() and np.isinf(np.delete(vn.clamp_lo, idx)).all()
+    obs, _ = env.reset(seed=3)
+    t = st["thermal"]
+    hot, edge = obs.copy(), obs.copy()
+    hot[t] = vn.clamp_hi[t] + 5.0
+    edge[t] = vn.clamp_hi[t]
+    assert np.array_equal(pol.predict(hot)[0], pol.predict(edge)[0])
+    env.close()
