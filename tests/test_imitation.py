@@ -22,6 +22,7 @@ TINY = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 2}
     ({"rounds": ((5, 0.5),)}, r"rounds\[0\] beta = 0.5; round 0 must be the teacher"),
     ({"epochs": 0}, "epochs = 0; allowed: an integer >= 1"),
     ({"learning_rate": float("nan")}, "learning_rate = nan; allowed"),
+    ({"clamp_schedule": 1}, "clamp_schedule = 1; allowed: true or false"),
 ])
 def test_settings_refuse_bad_values_by_name(kw, match):
     from hsv_gym_agents.imitation import ImitationSettings
