@@ -167,7 +167,9 @@ def test_cli_train_imitate_flags(tmp_path, capsys):
     base = ["train", "--algo", "ppo", "--env", COUPLED, "--config", "test", "--out",
             str(tmp_path / "run"), "--no-progress"]
     assert main(base + ["--critic-warmup", "100"]) == 2
-    assert "--critic-warmup needs --imitate" in capsys.readouterr().err
+    assert "--critic-warmup and --clamp-schedule need --imitate" in capsys.readouterr().err
+    assert main(base + ["--clamp-schedule"]) == 2
+    assert "need --imitate" in capsys.readouterr().err
     assert main(base + ["--imitate", "pid", "--timesteps", "0"]) == 2
     assert "imitation teacher 'pid'; allowed: ['lqr'" in capsys.readouterr().err
     assert main(base + ["--timesteps", "0"]) == 2

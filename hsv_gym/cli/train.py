@@ -46,6 +46,9 @@ def register(subparsers: Any) -> None:
                         "of the benchmark's dagger_lqr; --timesteps 0 = imitation only")
     p.add_argument("--critic-warmup", type=int, default=0, metavar="N",
                    help="with --imitate: the first N PPO steps fit the critic only")
+    p.add_argument("--clamp-schedule", action="store_true",
+                   help="with --imitate: clamp the flight and thermal inputs to the range "
+                        "the training episodes covered (the benchmark's dagger_lqr_clamp)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="run directory")
@@ -58,9 +61,10 @@ def run(args: argparse.Namespace) -> int:
     if args.imitate is not None:
         from hsv_gym_agents.benchmark import LEARNERS
 
-        imitation = {**dict(LEARNERS["dagger_lqr"].imitation or {}), "teacher": args.imitate}
-    elif args.critic_warmup:
-        raise CliError("--critic-warmup needs --imitate (it protects an imitated actor)")
+        imitation = {**dict(LEARNERS["dagger_lqr"].imitation or {}), "teacher": args.imitate,
+                     "clamp_schedule": bool(args.clamp_schedule)}
+    elif args.critic_warmup or args.clamp_schedule:
+        raise CliError("--critic-warmup and --clamp-schedule need --imitate")
     low = 0 if imitation is not None else 1
     if args.timesteps is not None and args.timesteps < low:
         raise CliError(f"--timesteps = {args.timesteps} must be >= {low}"
