@@ -23,6 +23,12 @@ correction to the reference command for a residual policy). The observation stat
 are those of round 0's teacher episodes, frozen into the VecNormalize statistics the
 policy is saved with.
 
+With ``clamp_schedule`` the scheduling inputs (:data:`SCHEDULE_BLOCKS`: flight
+condition and temperatures) are clamped to the range round 0's episodes covered, in
+the statistics the policy is saved with: outside the training distribution (a held-out
+pre-heat) the student then holds its learned schedule at the edge of what it was
+trained on instead of extrapolating it.
+
 The teacher's labels are exact at every visited state, so the student needs no
 exploration noise and no return estimates; what it cannot do is beat its teacher —
 the env reward is used only by the PPO stage that may follow
