@@ -746,13 +746,13 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     ref_index = None
     if res_scale is not None:
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)
+    vn_cls: type[VecNormalize] = (ScheduleClampVecNormalize if settings is not None
+                                  and settings.clamp_schedule else VecNormalize)
     norm = hp.get("normalize", False)
     norm_kwargs = norm if isinstance(norm, dict) else ({} if norm else None)
     vecnorm = None
     if norm_kwargs is not None:
         norm_kwargs = {"gamma": hp.get("gamma", 0.99), **norm_kwargs}
-        vn_cls = (ScheduleClampVecNormalize if settings is not None
-                  and settings.clamp_schedule else VecNormalize)
         venv = vecnorm = vn_cls(venv, **norm_kwargs)
     n_stack = int(hp.get("frame_stack") or 1)
     if n_stack < 1:
@@ -785,9 +785,9 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
         eval_env = make_eval_env(env_id, scen, config=config, env_kwargs=kw,
                                  residual_scale=res_scale, wrappers=others)
         if norm_kwargs is not None:
-            eval_env = type(vecnorm)(eval_env, training=False, norm_reward=False,
-                                    **{k: v for k, v in norm_kwargs.items()
-                                       if k not in ("norm_reward", "training")})
+            eval_env = vn_cls(eval_env, training=False, norm_reward=False,
+                              **{k: v for k, v in norm_kwargs.items()
+                                 if k not in ("norm_reward", "training")})
         if n_stack > 1:
             eval_env = VecFrameStack(eval_env, n_stack)
         # default: ten evaluations, but not more often than once per rollout (PPO)
