@@ -161,6 +161,8 @@ from typing import Any
 
 import numpy as np
 
+from .imitation import DEFAULT_ROUNDS
+
 __all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESETS",
            "get_preset", "physics_identity", "make_trials", "spec_hash", "run_trial",
            "map_trials", "TrialStore", "run_benchmark", "summarize", "write_benchmark",
@@ -205,11 +207,10 @@ class Learner:
 
 
 #: the imitation learners' DAgger schedule (:class:`~hsv_gym_agents.imitation.
-#: ImitationSettings`): 200 teacher episodes, then 5 rounds of 100, the student flying
-#: half, a quarter, then all of them (700 episodes, 140k env steps on the paper config)
-_DAGGER: Mapping[str, Any] = {"teacher": "lqr", "rounds": [[200, 1.0], [100, 0.5],
-                                                           [100, 0.25], [100, 0.0],
-                                                           [100, 0.0], [100, 0.0]]}
+#: ImitationSettings`, its default rounds: 700 episodes, 140k env steps on the paper
+#: config)
+_DAGGER: Mapping[str, Any] = {"teacher": "lqr",
+                              "rounds": [list(r) for r in DEFAULT_ROUNDS]}
 
 LEARNERS: dict[str, Learner] = {l.name: l for l in (
     Learner("ppo", "ppo", "ppo.yml", "PPO, MLP policy on the observation, residual on the "

@@ -32,8 +32,9 @@ trained on instead of extrapolating it.
 The teacher's labels are exact at every visited state, so the student needs no
 exploration noise and no return estimates; what it cannot do is beat its teacher —
 the env reward is used only by the PPO stage that may follow
-(:class:`CriticWarmup` first fits PPO's value function with the actor frozen, so that
-the first policy updates do not follow an untrained critic's advantages).
+(:class:`~hsv_gym_agents.train.CriticWarmup` first fits PPO's value function with the
+actor frozen, so that the first policy updates do not follow an untrained critic's
+advantages).
 
 Every round's counters are kept (:class:`ImitationReport`): env steps played (the
 teacher's identification steps, ``identify_linear_model``'s finite differences, are not
@@ -52,10 +53,9 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 
-__all__ = ["ImitationSettings", "ImitationReport", "imitate", "CriticWarmup",
-           "actor_parameters", "curve_points", "TEACHERS", "SCHEDULE_BLOCKS"]
+__all__ = ["ImitationSettings", "ImitationReport", "imitate", "actor_parameters",
+           "curve_points", "TEACHERS", "SCHEDULE_BLOCKS", "DEFAULT_ROUNDS"]
 
 #: teachers a student may imitate: baselines whose action at a state depends only on the
 #: observation and on memory driven by the reference (not on their own past actions), so
@@ -65,8 +65,14 @@ TEACHERS = ("lqr", "lqr_sched", "zvd", "zvd_fixed")
 SCHEDULE_BLOCKS = ("flight", "thermal")
 
 
+#: the default DAgger schedule: 200 teacher episodes, then 5 rounds of 100, the student
+#: flying half, a quarter, then all of them
+DEFAULT_ROUNDS: tuple[tuple[int, float], ...] = ((200, 1.0), (100, 0.5), (100, 0.25),
+                                                  (100, 0.0), (100, 0.0), (100, 0.0))
+
+
 def _default_rounds() -> tuple[tuple[int, float], ...]:
-    return ((200, 1.0), (100, 0.5), (100, 0.25), (100, 0.0), (100, 0.0), (100, 0.0))
+    return DEFAULT_ROUNDS
 
 
 @dataclass(frozen=True)
@@ -352,39 +358,6 @@ def _schedule_clamp(vecnorm, raw: np.ndarray, structure: Mapping[str, slice]
     hi[idx] = raw[:, idx].max(axis=0)
     vecnorm.set_clamp(lo, hi)
     return {"indices": idx.tolist(), "lo": lo[idx].tolist(), "hi": hi[idx].tolist()}
-
-
-class CriticWarmup(BaseCallback):
-    """Freeze the actor (:func:`actor_parameters`) for the first ``steps`` env steps of
-    a PPO run, so that the value function is fitted to the (imitated) policy's returns
-    before the policy follows its advantages; then unfreeze it."""
-
-    def __init__(self, steps: int) -> None:
-        super().__init__()
-        if steps < 0:
-            raise ValueError(f"critic warm-up steps = {steps}; allowed: >= 0")
-        self.steps = int(steps)
-        self.frozen = False
-
-    def _set(self, frozen: bool) -> None:
-        for p in actor_parameters(self.model.policy):
-            p.requires_grad_(not frozen)
-        self.frozen = frozen
-
-    def _on_training_start(self) -> None:
-        if self.steps > 0:
-            self._set(True)
-
-    def _on_rollout_end(self) -> None:
-        if self.frozen and self.num_timesteps >= self.steps:
-            self._set(False)
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_training_end(self) -> None:
-        if self.frozen:
-            self._set(False)
 
 
 def curve_points(report: Mapping[str, Any]) -> tuple[list[int], list[float]]:

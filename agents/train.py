@@ -52,7 +52,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 __all__ = ["ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
-           "ScheduleClampVecNormalize",
+           "ScheduleClampVecNormalize", "CriticWarmup",
            "parse_env_wrappers", "residual_scale_of",
            "Sb3VectorAdapter", "ScenarioCycleWrapper",
            "ScenarioSampleWrapper", "ResidualAction", "ResidualActionWrapper", "make_env",
@@ -652,6 +652,42 @@ def _fixed_scenario_eval_callback(eval_env: VecEnv, n_episodes: int, **kwargs):
     return FixedScenarioEvalCallback(eval_env, n_eval_episodes=n_episodes, **kwargs)
 
 
+class CriticWarmup(BaseCallback):
+    """Freeze the actor (:func:`~hsv_gym_agents.imitation.actor_parameters`) for the
+    first ``steps`` env steps of a PPO run, so that the value function is fitted to the
+    (imitated) policy's returns before the policy follows its advantages; then unfreeze
+    it."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        if steps < 0:
+            raise ValueError(f"critic warm-up steps = {steps}; allowed: >= 0")
+        self.steps = int(steps)
+        self.frozen = False
+
+    def _set(self, frozen: bool) -> None:
+        from .imitation import actor_parameters
+
+        for p in actor_parameters(self.model.policy):
+            p.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        if self.steps > 0:
+            self._set(True)
+
+    def _on_rollout_end(self) -> None:
+        if self.frozen and self.num_timesteps >= self.steps:
+            self._set(False)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.frozen:
+            self._set(False)
+
+
 # ---------------------------------------------------------------------------- train
 @dataclass
 class TrainResult:
@@ -691,7 +727,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     distribution and physics; its observation statistics become the VecNormalize ones);
     the PPO stage that follows (``timesteps`` may then be 0: imitation only) starts with
     ``critic_warmup_steps`` env steps of value-function fitting with the actor frozen
-    (:class:`~hsv_gym_agents.imitation.CriticWarmup`). The report is in run.json's
+    (:class:`CriticWarmup`). The report is in run.json's
     ``imitation`` (its env steps are not counted in ``timesteps``).
     Writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``, ``tb/``, ``checkpoints/``,
     ``eval/`` (``evaluations.npz``, ``best_model.zip``) in ``out_dir``.
@@ -815,8 +851,6 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     t0 = time.perf_counter()
     if total > 0:
         if settings is not None and critic_warmup_steps > 0:
-            from .imitation import CriticWarmup
-
             callbacks.insert(0, CriticWarmup(int(critic_warmup_steps)))
         model.learn(total_timesteps=total, callback=CallbackList(callbacks),
                     progress_bar=use_sb3_bar, tb_log_name=algo)

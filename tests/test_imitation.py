@@ -127,8 +127,8 @@ def test_critic_warmup_freezes_only_the_actor(student, tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from hsv_gym_agents.imitation import CriticWarmup, actor_parameters
-    from hsv_gym_agents.train import make_train_env
+    from hsv_gym_agents.imitation import actor_parameters
+    from hsv_gym_agents.train import CriticWarmup, make_train_env
 
     out, _ = student
     venv = make_train_env(COUPLED, 2, config="test", env_kwargs=TEST_KW, residual_scale=1.0)
