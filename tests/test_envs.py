@@ -176,8 +176,36 @@ def test_primed_thermal_cache_gives_the_same_episodes(env_id):
         primed.unwrapped.prime_thermal_cache([{"mach": 12.0}])
 
 
-def rollout_with(env, flight, n_steps: int = 5):
-    obs, info = env.reset(seed=3, options={"flight": flight})
+def test_preheat_reset_option_is_the_kwarg_per_episode(env_id):
+    """``reset(options={"preheat_s": p})`` plays bitwise the episode of an env built with
+    ``preheat_s=p``, from a cold and a cached start, in the single and the vector env,
+    and leaves the kwarg's pre-heat for the episodes that do not name one."""
+    flight = {"mach": 6.0, "altitude_km": 33.0, "alpha_deg": 1.0}
+    hot, mixed = make(env_id, preheat_s=40.0), make(env_id)
+    ref = rollout_with(hot, flight)
+    for _ in range(2):  # the second time from the (flight, pre-heat) reset cache
+        got = rollout_with(mixed, flight, preheat_s=40.0)
+        for (oa, ra, ia), (ob, rb, ib) in zip(ref, got):
+            np.testing.assert_array_equal(oa, ob)
+            assert ra == rb and ia == ib
+    keys = {k[-1] for k in mixed.unwrapped._core._thermal_cache}
+    assert keys == {40.0}
+    cold = rollout_with(mixed, flight)  # no option: the kwarg's 20 s again
+    for (oa, *_), (ob, *_) in zip(cold, rollout_with(make(env_id), flight)):
+        np.testing.assert_array_equal(oa, ob)
+    assert {k[-1] for k in mixed.unwrapped._core._thermal_cache} == {20.0, 40.0}
+    assert not np.array_equal(cold[1][0], ref[1][0])  # a hotter surface, another state
+    assert mixed.unwrapped.prime_thermal_cache([{"mach": 7.0}], preheat_s=40.0) == 1
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
+                       **{k: v for k, v in KW.items() if k != "max_episode_steps"})
+    obs, _ = vec.reset(seed=3, options={"flight": flight, "preheat_s": 40.0})
+    np.testing.assert_array_equal(obs[0], ref[0][0])
+    vec.close()
+
+
+def rollout_with(env, flight, n_steps: int = 5, preheat_s: float | None = None):
+    opts = {"flight": flight} | ({} if preheat_s is None else {"preheat_s": preheat_s})
+    obs, info = env.reset(seed=3, options=opts)
     out = [(obs, 0.0, info)]
     for a in np.linspace(-0.5, 0.5, n_steps):
         obs, r, *_ , info = env.step(np.array([a], np.float32))
@@ -272,6 +300,11 @@ def test_numerical_divergence_is_caught(env_id):
     ({"disturbance": {"amplitude_deg": 20}}, r"amplitude_deg = 20 .*\[-10, 10\] deg"),
     ({"disturbance": "gust"}, r"options\['disturbance'\] = 'gust'; allowed"),
     ({"wind": 1}, r"unknown key\(s\) \['wind'\]; allowed: \['flight'"),
+    ({"preheat_s": -5.0}, r"options\['preheat_s'\] = -5.0 is out of range: must be finite, "
+                          r">= 0 and <= 5000"),
+    ({"preheat_s": 20.2}, r"options\['preheat_s'\] = 20.2 must be an integer multiple of "
+                          r"the config's time.preheat_dt"),
+    ({"preheat_s": "hot"}, r"options\['preheat_s'\] = 'hot' must be a number"),
 ])
 def test_bad_reset_options(options, match):
     env = make("hsv_gym/SurfacePitch-v3")

@@ -102,8 +102,9 @@ class CoupledPitchEnv(PitchEnv):
     computed once per (flight condition, pre-heat) and reused, and so is the whole
     equilibrated start state (both are deterministic; a cached reset is bitwise the
     reset it replaces). ``reset(options=...)`` accepts ``flight`` (dict with ``mach``,
-    ``altitude_km``, ``alpha_deg``), ``reference`` and ``disturbance`` (see
-    :mod:`hsv_gym.envs.scenarios`); bad values raise ``ValueError`` naming the key and the
+    ``altitude_km``, ``alpha_deg``), ``reference``, ``disturbance`` (see
+    :mod:`hsv_gym.envs.scenarios`) and ``preheat_s`` (this episode's pre-heat [s], in
+    place of the kwarg's); bad values raise ``ValueError`` naming the key and the
     allowed range. All randomness comes from ``np_random``. Where the pre-heated surface
     has no static equilibrium, or the ROM's full-order buckling map marks the flight
     buckled (on the paper config after 400 s: the hot, high-q corner around M 8 /

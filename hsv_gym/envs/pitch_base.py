@@ -22,7 +22,7 @@ import os
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -58,7 +58,7 @@ from hsv_gym.envs.spec import EpisodeLengthSpec
 
 __all__ = ["PitchSettings", "PitchCore", "PitchEnv", "resolve_settings", "observation_layout",
            "D_REF", "DDOT_REF", "Z_REF", "ZDOT_REF", "RESET_OPTION_KEYS", "TERMINATION_REASONS",
-           "action_values"]
+           "action_values", "EpisodeScenario", "parse_preheat", "PREHEAT_MAX_S"]
 
 #: Observation scales of the modal coordinates of the mass-orthonormal Ritz basis
 #: (units √kg·m and √kg·m/s): the heated static state sits at |d| ≲ 0.35, the open-loop
@@ -74,12 +74,24 @@ OBS_CLIP = 10.0
 #: Largest reward weight / termination penalty (keeps every reward term finite).
 REWARD_WEIGHT_MAX = 1.0e6
 
-RESET_OPTION_KEYS = ("flight", "reference", "disturbance")
+RESET_OPTION_KEYS = ("flight", "reference", "disturbance", "preheat_s")
+#: largest pre-heat duration [s] (kwarg and reset option)
+PREHEAT_MAX_S = 5000.0
 TERMINATION_REASONS = ("numerical_divergence", "thermal_limit", "structural_limit",
                        "actuator_limit")
 
 
 # ---------------------------------------------------------------------------- settings
+class EpisodeScenario(NamedTuple):
+    """What one episode starts from (:meth:`PitchCore.draw_scenario`)."""
+
+    flight: FlightSpec
+    reference: ReferenceSchedule
+    pulse: AlphaPulse
+    #: pre-heat duration before the episode [s]
+    preheat_s: float
+
+
 @dataclass(frozen=True)
 class PitchSettings:
     """Validated env settings (every field is an env kwarg; angles in rad, SI units)."""
@@ -137,6 +149,18 @@ def _positive(name: str, v: Any, *, allow_zero: bool = False, upper: float = mat
     return f
 
 
+def parse_preheat(name: str, v: Any, cfg: HsvConfig) -> float:
+    """A validated pre-heat duration [s]: finite, in [0, :data:`PREHEAT_MAX_S`] and a
+    whole number of the config's thermal steps ``time.preheat_dt`` (the pre-heat marches
+    whole steps). ``name`` is the field named in the error (kwarg or reset option)."""
+    preheat = _positive(name, v, allow_zero=True, upper=PREHEAT_MAX_S)
+    n_pre = preheat / cfg.time.preheat_dt
+    if abs(n_pre - round(n_pre)) > 1e-6 * max(n_pre, 1.0):
+        raise ValueError(f"{name} = {preheat:g} must be an integer multiple of the "
+                         f"config's time.preheat_dt = {cfg.time.preheat_dt:g} s")
+    return preheat
+
+
 def _choice(name: str, v: Any, allowed: Sequence[str]) -> str:
     if not isinstance(v, str) or v not in allowed:
         raise ValueError(f"{name} = {v!r}; allowed: {list(allowed)}")
@@ -190,12 +214,8 @@ def resolve_settings(variant: Mapping[str, Any], *, config: str | os.PathLike | 
     given = {k: v for k, v in (("mach", mach), ("altitude_km", altitude_km),
                                ("alpha_deg", alpha_deg)) if v is not None}
     flight = parse_flight(given, default, env, where="flight (kwargs)")
-    preheat = cfg.time.preheat if preheat_s is None else _positive(
-        "preheat_s", preheat_s, allow_zero=True, upper=5000.0)
-    n_pre = preheat / cfg.time.preheat_dt  # the pre-heat marches whole thermal steps
-    if abs(n_pre - round(n_pre)) > 1e-6 * max(n_pre, 1.0):
-        raise ValueError(f"preheat_s = {preheat:g} must be an integer multiple of the "
-                         f"config's time.preheat_dt = {cfg.time.preheat_dt:g} s")
+    preheat = (cfg.time.preheat if preheat_s is None
+               else parse_preheat("preheat_s", preheat_s, cfg))
     act = cfg.actuator
     delta_max = math.radians(_positive("delta_limit_deg", delta_limit_deg,
                                        upper=math.degrees(act.delta_limit)))
@@ -467,8 +487,10 @@ class PitchCore:
 
     # ------------------------------------------------------------------ scenarios
     def draw_scenario(self, rng: np.random.Generator, options: Mapping[str, Any] | None
-                      ) -> tuple[FlightSpec, ReferenceSchedule, AlphaPulse]:
-        """Flight, reference and disturbance of one episode (validated ``options``)."""
+                      ) -> EpisodeScenario:
+        """Flight, reference, disturbance and pre-heat of one episode (validated
+        ``options``; the pre-heat is ``options["preheat_s"]`` or the ``preheat_s``
+        kwarg)."""
         s = self.s
         options = {} if options is None else options
         if not isinstance(options, Mapping):
@@ -504,21 +526,27 @@ class PitchCore:
         pulse = make_disturbance(dist_spec, rng, duration=s.episode_duration_s,
                                  where=("options['disturbance']" if "disturbance" in options
                                         else "disturbance"))
-        return flight, ref, pulse
+        preheat = (parse_preheat("options['preheat_s']", options["preheat_s"], s.cfg)
+                   if "preheat_s" in options else s.preheat_s)
+        return EpisodeScenario(flight, ref, pulse, preheat)
 
     # ------------------------------------------------------------------ reset
-    def _thermal_key(self, fc: FlightCondition) -> tuple:
-        return (fc.mach, fc.altitude, fc.alpha, fc.delta0, fc.T0, self.s.preheat_s)
+    @staticmethod
+    def _thermal_key(fc: FlightCondition, preheat_s: float) -> tuple:
+        return (fc.mach, fc.altitude, fc.alpha, fc.delta0, fc.T0, float(preheat_s))
 
     def prime_thermal_cache(self, flights: Sequence[Mapping[str, Any] | FlightSpec],
-                            progress: bool = False) -> int:
+                            progress: bool = False, preheat_s: float | None = None) -> int:
         """Pre-heat the episode start states of ``flights`` (dicts with mach, altitude_km,
         alpha_deg, validated like reset options) into the reset cache now, so that resets
-        at these flights skip the pre-heat march (the same states a reset would compute).
-        Returns how many were computed; 0 when ``thermal_reset_cache`` is off."""
+        at these flights skip the pre-heat march (the same states a reset would compute),
+        for the pre-heat ``preheat_s`` [s] (None: the ``preheat_s`` kwarg's). Returns how
+        many were computed; 0 when ``thermal_reset_cache`` is off."""
         s = self.s
         if not s.thermal_reset_cache:
             return 0
+        pre = s.preheat_s if preheat_s is None else parse_preheat("preheat_s", preheat_s,
+                                                                  s.cfg)
         from tqdm.auto import tqdm
 
         done = 0
@@ -527,9 +555,9 @@ class PitchCore:
                                    disable=not progress, leave=False)):
             spec = parse_flight(f, s.flight, env, where=f"flights[{j}]")
             fc = FlightCondition(spec.mach, spec.altitude, spec.alpha)
-            key = self._thermal_key(fc)
+            key = self._thermal_key(fc, pre)
             if key not in self._thermal_cache:
-                self._cache_thermal(key, self.sim.preheated_state(fc, s.preheat_s))
+                self._cache_thermal(key, self.sim.preheated_state(fc, pre))
                 done += 1
         return done
 
@@ -558,7 +586,7 @@ class PitchCore:
         err: SimulationError | None = None
         for _ in range(50 if validated else 20 if sampled else 1):
             scenario = self.draw_scenario(rng, options)
-            if self._map_buckled(scenario[0]):
+            if self._map_buckled(scenario.flight, scenario.preheat_s):
                 margin = self.bundle.cfg.rom.buckling_margin
                 err = SimulationError(
                     "the ROM's full-order buckling map puts this flight in the buckled "
@@ -576,9 +604,9 @@ class PitchCore:
                 return
             err = SimulationError("the pre-heated state lies outside the ROM's validated "
                                   "region (kriging extrapolation or indefinite k*)")
-        f = scenario[0]
+        f = scenario.flight
         where = (f"flight mach = {f.mach:g}, altitude_km = {f.altitude / 1e3:g}, alpha_deg = "
-                 f"{math.degrees(f.alpha):g} (preheat_s = {self.s.preheat_s:g})")
+                 f"{math.degrees(f.alpha):g} (preheat_s = {scenario.preheat_s:g})")
         if validated:
             raise ValueError(f"flight_sampling='uniform_validated': 50 sampled flights in a "
                              f"row start outside the ROM's validated region (last: {where}: "
@@ -589,7 +617,7 @@ class PitchCore:
             "pre-heat"
             + (" (20 sampled flights in a row)" if sampled else "")) from err
 
-    def _map_buckled(self, flight: FlightSpec) -> bool:
+    def _map_buckled(self, flight: FlightSpec, preheat_s: float) -> bool:
         """The flight lies in the region where the full-order surface is buckled after the
         pre-heat, by the bundle's buckling map (:func:`hsv_gym.rom.envelope.map_buckled`;
         False without a map for this pre-heat). The envs refuse such a flight given
@@ -598,7 +626,7 @@ class PitchCore:
         from hsv_gym.rom.envelope import map_buckled
 
         return bool(map_buckled(self.bundle, flight.mach, flight.alpha, flight.altitude,
-                                preheat=self.s.preheat_s))
+                                preheat=preheat_s))
 
     def _validated(self, i: int) -> bool:
         """Member i starts inside the ROM's validated region: its thermal state is inside
@@ -607,13 +635,12 @@ class PitchCore:
         inside = not bool(b.surrogate.gp.extrapolating(st.a[i:i + 1, :b.kriging_dims])[0])
         return inside and bool(np.linalg.eigvalsh(st.k[i])[0] > 0.0)
 
-    def reset_member(self, i: int, scenario: tuple[FlightSpec, ReferenceSchedule, AlphaPulse]
-                     ) -> None:
+    def reset_member(self, i: int, scenario: EpisodeScenario) -> None:
         """Pre-heat (or take the cached pre-heated state), equilibrate, start member i."""
-        flight, ref, pulse = scenario
+        flight, ref, pulse, preheat = scenario
         s = self.s
         fc = FlightCondition(flight.mach, flight.altitude, flight.alpha)
-        key = self._thermal_key(fc)
+        key = self._thermal_key(fc, preheat)
         st = self.sim.state
         # the start state depends on the pulse only through α_net at t = 0
         on0 = pulse.t_start <= 1e-12 < pulse.t_start + pulse.duration
@@ -625,7 +652,7 @@ class PitchCore:
         else:
             cached = self._thermal_cache.get(key) if s.thermal_reset_cache else None
             idx = np.array([i])
-            self.sim.reset([fc], preheat=s.preheat_s, pulse=[pulse], idx=idx,
+            self.sim.reset([fc], preheat=preheat, pulse=[pulse], idx=idx,
                            thermal_state=None if cached is None else cached[None, :],
                            **self._fuselage_kw())
             if s.thermal_reset_cache:
@@ -839,10 +866,11 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
     def _info(self) -> dict[str, Any]:
         return self._core.info_row(0)
 
-    def prime_thermal_cache(self, flights, progress: bool = False) -> int:
+    def prime_thermal_cache(self, flights, progress: bool = False,
+                            preheat_s: float | None = None) -> int:
         """See :meth:`PitchCore.prime_thermal_cache` (episode-start pre-heats of
         ``flights`` computed now, so resets at them skip the pre-heat march)."""
-        return self._core.prime_thermal_cache(flights, progress=progress)
+        return self._core.prime_thermal_cache(flights, progress=progress, preheat_s=preheat_s)
 
     def get_state(self) -> PitchState:
         """The complete, exact state of this env (simulator, env layer, random generator,

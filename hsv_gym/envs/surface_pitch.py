@@ -81,9 +81,10 @@ class SurfacePitchEnv(PitchEnv):
     ``"uniform_validated"`` (the same, redrawn until the pre-heated state is inside the
     kriging box with k* positive definite: on the paper config every Table 3 flight
     outside the full-order-buckled corner, ``hsv-gym rom envelope``).
-    ``reset(options=...)`` accepts ``flight``, ``reference`` and ``disturbance``
-    (validated; errors name the key and range). Pre-heated thermal states are cached per
-    flight condition with ``thermal_reset_cache=True``. Where the pre-heated surface has
+    ``reset(options=...)`` accepts ``flight``, ``reference``, ``disturbance`` and
+    ``preheat_s`` (this episode's pre-heat [s], validated like the kwarg; errors name the
+    key and range). Pre-heated thermal states are cached per flight condition and
+    pre-heat with ``thermal_reset_cache=True``. Where the pre-heated surface has
     no static equilibrium, or the ROM's full-order buckling map marks the flight buckled
     (on the paper config after 400 s: the hot, high-q corner around M 8 / α_net 4° /
     25 km, where a skin bay buckles; see ``hsv-gym rom envelope`` and ``hsv-gym

@@ -156,9 +156,10 @@ class PitchVectorEnv(VectorEnv):
         """The batched :class:`~hsv_gym.dynamics.simulation.Simulation` (n = num_envs)."""
         return self._core.sim
 
-    def prime_thermal_cache(self, flights, progress: bool = False) -> int:
+    def prime_thermal_cache(self, flights, progress: bool = False,
+                            preheat_s: float | None = None) -> int:
         """See :meth:`hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`."""
-        return self._core.prime_thermal_cache(flights, progress=progress)
+        return self._core.prime_thermal_cache(flights, progress=progress, preheat_s=preheat_s)
 
     def get_state(self, i: int) -> PitchState:
         """The complete, exact state of member ``i`` (simulator, env layer, its random
