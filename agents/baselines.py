@@ -735,7 +735,7 @@ class LQRController(_BaseController):
 
 # ---------------------------------------------------------------------------- fixed designs
 #: version of the grid design (part of its cache key)
-GRID_DESIGN_VERSION = 1
+GRID_DESIGN_VERSION = 2  # 2: thermal_obs
 #: design grids: ``"train"`` = every flight ``train_v1`` draws; ``"coarse"`` = its
 #: Mach 5.5/6.5/7.5 × 28/35/42 km sub-lattice (all α), for CI-sized runs
 DESIGN_GRIDS = ("train", "coarse")
@@ -748,6 +748,8 @@ class GridDesign:
 
     * ``flight_obs[i]``: the observation's ``flight`` block at that flight (what a
       scheduled controller compares its own first observation with),
+    * ``thermal_obs[i]``: the observation's ``thermal`` block there (the design's thermal
+      state, as the observation shows it; what a schedule over pre-heats compares),
     * ``K[i]``, ``ss_gain[i]``: the LQR gain and steady-state map (:func:`lqr_gain`) of
       the linear model identified at the flight's episode start (training pre-heat),
     * ``mode_*[i, j]``: the model's flexible modes (frequency, damping, weight, identity:
@@ -757,6 +759,7 @@ class GridDesign:
 
     flights: np.ndarray  # (n, 3) mach, altitude_km, alpha_deg
     flight_obs: np.ndarray  # (n, 3)
+    thermal_obs: np.ndarray  # (n, 2)
     K: np.ndarray  # (n, nx + 1)
     ss_gain: np.ndarray  # (n, nx)
     mode_freq: np.ndarray  # (n, M)
@@ -768,14 +771,14 @@ class GridDesign:
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(getattr(self, k)) for k in
-                ("flights", "flight_obs", "K", "ss_gain", "mode_freq", "mode_zeta",
-                 "mode_weight", "mode_id")} | {"dt": np.array(self.dt),
+                ("flights", "flight_obs", "thermal_obs", "K", "ss_gain", "mode_freq",
+                 "mode_zeta", "mode_weight", "mode_id")} | {"dt": np.array(self.dt),
                                                "has_fuselage": np.array(self.has_fuselage)}
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> GridDesign:
-        return cls(**{k: np.asarray(a[k]) for k in ("flights", "flight_obs", "K", "ss_gain",
-                                                      "mode_freq", "mode_zeta",
+        return cls(**{k: np.asarray(a[k]) for k in ("flights", "flight_obs", "thermal_obs", "K",
+                                                      "ss_gain", "mode_freq", "mode_zeta",
                                                       "mode_weight")},
                    mode_id=np.asarray(a["mode_id"]).astype(np.int64), dt=float(a["dt"]),
                    has_fuselage=bool(a["has_fuselage"]))
@@ -825,17 +828,30 @@ def _family_of(env) -> str:
     return "surface" if u.settings.fuselage == "rigid" else "coupled"
 
 
-def design_flights(env, grid: str = "train") -> list[dict[str, float]]:
-    """The flights of design grid ``grid`` (:data:`DESIGN_GRIDS`) for ``env``'s family."""
-    from .scenarios import TrainingDistribution
-
-    if grid not in DESIGN_GRIDS:
-        raise ValueError(f"design grid {grid!r} is unknown; available: {list(DESIGN_GRIDS)}")
+def _training_distribution(env, training: str = "train_v1", preheat_s: float | None = None):
     from hsv_gym.envs import ENV_IDS
 
+    from .scenarios import TrainingDistribution
+
     family = _family_of(env).capitalize() + "Pitch"
-    dist = TrainingDistribution(next(i for i in ENV_IDS if f"/{family}-" in i))
-    flights = dist.flights()
+    return TrainingDistribution(next(i for i in ENV_IDS if f"/{family}-" in i), training,
+                                preheat_s=preheat_s)
+
+
+def design_preheats(env, training: str = "train_v1", preheat_s: float | None = None
+                    ) -> tuple[float | None, ...]:
+    """The pre-heats [s] the fixed baselines are designed at for training distribution
+    ``training``: ``train_v1``: ``(preheat_s,)`` (None: the config's); ``train_v2``: its
+    pre-heat grid (scaled by ``preheat_s / 400`` when given, as the distribution is)."""
+    dist = _training_distribution(env, training, preheat_s)
+    return (preheat_s,) if dist.version == "train_v1" else dist.preheats()
+
+
+def design_flights(env, grid: str = "train") -> list[dict[str, float]]:
+    """The flights of design grid ``grid`` (:data:`DESIGN_GRIDS`) for ``env``'s family."""
+    if grid not in DESIGN_GRIDS:
+        raise ValueError(f"design grid {grid!r} is unknown; available: {list(DESIGN_GRIDS)}")
+    flights = _training_distribution(env).flights()
     if grid == "coarse":
         flights = [f for f in flights if f["mach"] in (5.5, 6.5, 7.5)
                    and f["altitude_km"] in (28.0, 35.0, 42.0)]
@@ -873,6 +889,7 @@ def _build_grid_design(env, flights: Sequence[Mapping[str, float]], preheat_s: f
             mdl = identify_linear_model(denv)
             K, ss = lqr_gain(mdl, s)
             rows.append({"obs": np.asarray(obs[structure["flight"]], dtype=float),
+                         "thermal": np.asarray(obs[structure["thermal"]], dtype=float),
                          "K": K, "ss": ss, "modes": [
                              (m.freq_hz, m.zeta, m.weight, _mode_identity(mdl, m))
                              for m in mdl.modes], "dt": mdl.dt, "fus": mdl.has_fuselage})
@@ -886,7 +903,8 @@ def _build_grid_design(env, flights: Sequence[Mapping[str, float]], preheat_s: f
         for j, (fq, z, w, k) in enumerate(r["modes"]):
             freq[i, j], zeta[i, j], wgt[i, j], mid[i, j] = fq, z, w, k
     return GridDesign(np.array([[f["mach"], f["altitude_km"], f["alpha_deg"]] for f in flights]),
-                      np.array([r["obs"] for r in rows]), np.array([r["K"] for r in rows]),
+                      np.array([r["obs"] for r in rows]), np.array([r["thermal"] for r in rows]),
+                      np.array([r["K"] for r in rows]),
                       np.array([r["ss"] for r in rows]), freq, zeta, wgt, mid,
                       float(rows[0]["dt"]), bool(rows[0]["fus"]))
 
@@ -936,8 +954,10 @@ def design_on_grid(env, grid: str = "train", *, preheat_s: float | None = None,
 class _GridDesignMixin:
     """For controllers designed once on the training grid (no per-episode
     identification): :meth:`reset` only binds the env's observation layout and settings
-    and fetches the grid design (:func:`design_on_grid`), computed at the first reset and
-    cached, then calls ``_design()`` once."""
+    and fetches the grid designs (:func:`design_on_grid`, one per design pre-heat of the
+    training distribution, :func:`design_preheats`), computed at the first reset and
+    cached, then calls ``_design()`` once. :attr:`design` is the nominal one: the median
+    design pre-heat's."""
 
     kind = "fixed"
     needs_model = False
@@ -945,13 +965,22 @@ class _GridDesignMixin:
     structure: dict[str, slice] | None
     _first: bool
 
-    def _grid_init(self, grid: str, design_preheat_s: float | None) -> None:
+    def _grid_init(self, grid: str, design_preheat_s: float | None,
+                   training: str = "train_v1") -> None:
+        from .scenarios import TRAINING_DISTRIBUTIONS
+
         if grid not in DESIGN_GRIDS:
             raise ValueError(f"design grid {grid!r} is unknown; available: "
                              f"{list(DESIGN_GRIDS)}")
+        if training not in TRAINING_DISTRIBUTIONS:
+            raise ValueError(f"training distribution {training!r} is unknown; allowed: "
+                             f"{list(TRAINING_DISTRIBUTIONS)}")
         self.grid = grid
         self.design_preheat_s = design_preheat_s
+        self.training = training
         self.design: GridDesign | None = None
+        self.designs: list[GridDesign] = []
+        self.preheats: tuple[float | None, ...] = ()
 
     def reset(self, env=None) -> None:
         if env is not None:
@@ -959,7 +988,10 @@ class _GridDesignMixin:
             self.env = env.unwrapped
             self.structure = dict(self.env.observation_structure)
             if self.design is None:
-                self.design = design_on_grid(env, self.grid, preheat_s=self.design_preheat_s)
+                self.preheats = design_preheats(env, self.training, self.design_preheat_s)
+                self.designs = [design_on_grid(env, self.grid, preheat_s=p)
+                                for p in self.preheats]
+                self.design = self.designs[(len(self.designs) - 1) // 2]
                 try:
                     self._design()
                 except ValueError as err:  # no solution on this grid's design
@@ -974,12 +1006,13 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
     grid (the grid flight nearest its centre, :meth:`GridDesign.nominal_index`), on the
     dominant modes identified there (the oracle shaper's rule), and then used unchanged
     in every episode: a practitioner's fixed shaper, which relies on ZV/ZVD's frequency
-    insensitivity across the envelope."""
+    insensitivity across the envelope. On ``train_v2`` the nominal point has the median
+    pre-heat of its grid (600 s)."""
 
     def __init__(self, order: int = 1, n_modes: int = 1, grid: str = "train",
-                 design_preheat_s: float | None = None) -> None:
+                 design_preheat_s: float | None = None, training: str = "train_v1") -> None:
         InputShaperController.__init__(self, order, n_modes)
-        self._grid_init(grid, design_preheat_s)
+        self._grid_init(grid, design_preheat_s, training)
         self.name += "_fixed"
         self.poles: list[tuple[complex, dict[str, Any]]] = []
         self.design_flight: list[float] = []
@@ -992,7 +1025,9 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
 
     def describe(self):
         return {"name": self.name, "kind": self.kind, "grid": self.grid,
-                "design_flight": self.design_flight, "taps": self.taps.tolist(),
+                "training": self.training, "design_flight": self.design_flight,
+                "design_preheat_s": (self.preheats[(len(self.preheats) - 1) // 2]
+                                     if self.preheats else None), "taps": self.taps.tolist(),
                 "modes": [m for _, m in self.poles]}
 
 
@@ -1004,17 +1039,24 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
     the dynamic pressure; :meth:`GridDesign.nearest`), held for the episode, and the
     equilibrium taken from the episode's first observation (the env starts at rest).
 
+    On ``train_v2`` (several design pre-heats) the schedule is over the thermal state
+    too: at the nearest grid flight, the design pre-heat whose ``thermal`` observation
+    block is nearest (Euclidean) to the episode's first one.
+
     What it uses: only the observation (modal d and ḋ, actuator, fuselage, reference,
-    previous action, flight block). What it does not know: the episode's thermal state
-    (the ``thermal`` block is not scheduled on: the training grid has one pre-heat) and
-    anything outside the grid (held-out flights take the nearest edge point's gain)."""
+    previous action, flight block, and on ``train_v2`` the thermal block). What it does
+    not know: the episode's exact thermal state (on ``train_v1`` the ``thermal`` block is
+    not scheduled on: the training grid has one pre-heat) and anything outside the grid
+    (held-out flights take the nearest edge point's gain)."""
 
     name = "lqr_sched"
 
-    def __init__(self, grid: str = "train", design_preheat_s: float | None = None) -> None:
+    def __init__(self, grid: str = "train", design_preheat_s: float | None = None,
+                 training: str = "train_v1") -> None:
         super().__init__()
-        self._grid_init(grid, design_preheat_s)
+        self._grid_init(grid, design_preheat_s, training)
         self.index: int | None = None
+        self.preheat_index: int | None = None
         self.K: np.ndarray | None = None
 
     def _design(self) -> None:  # the whole grid is designed; the gain is picked per episode
@@ -1026,19 +1068,27 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
     def _act(self, obs):
         S = self.structure
         if self._first or self.index is None:
-            self.index = self.design.nearest(obs[S["flight"]])
-            self.K, self._ss_gain = self.design.K[self.index], self.design.ss_gain[self.index]
+            i = self.index = self.design.nearest(obs[S["flight"]])
+            th = np.asarray(obs[S["thermal"]], dtype=float)
+            j = self.preheat_index = int(np.argmin(
+                [np.sum((d.thermal_obs[i] - th) ** 2) for d in self.designs]))
+            self.K, self._ss_gain = self.designs[j].K[i], self.designs[j].ss_gain[i]
             self._x0 = observed_state(obs, S, self.env.settings, self.design.has_fuselage)
         x = observed_state(obs, S, self.env.settings, self.design.has_fuselage) - self._x0
         return lqr_action(obs, x, S, self.K, self._ss_gain)
 
     def describe(self):
         d = {"name": self.name, "kind": self.kind, "grid": self.grid,
-             "schedule": "nearest grid flight to the observed (Mach, altitude, alpha)"}
-        if self.design is not None:
+             "training": self.training,
+             "schedule": "nearest grid flight to the observed (Mach, altitude, alpha)"
+             + (", then the design pre-heat of the nearest thermal observation"
+                if len(self.preheats) > 1 else "")}
+        if self.designs:
+            Ks = np.concatenate([g.K for g in self.designs])
             d["grid_flights"] = int(self.design.flights.shape[0])
-            d["gain_norm_range"] = [float(np.min(np.linalg.norm(self.design.K, axis=1))),
-                                    float(np.max(np.linalg.norm(self.design.K, axis=1)))]
+            d["design_preheats_s"] = list(self.preheats)
+            d["gain_norm_range"] = [float(np.min(np.linalg.norm(Ks, axis=1))),
+                                    float(np.max(np.linalg.norm(Ks, axis=1)))]
         return d
 
 
@@ -1072,15 +1122,18 @@ def check_baseline(name: str, env) -> None:
 
 
 def make_baseline(name: str, *, design_grid: str = "train",
-                  design_preheat_s: float | None = None) -> _BaseController:
+                  design_preheat_s: float | None = None,
+                  training: str = "train_v1") -> _BaseController:
     """A fresh baseline controller by name (see :data:`BASELINES`). The *fixed* ones
     (:data:`BASELINE_KINDS`) are designed on ``design_grid`` (:data:`DESIGN_GRIDS`) at
-    the training pre-heat ``design_preheat_s`` (None: the config's) at their first reset."""
+    the pre-heats of training distribution ``training`` (:func:`design_preheats`; on
+    ``train_v1`` the training pre-heat ``design_preheat_s``, None: the config's) at their
+    first reset."""
     try:
         c = BASELINES[name]()
     except KeyError:
         raise ValueError(f"baseline {name!r} is unknown; available: {sorted(BASELINES)}") \
             from None
     if isinstance(c, _GridDesignMixin):
-        c._grid_init(design_grid, design_preheat_s)
+        c._grid_init(design_grid, design_preheat_s, training)
     return c

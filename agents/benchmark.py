@@ -256,6 +256,8 @@ class BenchmarkPreset:
     :func:`~hsv_gym_agents.scenarios.get_scenario_set`); ``env_kwargs``: further env
     kwargs of training and evaluation; ``eval_limit``: the first N held-out scenarios
     only; ``design_grid``: the training grid the fixed baselines are designed on;
+    ``training``: the training scenario distribution of the learners and of the fixed
+    baselines' design (:data:`~hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS`);
     ``hp_overrides``: per learner, YAML-form values merged over its hyperparameter entry.
     """
 
@@ -277,9 +279,15 @@ class BenchmarkPreset:
     bootstrap_reps: int = 10_000
     #: per imitation learner, settings replacing its ``imitation`` mapping
     imitation_overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    training: str = "train_v1"
 
     def __post_init__(self) -> None:
         from .baselines import BASELINES, DESIGN_GRIDS
+        from .scenarios import TRAINING_DISTRIBUTIONS
+
+        if self.training not in TRAINING_DISTRIBUTIONS:
+            raise ValueError(f"preset {self.name!r}: training = {self.training!r}; allowed: "
+                             f"{list(TRAINING_DISTRIBUTIONS)}")
 
         unknown = [n for n in self.learners if n not in LEARNERS]
         if unknown:
@@ -337,6 +345,13 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
                                                 "dagger_lqr_clamp"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
                      "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000}),
+    # the final benchmark on train_v2 (the pre-heat drawn per episode as well; the fixed
+    # baselines designed at its five pre-heats): same learners and budgets as "full"
+    BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
+                                                   "dagger_lqr_clamp"), 5,
+                    {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
+                     "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000},
+                    training="train_v2"),
 )}
 
 
@@ -395,6 +410,8 @@ def make_trials(preset: BenchmarkPreset, physics: Mapping[str, Mapping[str, str]
               "scenario_set": preset.scenario_set, "eval_limit": preset.eval_limit,
               "preheat_s": preset.preheat_s, "env_kwargs": dict(preset.env_kwargs),
               "curve_set": preset.curve_set}
+    if preset.training != "train_v1":  # (absent for train_v1: old spec hashes hold)
+        common["training"] = preset.training
     specs: list[dict[str, Any]] = []
     for env_id in preset.env_ids:
         fam = _family(env_id)
@@ -450,9 +467,10 @@ def _run_baselines(spec: Mapping[str, Any], config) -> dict[str, Any]:
     is reported in ``unsupported`` instead of stopping the trial."""
     from .baselines import BASELINE_KINDS, BaselineUnsupported, make_baseline
 
-    def fresh(n: str):  # fixed designs: the training grid and pre-heat
+    def fresh(n: str):  # fixed designs: the training grid and pre-heat(s)
         return make_baseline(n, design_grid=spec["design_grid"],
-                             design_preheat_s=spec["preheat_s"])
+                             design_preheat_s=spec["preheat_s"],
+                             training=spec.get("training", "train_v1"))
 
     heldout: dict[str, Any] = {}
     curve: dict[str, float] = {}
@@ -497,7 +515,8 @@ def _run_learner(spec: Mapping[str, Any], config) -> dict[str, Any]:
                 eval_preheat_s=spec["preheat_s"], checkpoint_freq=0,
                 progress_bar=bool(spec.get("progress")), tensorboard=False,
                 imitation=spec.get("imitation"),
-                critic_warmup_steps=int(spec.get("critic_warmup_steps", 0)))
+                critic_warmup_steps=int(spec.get("critic_warmup_steps", 0)),
+                training=spec.get("training", "train_v1"))
     # learning curve in env steps: the imitation rounds, then the PPO evaluations
     from .imitation import curve_points
 
@@ -961,7 +980,10 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
                                            if p.get("eval_limit") else "")
               + (f", pre-heat override {p['preheat_s']} s" if p.get("preheat_s") else "")
               + (f", env kwargs {p['env_kwargs']}" if p.get("env_kwargs") else "")
-              + ", deterministic actions. Training on `train_v1`.", ""]
+              + f", deterministic actions. Training on `{p.get('training', 'train_v1')}`"
+              + (" (pre-heat drawn per episode; the fixed baselines are designed at its "
+                 "pre-heats)" if p.get("training", "train_v1") != "train_v1" else "")
+              + ".", ""]
     lines += ["| learner | algorithm | hyperparameters | budget [env steps] | seeds |",
               "|---|---|---|---|---|"]
     for n, lr in m["learners"].items():

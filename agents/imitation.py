@@ -262,7 +262,7 @@ def _fit(policy, X: np.ndarray, Y: np.ndarray, epochs: int, lr: float, batch: in
 def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Callable,
             settings: ImitationSettings, *, seed: int = 0, transform=None,
             design_grid: str = "train", design_preheat_s: float | None = None,
-            evaluate: Callable[[], float] | None = None,
+            training: str = "train_v1", evaluate: Callable[[], float] | None = None,
             progress: bool = False) -> ImitationReport:
     """Fit ``policy`` (an SB3 ``ActorCriticPolicy``, in place) to the teacher by DAgger.
 
@@ -271,7 +271,8 @@ def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Cal
     a fresh single env of the training physics; ``sample_options(rng)``: an episode's
     reset options (the training distribution); ``transform``: the residual action map
     of the policy (:class:`~hsv_gym_agents.train.ResidualAction`, ``None``: absolute
-    actions); ``design_grid``/``design_preheat_s``: for a fixed teacher's design;
+    actions); ``design_grid``/``design_preheat_s``/``training``: for a fixed teacher's
+    design (:func:`~hsv_gym_agents.baselines.make_baseline`);
     ``evaluate()``: the student's return on the learning-curve set after each round."""
     import torch
 
@@ -282,7 +283,7 @@ def imitate(policy, vecnorm, env_factory: Callable[[], Any], sample_options: Cal
     gen = torch.Generator().manual_seed(int(seed))
     env = env_factory()
     teacher = make_baseline(settings.teacher, design_grid=design_grid,
-                            design_preheat_s=design_preheat_s)
+                            design_preheat_s=design_preheat_s, training=training)
     student = _Student(policy, vecnorm, transform)
     obs_chunks: list[np.ndarray] = []
     lab_chunks: list[np.ndarray] = []

@@ -23,9 +23,10 @@ registers every hsv_gym id under its own name (``hsv_gym/CoupledPitch-v3`` ...) 
   policy's unit-variance exploration at a fraction of the actuator range (RLlib's default
   PPO module has no initial-log-std setting); a residual policy starts from the open-loop
   command, as ``hsv-gym train``'s CoupledPitch entry does;
-* ``scenarios`` — ``"train_v1"`` (default): every episode's flight and reference drawn
-  from :class:`hsv_gym_agents.scenarios.TrainingDistribution`, as ``hsv-gym train``
-  does; ``None``: the env's own kwargs;
+* ``scenarios`` — ``"train_v1"`` (default) or ``"train_v2"``: every episode's flight and
+  reference (and on ``train_v2`` its pre-heat) drawn from
+  :class:`hsv_gym_agents.scenarios.TrainingDistribution`, as ``hsv-gym train`` does;
+  ``None``: the env's own kwargs;
 * ``artifacts``, ``artifacts_digest`` — an object ref of
   :class:`hsv_gym.parallel.CacheFiles` and its digest: the ROM reaches env runners on
   other machines through the object store (:func:`rllib_env_config`);
@@ -102,8 +103,8 @@ def make_rllib_env(env_config: Mapping[str, Any]) -> gym.Env:
     """RLlib env creator of the hsv_gym ids (``env_config`` keys: module doc)."""
     import hsv_gym.envs  # noqa: F401  (registers the ids)
 
-    from .scenarios import TrainingDistribution
-    from .train import ResidualActionWrapper, ScenarioSampleWrapper
+    from .scenarios import TRAINING_DISTRIBUTIONS
+    from .train import ResidualActionWrapper, ScenarioSampleWrapper, training_distribution
 
     cfg = dict(env_config)
     env_id = cfg.get("env_id", "hsv_gym/CoupledPitch-v3")
@@ -118,11 +119,12 @@ def make_rllib_env(env_config: Mapping[str, Any]) -> gym.Env:
         env = ResidualActionWrapper(env, scale)
     elif scale != 1.0:
         env = ScaledAction(env, scale)
-    if cfg.get("scenarios", "train_v1") == "train_v1":
-        env = ScenarioSampleWrapper(env, TrainingDistribution(env_id).sample)
-    elif cfg.get("scenarios") is not None:
-        raise ValueError(f"env_config scenarios = {cfg['scenarios']!r}; allowed: "
-                         "'train_v1', None")
+    scen = cfg.get("scenarios", "train_v1")
+    if scen in TRAINING_DISTRIBUTIONS:
+        env = ScenarioSampleWrapper(env, training_distribution(env_id, scen, kwargs).sample)
+    elif scen is not None:
+        raise ValueError(f"env_config scenarios = {scen!r}; allowed: "
+                         f"{[*TRAINING_DISTRIBUTIONS, None]}")
     return env
 
 

@@ -21,6 +21,16 @@ Training (:class:`TrainingDistribution`, ``train_v1``) draws, per episode,
 * references: up-steps of random amplitude/time and ``random_steps`` (SurfacePitch);
   random α_net pulses plus small steps (CoupledPitch).
 
+``train_v2`` is ``train_v1`` with the pre-heat drawn per episode as well (the
+``preheat_s`` reset option), from 200, 400, …, 1000 s: a training distribution that covers
+the heating envelope, not one thermal history. It never draws the held-out pre-heats
+(100 s and 1200 s); at M 6.5 / 35 km their thermal observations lie inside (1200 s) or
+at the edge of (100 s: first thermal input 0.350 vs the grid's lowest 0.357) the range
+its starts span. ``train_v2`` was added after ``heldout_v1`` showed that learned
+controllers trained on one pre-heat extrapolate badly to others (see
+:mod:`hsv_gym_agents.benchmark`), so on its heating rows ``heldout_v1`` tests
+interpolation, and a result on ``train_v2`` is not an unseen test of that choice.
+
 ``HELDOUT_V1`` uses only conditions outside that: Mach 5.0 and 8.0, altitudes 25-30 and
 45 km (M 8 at 30 km rather than 25 km: at M ≥ 7.5 below ~28 km the heated surface diverges
 aeroelastically within the episode even under the open-loop command, and with a 1200 s
@@ -39,8 +49,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Scenario", "TrainingDistribution", "SCENARIO_SETS", "get_scenario_set",
-           "env_family", "scenario_options", "ENV_DEFAULT_ALPHA_DEG"]
+__all__ = ["Scenario", "TrainingDistribution", "TRAINING_DISTRIBUTIONS", "SCENARIO_SETS",
+           "get_scenario_set", "env_family", "scenario_options", "ENV_DEFAULT_ALPHA_DEG"]
+
+#: versions of :class:`TrainingDistribution`
+TRAINING_DISTRIBUTIONS = ("train_v1", "train_v2")
 
 #: default vehicle α of each env family [deg] (the env's own default)
 ENV_DEFAULT_ALPHA_DEG = {"surface": 0.1, "coupled": 2.0}
@@ -119,18 +132,42 @@ def reference_peak_deg(reference: Any) -> float:
 
 # ---------------------------------------------------------------------------- training
 class TrainingDistribution:
-    """Per-episode scenario sampler of training (``train_v1``, see the module doc).
+    """Per-episode scenario sampler of training (``train_v1`` or ``train_v2``, see the
+    module doc).
 
-    ``sample(rng)`` returns the env ``reset`` options of one episode. The pre-heat is not
-    varied (it is an env kwarg); held-out heating is therefore out of distribution.
+    ``sample(rng)`` returns the env ``reset`` options of one episode. ``train_v1`` does
+    not vary the pre-heat (the env kwarg's, so held-out heating is out of distribution);
+    ``train_v2`` adds ``options["preheat_s"]`` drawn from :attr:`PREHEAT_GRID_S`, scaled
+    by ``preheat_s / 400`` when ``preheat_s`` is given (a short-pre-heat test config: the
+    rule of :func:`get_scenario_set`).
     """
 
-    version = "train_v1"
     MACH_GRID = tuple(np.round(np.arange(5.5, 7.5 + 1e-9, 0.25), 4))
     ALT_GRID_KM = tuple(float(h) for h in range(28, 43))
+    #: ``train_v2``'s pre-heat durations [s] (drawn uniformly, after the v1 draws)
+    PREHEAT_GRID_S = (200.0, 400.0, 600.0, 800.0, 1000.0)
 
-    def __init__(self, env_id: str) -> None:
+    def __init__(self, env_id: str, version: str = "train_v1",
+                 preheat_s: float | None = None) -> None:
         self.family = env_family(env_id)
+        if version not in TRAINING_DISTRIBUTIONS:
+            raise ValueError(f"training distribution {version!r} is unknown; allowed: "
+                             f"{list(TRAINING_DISTRIBUTIONS)}")
+        self.version = version
+        if preheat_s is not None and not (math.isfinite(float(preheat_s))
+                                          and float(preheat_s) > 0.0):
+            raise ValueError(f"preheat_s = {preheat_s!r} must be a finite number > 0")
+        scale = 1.0 if preheat_s is None else float(preheat_s) / 400.0
+        self._preheats: tuple[float, ...] | None = (
+            tuple(p * scale for p in self.PREHEAT_GRID_S) if version == "train_v2" else None)
+
+    def preheats(self) -> tuple[float | None, ...]:
+        """The pre-heats [s] episodes are drawn at; ``(None,)``: the env kwarg's only."""
+        return (None,) if self._preheats is None else self._preheats
+
+    def starts(self) -> list[tuple[dict[str, float], float | None]]:
+        """Every (flight, pre-heat) an episode can start from (for priming the caches)."""
+        return [(f, p) for p in self.preheats() for f in self.flights()]
 
     def flights(self) -> list[dict[str, float]]:
         """Every flight condition :meth:`sample` can draw (the training grid)."""
@@ -161,7 +198,10 @@ class TrainingDistribution:
                 ref = {"type": "step", "amplitude_deg": amp,
                        "t_step_s": float(np.round(rng.uniform(0.01, 0.3), 2))}
             dist = "random_pulse"
-        return scenario_options(flight, ref, dist)
+        out = scenario_options(flight, ref, dist)
+        if self._preheats is not None:
+            out["preheat_s"] = float(self._preheats[int(rng.integers(len(self._preheats)))])
+        return out
 
 
 # ---------------------------------------------------------------------------- sets

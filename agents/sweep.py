@@ -262,12 +262,15 @@ class EvalJob:
     threads: int = 1
     #: training grid the fixed baselines are designed on (``hsv-gym evaluate --design-grid``)
     design_grid: str = "train"
+    #: training distribution the fixed baselines are designed for (``--training``)
+    design_training: str = "train_v1"
 
     def baseline(self, name: str):
         """A fresh baseline controller of this job."""
         from .baselines import make_baseline
 
-        return make_baseline(name, design_grid=self.design_grid)
+        return make_baseline(name, design_grid=self.design_grid,
+                             training=self.design_training)
 
 
 def eval_trial(job: EvalJob, scenario) -> dict[str, Any]:
@@ -302,7 +305,8 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
                    baselines: Sequence[str] = ("open_loop",), config: Any = "paper",
                    scenario_set: str = "heldout_v1", scenario: str | None = None,
                    preheat_s: float | None = None, env_kwargs: Mapping[str, Any] | None = None,
-                   replay: bool = True, design_grid: str = "train", backend: str = "local",
+                   replay: bool = True, design_grid: str = "train",
+                   design_training: str = "train_v1", backend: str = "local",
                    address: str | None = None, num_cpus: int | None = None,
                    verbose: bool = True) -> dict[str, Path]:
     """Run the evaluation sweep (module doc) and write its files into ``out``; returns
@@ -327,7 +331,7 @@ def sweep_evaluate(out: str | os.PathLike, env_id: str, grid: Mapping[str, Seque
                          f"baseline names {list(baselines)}")
     packed = tuple(PolicyFiles.pack(m, n) for m, n in zip(models, names))
     job = EvalJob(env_id, cfg, tuple(baselines), packed, dict(env_kwargs or {}), replay,
-                  design_grid=design_grid)
+                  design_grid=design_grid, design_training=design_training)
     if verbose:
         print(f"sweep: {len(job.baselines) + len(packed)} controllers x {len(scen)} grid "
               f"points ({tmpl.name} on {env_id}) [{label['config']}], backend {backend}",

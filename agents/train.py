@@ -519,13 +519,39 @@ def _env_kwargs(config, env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
     return kw
 
 
+def training_distribution(env_id: str, training: str = "train_v1",
+                          env_kwargs: Mapping[str, Any] | None = None):
+    """The :class:`~hsv_gym_agents.scenarios.TrainingDistribution` ``training`` of
+    ``env_id``; a ``preheat_s`` env kwarg scales ``train_v2``'s pre-heat grid (by
+    ``preheat_s / 400``, the held-out sets' rule)."""
+    from .scenarios import TrainingDistribution
+
+    return TrainingDistribution(env_id, training,
+                                preheat_s=(env_kwargs or {}).get("preheat_s"))
+
+
+def prime_training_starts(env, dist, progress: bool = False) -> None:
+    """Pre-heat every (flight, pre-heat) start of ``dist`` into ``env``'s reset cache
+    (an hsv_gym env, vector env or SB3 VecEnv of them)."""
+    for p in dist.preheats():
+        if hasattr(env, "env_method"):  # SB3 VecEnv: one reset cache per env
+            env.env_method("prime_thermal_cache", dist.flights(), preheat_s=p)
+        else:
+            env.prime_thermal_cache(dist.flights(), progress=progress, preheat_s=p)
+
+
 def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "paper",
                    env_kwargs: Mapping[str, Any] | None = None,
                    vectorization: str = "native", sample_scenarios: bool = True,
                    residual_scale: float | None = None, prime: bool = True,
                    prime_budget: int | None = None, progress: bool = False,
-                   wrappers: Sequence[tuple[type, Mapping[str, Any]]] = ()) -> VecEnv:
+                   wrappers: Sequence[tuple[type, Mapping[str, Any]]] = (),
+                   training: str = "train_v1") -> VecEnv:
     """Training VecEnv (not yet Monitor/Normalize-wrapped); see the module doc.
+
+    ``training``: the per-episode scenario distribution
+    (:data:`~hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS`; ``train_v2`` draws the
+    pre-heat too).
 
     ``wrappers``: further single-env wrappers ``(class, kwargs)`` applied in order after
     the residual action (the YAML's ``env_wrapper`` besides ResidualActionWrapper); only
@@ -538,10 +564,8 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     flights (a short run would pre-heat flights it never visits)."""
     import hsv_gym.envs  # noqa: F401  (registers the ids)
 
-    from .scenarios import TrainingDistribution
-
     kw = _env_kwargs(config, env_kwargs)
-    dist = TrainingDistribution(env_id) if sample_scenarios else None
+    dist = training_distribution(env_id, training, env_kwargs) if sample_scenarios else None
     if vectorization == "native" and wrappers:
         raise ValueError(f"env_wrapper {[c.__name__ for c, _ in wrappers]}: the native vector "
                          "env runs no single envs to wrap (only ResidualActionWrapper is "
@@ -551,7 +575,7 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
                             autoreset_mode="SameStep", **kw)
         if dist is not None and _should_prime(prime, prime_budget,
                                               venv.settings.episode_steps, dist):
-            venv.prime_thermal_cache(dist.flights(), progress=progress)
+            prime_training_starts(venv, dist, progress)
         fn = None if dist is None else (lambda i, rng: dist.sample(rng))
         tf = (None if residual_scale is None
               else ResidualAction.for_env(venv.observation_structure, residual_scale))
@@ -573,13 +597,14 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
                         else DummyVecEnv)
     steps = venv.get_attr("settings")[0].episode_steps
     if dist is not None and _should_prime(prime, prime_budget, steps, dist):
-        venv.env_method("prime_thermal_cache", dist.flights())  # one reset cache per env
+        prime_training_starts(venv, dist)
     return venv
 
 
 def _should_prime(prime: bool, budget: int | None, episode_steps: int, dist) -> bool:
-    """Prime unless disabled, or unless the budget has fewer episodes than grid flights."""
-    return prime and (budget is None or budget / episode_steps >= len(dist.flights()))
+    """Prime unless disabled, or unless the budget has fewer episodes than the
+    distribution has (flight, pre-heat) starts."""
+    return prime and (budget is None or budget / episode_steps >= len(dist.starts()))
 
 
 def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
@@ -709,7 +734,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
           progress_bar: bool = True, tensorboard: bool = True, verbose: int = 0,
           vectorization: str | None = None,
           hyperparams_overrides: Mapping[str, Any] | None = None,
-          imitation: Any = None, critic_warmup_steps: int = 0) -> TrainResult:
+          imitation: Any = None, critic_warmup_steps: int = 0,
+          training: str = "train_v1") -> TrainResult:
     """Train ``algo`` on ``env_id`` and save the model and its VecNormalize statistics.
 
     ``timesteps`` overrides the YAML ``n_timesteps``; ``eval_freq``/``checkpoint_freq``
@@ -729,6 +755,8 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     ``critic_warmup_steps`` env steps of value-function fitting with the actor frozen
     (:class:`CriticWarmup`). The report is in run.json's
     ``imitation`` (its env steps are not counted in ``timesteps``).
+    ``training``: the training scenario distribution (``train_v1``, or ``train_v2``, which
+    draws the pre-heat per episode too; :mod:`hsv_gym_agents.scenarios`).
     Writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``, ``tb/``, ``checkpoints/``,
     ``eval/`` (``evaluations.npz``, ``best_model.zip``) in ``out_dir``.
     """
@@ -736,9 +764,11 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
 
-    from .scenarios import get_scenario_set
+    from .scenarios import TRAINING_DISTRIBUTIONS, get_scenario_set
 
     algo = _check_algo(algo)
+    if training not in TRAINING_DISTRIBUTIONS:
+        raise ValueError(f"training = {training!r}; allowed: {list(TRAINING_DISTRIBUTIONS)}")
     hp = load_hyperparams(algo, env_id, hyperparams_file, hyperparams_overrides)
     cfg_label = config_label(config)
     config = resolve_config(config)
@@ -778,7 +808,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     venv = VecMonitor(make_train_env(env_id, n_envs, seed=seed, config=config, env_kwargs=kw,
                                      vectorization=vec_mode, residual_scale=res_scale,
                                      prime_budget=total, progress=progress_bar,
-                                     wrappers=others))
+                                     wrappers=others, training=training))
     ref_index = None
     if res_scale is not None:
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)
@@ -847,7 +877,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     if settings is not None:
         imitation_report = _imitation_stage(model, vecnorm, venv, eval_env, len(scen) if
                                             eval_set else 0, env_id, config, kw, res_scale,
-                                            ref_index, settings, seed, progress_bar)
+                                            ref_index, settings, seed, progress_bar, training)
     t0 = time.perf_counter()
     if total > 0:
         if settings is not None and critic_warmup_steps > 0:
@@ -868,7 +898,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
            "env_kwargs": {k: v for k, v in kw.items() if k != "config"},
            "hyperparams": {k: (v if isinstance(v, int | float | str | bool | type(None))
                                else repr(v)) for k, v in hp.items()},
-           "eval_set": eval_set, "training_distribution": "train_v1",
+           "eval_set": eval_set, "training_distribution": training,
            "action_mode": mode, "residual_scale": res_scale, "ref_index": ref_index,
            "frame_stack": n_stack, "recurrent": algo in RECURRENT_ALGOS,
            "imitation": imitation_report, "critic_warmup_steps": int(critic_warmup_steps)
@@ -883,20 +913,21 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
 
 def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, config,
                      env_kwargs: Mapping[str, Any], res_scale: float | None,
-                     ref_index: int | None, settings, seed: int, progress: bool
-                     ) -> dict[str, Any]:
+                     ref_index: int | None, settings, seed: int, progress: bool,
+                     training: str = "train_v1") -> dict[str, Any]:
     """The DAgger stage of :func:`train` (see there); returns the report as a dict."""
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
     from .imitation import imitate
-    from .scenarios import TrainingDistribution
 
-    dist = TrainingDistribution(env_id)
+    dist = training_distribution(env_id, training, env_kwargs)
+    episodes = sum(int(n) for n, _ in settings.rounds)
 
     def env_factory() -> gym.Env:
         env = make_env(env_id, **_env_kwargs(config, env_kwargs))
-        env.unwrapped.prime_thermal_cache(dist.flights())
+        if _should_prime(True, episodes, 1, dist):
+            prime_training_starts(env.unwrapped, dist)
         return env
 
     evaluate = None
@@ -914,5 +945,6 @@ def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, c
     transform = None if res_scale is None else ResidualAction(int(ref_index), res_scale)
     report = imitate(model.policy, vecnorm, env_factory, dist.sample, settings, seed=seed,
                      transform=transform, design_preheat_s=env_kwargs.get("preheat_s"),
+                     training=training,
                      evaluate=evaluate, progress=progress)
     return report.as_dict()

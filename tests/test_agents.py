@@ -234,6 +234,61 @@ def test_training_grid_lists_every_flight_sample_can_draw(env_id):
         assert tuple(sorted(dist.sample(rng)["flight"].items())) in grid
 
 
+@pytest.mark.parametrize("env_id", ["hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3"])
+def test_train_v2_draws_the_preheat_and_v1_does_not(env_id):
+    """train_v2 is train_v1's draws plus a pre-heat from its grid (scaled by a pre-heat
+    override as the held-out sets are); train_v1's episodes are unchanged."""
+    from hsv_gym_agents.scenarios import TRAINING_DISTRIBUTIONS, TrainingDistribution
+
+    assert TRAINING_DISTRIBUTIONS == ("train_v1", "train_v2")
+    v1, v2 = TrainingDistribution(env_id), TrainingDistribution(env_id, "train_v2")
+    seen = set()
+    for k in range(200):  # the v2 draw comes after v1's: one episode each from one seed
+        a, b = v1.sample(np.random.default_rng(k)), v2.sample(np.random.default_rng(k))
+        assert "preheat_s" not in a
+        seen.add(b.pop("preheat_s"))
+        assert a == b  # the same flight, reference and disturbance draws
+    assert seen == set(TrainingDistribution.PREHEAT_GRID_S) == {200.0, 400.0, 600.0, 800.0,
+                                                                1000.0}
+    assert v1.preheats() == (None,) and len(v2.starts()) == 5 * len(v2.flights())
+    scaled = TrainingDistribution(env_id, "train_v2", preheat_s=4.0)
+    assert scaled.preheats() == (2.0, 4.0, 6.0, 8.0, 10.0)
+    assert TrainingDistribution(env_id, "train_v1", preheat_s=4.0).preheats() == (None,)
+    with pytest.raises(ValueError, match=r"training distribution 'train_v3' is unknown; "
+                                         r"allowed: \['train_v1', 'train_v2'\]"):
+        TrainingDistribution(env_id, "train_v3")
+    with pytest.raises(ValueError, match=r"preheat_s = -1.0 must be a finite number > 0"):
+        TrainingDistribution(env_id, "train_v2", preheat_s=-1.0)
+
+
+def test_train_env_on_train_v2_plays_several_preheats(test_bundle):
+    """The native training VecEnv on train_v2 starts its episodes at the grid's pre-heats
+    (the reset cache holds one entry per pre-heat drawn), each the episode a fixed-kwarg
+    env plays; the CLI offers exactly the package's distributions."""
+    import argparse
+
+    from hsv_gym.cli import benchmark as cli_benchmark
+    from hsv_gym.cli import train as cli_train
+    from hsv_gym_agents.scenarios import TRAINING_DISTRIBUTIONS
+    from hsv_gym_agents.train import make_train_env
+
+    kw = {"preheat_s": 4.0, "episode_duration_s": 0.03}
+    venv = make_train_env("hsv_gym/SurfacePitch-v3", 2, seed=0, config="test", env_kwargs=kw,
+                          training="train_v2", prime=False)
+    venv.reset()
+    for _ in range(12):
+        venv.step(np.zeros((2, 1), np.float32))
+    pre = {k[-1] for k in venv.venv.unwrapped._core._thermal_cache}
+    assert len(pre) >= 3 and pre <= {2.0, 4.0, 6.0, 8.0, 10.0}
+    venv.close()
+    for mod in (cli_train, cli_benchmark):
+        ap = argparse.ArgumentParser()
+        mod.register(ap.add_subparsers())
+        sub = next(a for a in ap._subparsers._group_actions[0].choices.values())
+        act = next(a for a in sub._actions if a.dest == "training")
+        assert tuple(act.choices) == TRAINING_DISTRIBUTIONS
+
+
 @pytest.mark.parametrize("variant", ["ppo_fs", "ppo_lstm", "tqc"])
 def test_history_and_contrib_learners_play_as_trained(variant, tiny_yaml, tmp_path):
     """Frame stack (RL Zoo's frame_stack), RecurrentPPO and TQC: the loaded policy keeps

@@ -296,3 +296,22 @@ def test_unsupported_baseline_is_refused_up_front(monkeypatch, test_bundle):
         ev.evaluate_controllers({"open_loop": "open_loop", "zvd": "zvd"}, SURFACE, [sc],
                                 config="test", env_kwargs={"cs_model": "static",
                                                            "episode_duration_s": 0.1})
+
+
+def test_evaluate_cli_designs_the_fixed_baselines_for_train_v2(tmp_path, test_bundle):
+    """`hsv-gym evaluate --training train_v2` designs the fixed baselines at train_v2's
+    pre-heats (scaled by the pre-heat override: 2…10 s for 4 s) and says so."""
+    import json
+
+    from hsv_gym.cli import main
+
+    out = tmp_path / "v2"
+    rc = main(["evaluate", "--baseline", "lqr_sched", "--baseline", "zvd_fixed", "--env",
+               SURFACE, "--episodes", "1", "--config", "test", "--preheat-s", "4",
+               "--no-replay", "--design-grid", "coarse", "--training", "train_v2", "--out",
+               str(out)])
+    assert rc == 0
+    d = json.loads((out / "metrics.json").read_text())["controllers"]
+    assert d["lqr_sched"]["training"] == "train_v2"
+    assert d["lqr_sched"]["design_preheats_s"] == [2.0, 4.0, 6.0, 8.0, 10.0]
+    assert d["zvd_fixed"]["design_preheat_s"] == 6.0

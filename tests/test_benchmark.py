@@ -93,6 +93,44 @@ def test_scheduled_lqr_at_a_grid_flight_is_the_oracle(surface_env):
     assert tuple(sched.design.flights[sched.index]) == (7.5, 42.0, 0.1)
 
 
+def test_scheduled_lqr_on_train_v2_schedules_over_the_preheat(surface_env):
+    """On train_v2 the gain schedule also spans the pre-heat: an episode at a design
+    pre-heat (here 10 s of the scaled grid 2…10 s) takes that pre-heat's design at its
+    flight, which is the oracle's LQR there; train_v1's schedule (one pre-heat) keeps the
+    4 s design. The fixed shaper's nominal point is the grid's median pre-heat."""
+    import gymnasium as gym
+
+    from hsv_gym_agents.baselines import make_baseline
+    from hsv_gym_agents.evaluate import run_episode
+    from hsv_gym_agents.scenarios import Scenario
+
+    sc = Scenario("grid", {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.1}, "step")
+    hot = gym.make(SURFACE, config="test", preheat_s=10.0, episode_duration_s=0.3)
+    try:
+        oracle = run_episode(hot, make_baseline("lqr"), sc, m_step=1.0, replay=False)
+        v2 = make_baseline("lqr_sched", design_grid="coarse", design_preheat_s=4.0,
+                           training="train_v2")
+        got = run_episode(hot, v2, sc, m_step=1.0, replay=False)
+        assert v2.preheats == (2.0, 4.0, 6.0, 8.0, 10.0) and v2.preheat_index == 4
+        np.testing.assert_allclose(got.traces["action"], oracle.traces["action"], atol=1e-6)
+        v1 = make_baseline("lqr_sched", design_grid="coarse", design_preheat_s=4.0)
+        run_episode(hot, v1, sc, m_step=1.0, replay=False)
+        assert v1.preheats == (4.0,) and v1.preheat_index == 0
+        np.testing.assert_array_equal(v1.K, v2.designs[1].K[v2.index])
+        assert not np.allclose(v1.K, v2.K)  # a hotter surface, another gain
+    finally:
+        hot.close()
+    run_episode(surface_env, v2, sc, m_step=1.0, replay=False)  # 4 s: its own design
+    assert v2.preheat_index == 1
+    shaper = make_baseline("zvd_fixed", design_grid="coarse", design_preheat_s=4.0,
+                           training="train_v2")
+    surface_env.reset(seed=0)
+    shaper.reset(surface_env)
+    assert shaper.describe()["design_preheat_s"] == 6.0
+    with pytest.raises(ValueError, match=r"training distribution 'v9' is unknown"):
+        make_baseline("lqr_sched", training="v9")
+
+
 def test_fixed_shaper_is_the_nominal_oracle_design(surface_env):
     """Designed once at the grid's centre flight, on the modes the oracle shaper picks
     there: the oracle's taps at that flight, then the same taps in every episode."""
@@ -188,6 +226,13 @@ def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
     imit = {"dagger_lqr_ppo": {"teacher": "lqr", "rounds": [[5, 1.0]]}}
     more = bm.make_trials(preset.with_options(imitation_overrides=imit), phys, out)
     assert [store.status(s) for s in more] == ["done", "done", "stale", "done", "stale"]
+    # so does another training distribution (train_v1 specs carry no key: old hashes hold)
+    assert all("training" not in s for s in specs)
+    v2 = bm.make_trials(preset.with_options(training="train_v2"), phys, out)
+    assert {store.status(s) for s in v2} == {"stale"}
+    assert {s["training"] for s in v2} == {"train_v2"}
+    with pytest.raises(ValueError, match=r"training = 'v2'; allowed: \['train_v1'"):
+        preset.with_options(training="v2")
     # new physics makes every trial stale
     other = {COUPLED: {**phys[COUPLED], "rom_id": "0" * 16}}
     assert {store.status(s) for s in bm.make_trials(preset, other, out)} == {"stale"}
@@ -371,7 +416,7 @@ def test_cli_budgets_per_learner():
 
     def args(**kw):
         base = {"smoke": False, "preset": "full", "config": None, "seeds": None, "env": None,
-                "learner": None, "timesteps": None}
+                "learner": None, "timesteps": None, "training": None}
         return argparse.Namespace(**{**base, **kw})
 
     p = _preset(args(learner=["ppo", "dagger_lqr"], timesteps=["ppo=1000"]))
@@ -387,6 +432,9 @@ def test_cli_budgets_per_learner():
         _preset(args(learner=["ppo"], timesteps=["ppo=0"]))
     with pytest.raises(CliError, match="no budget for learner"):
         _preset(args(preset="quick", learner=["tqc"]))
+    assert _preset(args(training="train_v2")).training == "train_v2"
+    assert _preset(args(preset="full_v2")).training == "train_v2"
+    assert _preset(args()).training == "train_v1"
 
 
 def test_a_shipped_policy_is_provisional_by_its_own_learners_budget():

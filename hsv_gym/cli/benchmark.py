@@ -28,7 +28,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("action", nargs="?", default="run", choices=("run", "plan", "export-best"),
                    help="run (or resume) the benchmark; plan: list the trials and their "
                         "state; export-best: ship the best policy per env")
-    p.add_argument("--preset", default=None, help="smoke, quick or full (default: full)")
+    p.add_argument("--preset", default=None,
+                   help="smoke, quick, full or full_v2 (default: full)")
     p.add_argument("--smoke", action="store_true",
                    help="the CI preset (test config, tiny budget, 2 seeds): --preset smoke")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -40,6 +41,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--learner", action="append", default=None,
                    help="restrict to these learners (repeatable; see agents/benchmark.py)")
     p.add_argument("--seeds", type=int, default=None, help="seeds per learner")
+    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS (not imported: keeps --help light)
+    p.add_argument("--training", default=None, choices=("train_v1", "train_v2"),
+                   help="training scenario distribution (default: the preset's; train_v2 "
+                        "draws the pre-heat per episode too)")
     p.add_argument("--timesteps", action="append", default=None, metavar="[LEARNER=]N",
                    help="training budget (env steps) of every learner, or LEARNER=N for "
                         "one (repeatable)")
@@ -61,7 +66,8 @@ def _preset(args: argparse.Namespace):
         raise CliError(f"--smoke and --preset {args.preset} contradict each other")
     name = "smoke" if args.smoke else (args.preset or "full")
     p = get_preset(name)
-    changes: dict[str, Any] = {"config": args.config, "seeds": args.seeds}
+    changes: dict[str, Any] = {"config": args.config, "seeds": args.seeds,
+                               "training": args.training}
     if args.env:
         changes["env_ids"] = tuple(args.env)
     if args.learner:
@@ -101,7 +107,8 @@ def _budgets(values: list[str] | None, learners) -> dict[str, int]:
 def _command_line(args: argparse.Namespace, preset: str, out: str) -> str:
     """The command that reproduces this run (for the report)."""
     parts = ["hsv-gym", "benchmark", "--preset", preset, "--out", out]
-    for flag, val in (("--config", args.config), ("--seeds", args.seeds)):
+    for flag, val in (("--config", args.config), ("--seeds", args.seeds),
+                      ("--training", args.training)):
         if val is not None:
             parts += [flag, str(val)]
     for flag, vals in (("--env", args.env), ("--learner", args.learner),

@@ -56,6 +56,9 @@ def register(subparsers: Any) -> None:
                    help="pre-heat override for training and evaluation (quick runs)")
     p.add_argument("--design-grid", default="coarse", choices=("train", "coarse"),
                    help="training grid the fixed baselines are designed on")
+    p.add_argument("--training", default="train_v1", choices=("train_v1", "train_v2"),
+                   help="training scenario distribution of the agent and of the fixed "
+                        "baselines' design (train_v2 draws the pre-heat per episode too)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -87,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         res = train("ppo", env_id, sub / "ppo", timesteps=args.timesteps, seed=args.seed,
                     config=cfg, env_kwargs=env_kwargs, eval_preheat_s=args.preheat_s,
                     progress_bar=not args.no_progress,
-                    hyperparams_file=str(HYPERPARAMS_DIR / hp_file))
+                    hyperparams_file=str(HYPERPARAMS_DIR / hp_file), training=args.training)
         print(f"      {res.timesteps} steps in {res.wall_s:.1f} s ({res.fps:.0f} steps/s)",
               flush=True)
         print(f"[3/4] evaluation on heldout_v1{tag} (fixed baselines: {args.design_grid} grid)",
@@ -96,11 +99,12 @@ def run(args: argparse.Namespace) -> int:
                     "timesteps": res.timesteps,
                     "train_wall_s": round(res.wall_s, 1), "steps_per_s": round(res.fps),
                     "seed": args.seed, "n_envs": res.hyperparams.get("n_envs"),
-                    "scenario_distribution": "train_v1"}
+                    "scenario_distribution": args.training}
         paths = evaluate_to_dir(sub, env_id, models=[str(sub / "ppo")],
                                 baselines=DEFAULT_BASELINES, episodes=args.episodes,
                                 config=cfg, preheat_s=args.preheat_s, training=training,
-                                design_grid=args.design_grid)
+                                design_grid=args.design_grid,
+                                design_training=args.training)
         reports.append(paths)
     print(f"[4/4] done in {time.perf_counter() - t_all:.0f} s", flush=True)
     for paths in reports:

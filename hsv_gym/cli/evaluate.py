@@ -47,13 +47,18 @@ def register(subparsers: Any) -> None:
 
 
 def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
-    """``--preheat-s``, ``--no-replay`` and ``--design-grid`` (``evaluate`` and ``sweep
-    evaluate``)."""
+    """``--preheat-s``, ``--no-replay``, ``--design-grid`` and ``--training`` (``evaluate``,
+    ``sweep evaluate`` and ``demo``)."""
     p.add_argument("--preheat-s", type=float, default=None, help=preheat_help)
     p.add_argument("--no-replay", action="store_true",
                    help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
     p.add_argument("--design-grid", default="train", choices=("train", "coarse"),
                    help="training grid the fixed baselines are designed on (coarse: CI runs)")
+    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS (not imported: keeps --help light)
+    p.add_argument("--training", default="train_v1", choices=("train_v1", "train_v2"),
+                   help="training distribution the fixed baselines are designed for "
+                        "(train_v2: at its five pre-heats, the schedule over the thermal "
+                        "state too)")
 
 
 def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:
@@ -80,8 +85,11 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
                     preheat_s: float | None = None, replay: bool = True,
                     training: Mapping[str, Any] | None = None, verbose: bool = True,
                     policies: Mapping[str, Any] | None = None,
-                    design_grid: str = "train") -> dict[str, Path]:
-    """Evaluate and write the report (shared by ``evaluate`` and ``demo``)."""
+                    design_grid: str = "train",
+                    design_training: str = "train_v1") -> dict[str, Path]:
+    """Evaluate and write the report (shared by ``evaluate`` and ``demo``); the fixed
+    baselines are designed on ``design_grid`` for training distribution
+    ``design_training``."""
     from hsv_gym_agents.baselines import make_baseline
     from hsv_gym_agents.evaluate import aggregate, evaluate_controllers
     from hsv_gym_agents.report import write_report
@@ -94,7 +102,8 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
     config = resolve_config(config)
     names = resolve_baselines(baselines, bool(models or policies))
     ctrls: dict[str, Any] = {n: make_baseline(n, design_grid=design_grid,
-                                              design_preheat_s=preheat_s) for n in names}
+                                              design_preheat_s=preheat_s,
+                                              training=design_training) for n in names}
     learned = []
     for i, m in enumerate(models):
         p = Path(m)
@@ -131,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
     paths = evaluate_to_dir(args.out, args.env, models=args.model, baselines=args.baseline,
                             scenario_set=args.scenario_set, episodes=args.episodes,
                             config=args.config, preheat_s=args.preheat_s,
-                            replay=not args.no_replay, design_grid=args.design_grid)
+                            replay=not args.no_replay, design_grid=args.design_grid,
+                            design_training=args.training)
     print(f"report: {paths['report']}")
     print(f"metrics: {paths['metrics']}")
     return 0

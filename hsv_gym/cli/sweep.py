@@ -120,6 +120,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                                config=args.config, scenario_set=args.scenario_set,
                                scenario=args.scenario, preheat_s=args.preheat_s,
                                replay=not args.no_replay, design_grid=args.design_grid,
+                               design_training=args.training,
                                backend=args.backend,
                                address=args.address, num_cpus=args.num_cpus)
     except FileNotFoundError as err:

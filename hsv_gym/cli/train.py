@@ -35,6 +35,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the YAML")
     p.add_argument("--preheat-s", type=float, default=None,
                    help="pre-heat duration env kwarg (default: the config's)")
+    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS
+    p.add_argument("--training", choices=("train_v1", "train_v2"), default="train_v1",
+                   help="training scenario distribution (train_v2 also draws the pre-heat "
+                        "per episode, 200-1000 s)")
     p.add_argument("--eval-set", default="eval_v1",
                    help="scenario set of the periodic EvalCallback ('none' to disable)")
     p.add_argument("--eval-freq", type=int, default=None, help="evaluate every N env steps")
@@ -76,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
                 n_envs=args.n_envs, eval_set=eval_set, eval_freq=args.eval_freq,
                 eval_preheat_s=args.preheat_s, progress_bar=not args.no_progress,
                 verbose=args.verbose, vectorization=args.vectorization,
-                imitation=imitation, critic_warmup_steps=args.critic_warmup)
+                imitation=imitation, critic_warmup_steps=args.critic_warmup,
+                training=args.training)
     if res.imitation is not None:
         r = res.imitation
         print(f"imitated {r['settings']['teacher']!r} by DAgger: {len(r['rounds'])} rounds, "
