@@ -38,6 +38,14 @@ pre-heat already at 30 km), pre-heats of 100 s and 1200 s (a colder and a hotter
 lower-frequency structure) at M 6.5 / 35 km, and reference schedules of kinds never drawn
 in training (Eq. 39 up-down, a staircase, a late small step); plus the paper's own
 Sec. VI.C case as a pinned row.
+
+``HELDOUT_V2`` is a second, fresh held-out set, fixed before any controller was evaluated
+on it: other corners (Mach 5.25 and 7.75 at 27/33 and 44 km), other reference kinds (a
+down-staircase, a pulse train, an early small and a late large step; CoupledPitch: the
+long pulse at α 1.75° and a step with a late small pulse at α 1.25°), and pre-heats of
+100, 700 and 1500 s at M 6 / 38 km (colder than, between and hotter than ``train_v2``'s
+grid). It tests the choices made after looking at ``heldout_v1`` (``train_v2``, the
+schedule clamp) on episodes that did not inform them.
 """
 
 from __future__ import annotations
@@ -254,6 +262,58 @@ def _coupled_heldout_v1() -> list[Scenario]:
     return out
 
 
+_DOWN_STAIR = {"type": "schedule", "times_s": [0.05, 0.55, 1.05, 1.55],
+               "values_deg": [3.9, 2.6, 1.3, 0.0]}
+_PULSE_TRAIN = {"type": "schedule", "times_s": [0.05, 0.35, 0.65, 0.95, 1.25],
+                "values_deg": [2.0, 0.0, 2.0, 0.0, 2.0]}
+_EARLY_SMALL = {"type": "step", "amplitude_deg": 1.5, "t_step_s": 0.02}
+_LATE_LARGE = {"type": "step", "amplitude_deg": 3.5, "t_step_s": 0.8}
+_V2_CORNERS = ((5.25, 27.0), (5.25, 44.0), (7.75, 33.0), (7.75, 44.0))
+_V2_HEAT_FLIGHT = (6.0, 38.0)
+
+
+def _surface_heldout_v2() -> list[Scenario]:
+    a = ENV_DEFAULT_ALPHA_DEG["surface"]
+    out = [Scenario("paper_sec6c", {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": a},
+                    _PAPER_STEP, tags=("paper", "in_envelope"))]
+    refs = [("downstair", _DOWN_STAIR), ("pulses", _PULSE_TRAIN), ("early", _EARLY_SMALL),
+            ("late", _LATE_LARGE)]
+    for j, (m, h) in enumerate(_V2_CORNERS):
+        for k, (rname, ref) in enumerate(refs):
+            if (j + k) % 2:  # a Latin-square half, as in heldout_v1
+                continue
+            out.append(Scenario(f"M{m:g}_h{h:g}_{rname}",
+                                {"mach": m, "altitude_km": h, "alpha_deg": a}, ref,
+                                tags=("heldout_flight", "heldout_reference")))
+    m, h = _V2_HEAT_FLIGHT
+    for pre, rname, ref in ((100.0, "step", _PAPER_STEP), (700.0, "pulses", _PULSE_TRAIN),
+                            (1500.0, "step", _PAPER_STEP), (1500.0, "downstair", _DOWN_STAIR)):
+        out.append(Scenario(f"preheat{pre:g}_{rname}", {"mach": m, "altitude_km": h,
+                                                        "alpha_deg": a}, ref,
+                            preheat_s=pre, tags=("heldout_heating",)))
+    return out
+
+
+def _coupled_heldout_v2() -> list[Scenario]:
+    late_pulse = {"t_start_s": 0.5, "duration_s": 0.05, "amplitude_deg": 4.0}
+    out = []
+    for m, h in _V2_CORNERS:
+        out.append(Scenario(f"M{m:g}_h{h:g}_long", {"mach": m, "altitude_km": h,
+                                                     "alpha_deg": 1.75},
+                            "zero", "paper_long", tags=("heldout_flight",)))
+        out.append(Scenario(f"M{m:g}_h{h:g}_steppulse", {"mach": m, "altitude_km": h,
+                                                          "alpha_deg": 1.25},
+                            {"type": "step", "amplitude_deg": 2.0, "t_step_s": 0.2},
+                            late_pulse, tags=("heldout_flight", "heldout_disturbance")))
+    m, h = _V2_HEAT_FLIGHT
+    for pre, dname in ((100.0, "paper_short"), (700.0, "paper_short"),
+                       (1500.0, "paper_short"), (1500.0, "paper_long")):
+        out.append(Scenario(f"preheat{pre:g}_{dname.split('_')[1]}",
+                            {"mach": m, "altitude_km": h, "alpha_deg": 1.75}, "zero", dname,
+                            preheat_s=pre, tags=("heldout_heating",)))
+    return out
+
+
 def _surface_eval_v1() -> list[Scenario]:
     """In-distribution set for the periodic EvalCallback during training (fixed)."""
     a = ENV_DEFAULT_ALPHA_DEG["surface"]
@@ -280,6 +340,7 @@ def _coupled_eval_v1() -> list[Scenario]:
 #: name → {family → builder}
 SCENARIO_SETS = {
     "heldout_v1": {"surface": _surface_heldout_v1, "coupled": _coupled_heldout_v1},
+    "heldout_v2": {"surface": _surface_heldout_v2, "coupled": _coupled_heldout_v2},
     "eval_v1": {"surface": _surface_eval_v1, "coupled": _coupled_eval_v1},
 }
 
