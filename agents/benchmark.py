@@ -165,7 +165,8 @@ from .imitation import DEFAULT_ROUNDS
 
 __all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESETS",
            "get_preset", "physics_identity", "make_trials", "spec_hash", "run_trial",
-           "map_trials", "TrialStore", "run_benchmark", "summarize", "write_benchmark",
+           "map_trials", "TrialStore", "run_benchmark", "retest", "summarize",
+           "write_benchmark",
            "estimate_wall_s", "EPISODE_KEYS", "BACKENDS"]
 
 PROTOCOL_VERSION = 1
@@ -461,16 +462,24 @@ def _play(ctrls: Mapping[str, Any], spec: Mapping[str, Any], config, scenario_se
     return out
 
 
+def _fresh_baseline(spec: Mapping[str, Any], name: str):
+    """Baseline ``name`` of a baselines trial: the fixed ones designed on the trial's
+    training grid, pre-heat(s) and training distribution."""
+    from .baselines import make_baseline
+
+    return make_baseline(name, design_grid=spec["design_grid"],
+                         design_preheat_s=spec["preheat_s"],
+                         training=spec.get("training", "train_v1"))
+
+
 def _run_baselines(spec: Mapping[str, Any], config) -> dict[str, Any]:
     """Every baseline on the held-out and the curve set, one at a time: one that cannot
     be designed for an episode (:class:`~hsv_gym_agents.baselines.BaselineUnsupported`)
     is reported in ``unsupported`` instead of stopping the trial."""
-    from .baselines import BASELINE_KINDS, BaselineUnsupported, make_baseline
+    from .baselines import BASELINE_KINDS, BaselineUnsupported
 
-    def fresh(n: str):  # fixed designs: the training grid and pre-heat(s)
-        return make_baseline(n, design_grid=spec["design_grid"],
-                             design_preheat_s=spec["preheat_s"],
-                             training=spec.get("training", "train_v1"))
+    def fresh(n: str):
+        return _fresh_baseline(spec, n)
 
     heldout: dict[str, Any] = {}
     curve: dict[str, float] = {}
@@ -802,6 +811,74 @@ def _run_benchmark(preset: BenchmarkPreset, out: Path, *, backend: str, address:
     return doc
 
 
+def retest(preset: BenchmarkPreset, out: str | os.PathLike, scenario_set: str, *,
+           log: Callable[[str], None] = print, command: str | None = None
+           ) -> dict[str, Any]:
+    """Evaluate the finished trials of ``preset`` in ``out`` on another scenario set
+    without retraining: every learner trial's saved model and the baselines trial's
+    controllers (the fixed ones designed as in the trial) play every scenario of
+    ``scenario_set`` (deterministic actions); the report, with the trials' own training
+    and learning curves, goes to ``out/<scenario_set>/``. The episodes are cached per
+    trial (``retest_<set>.json`` beside ``trial.json``, keyed by the trial's spec hash),
+    so a rerun only evaluates trials that are new or changed; trials not ``done`` are
+    left out and named."""
+    from hsv_gym.cache import atomic_write_bytes
+    from hsv_gym.jsonutil import to_jsonable
+
+    from .evaluate import load_policy
+    from .scenarios import SCENARIO_SETS
+    from .train import resolve_config
+
+    if scenario_set.lower() not in SCENARIO_SETS:
+        raise ValueError(f"scenario set {scenario_set!r} is unknown; available: "
+                         f"{sorted(SCENARIO_SETS)}")
+    out = Path(out)
+    config = resolve_config(preset.config)
+    kw = dict(preset.env_kwargs)
+    physics = {e: physics_identity(config, e, kw) for e in preset.env_ids}
+    specs = make_trials(preset, physics, out, progress=False)
+    store = TrialStore(out / "trials")
+    results: list[dict[str, Any]] = []
+    missing = [s["trial_id"] for s in specs if store.status(s) != "done"]
+    if missing:
+        log(f"retest on {scenario_set}: {len(missing)} trial(s) not done, left out: "
+            + ", ".join(missing))
+    for k, spec in enumerate(s for s in specs if s["trial_id"] not in missing):
+        r = store.load(spec["trial_id"])
+        assert r is not None
+        cache = store.path(spec["trial_id"]).parent / f"retest_{scenario_set}.json"
+        try:
+            cached = json.loads(cache.read_text()) if cache.is_file() else None
+        except (OSError, json.JSONDecodeError):
+            cached = None
+        if cached is not None and cached.get("spec_hash") == spec["spec_hash"]:
+            heldout = cached["heldout"]
+        else:
+            t0 = time.perf_counter()
+            if spec["kind"] == "baselines":
+                heldout = {n: _play({n: _fresh_baseline(spec, n)}, spec, config,
+                                    scenario_set, None)[n] for n in r["heldout"]}
+            else:
+                model_dir = store.path(spec["trial_id"]).parent / r.get("model_dir", "model")
+                heldout = _play({spec["learner"]: load_policy(model_dir,
+                                                              name=spec["learner"])},
+                                spec, config, scenario_set, None)[spec["learner"]]
+            atomic_write_bytes(cache, json.dumps(to_jsonable(
+                {"spec_hash": spec["spec_hash"], "scenario_set": scenario_set,
+                 "heldout": heldout})).encode())
+            log(f"[{k + 1}/{len(specs) - len(missing)}] {spec['trial_id']} on "
+                f"{scenario_set}: {time.perf_counter() - t0:.0f} s")
+        results.append({**r, "heldout": heldout})
+    sub = preset.with_options(scenario_set=scenario_set)
+    doc = summarize(replace(sub, eval_limit=None), results, physics)
+    doc["meta"]["retest_of"] = {"scenario_set": preset.scenario_set,
+                                "eval_limit": preset.eval_limit, "trials": str(out / "trials")}
+    doc["meta"]["command"] = command
+    paths = write_benchmark(out / scenario_set, doc)
+    log(f"report: {paths['markdown']}")
+    return doc
+
+
 # ---------------------------------------------------------------------------- summary
 def _matrix(runs: Sequence[Mapping[str, Mapping[str, Any]]], scenarios: Sequence[str],
             key: str = "return") -> np.ndarray:
@@ -971,6 +1048,11 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
     lines = ["# hsv_gym benchmark: learned pitch controllers vs classical baselines", ""]
     if m.get("command"):
         lines += [f"Command: `{m['command']}`", ""]
+    if m.get("retest_of"):
+        lines += [f"A re-evaluation, without retraining, of the trials in "
+                  f"`{m['retest_of']['trials']}` (trained, and first evaluated on "
+                  f"`{m['retest_of']['scenario_set']}`) on `{p['scenario_set']}`, every "
+                  "scenario.", ""]
     phys: dict[str, Any] = next(iter(m["physics"].values()), {})
     lines += [f"Preset **{p['name']}** (protocol {m['protocol']}), physics config "
               f"`{phys.get('config')}` (hash `{phys.get('config_hash')}`, ROM operators "

@@ -209,6 +209,35 @@ def test_smoke_benchmark_writes_the_report(smoke):
     assert (out / "scores_CoupledPitch-v3.png").is_file()
 
 
+def test_retest_evaluates_the_finished_trials_on_another_set(smoke, monkeypatch):
+    """``hsv-gym benchmark retest --set heldout_v2`` plays every scenario of the other set
+    with the trials' saved models and baselines (no training), reports in OUT/<set>/,
+    and a rerun takes the cached episodes."""
+    import hsv_gym_agents.benchmark as bm
+    from hsv_gym.cli import main
+    from hsv_gym_agents.scenarios import get_scenario_set
+
+    out, _ = smoke
+    monkeypatch.setattr(bm, "run_trial", lambda s: pytest.fail("retest must not train"))
+    assert main(["benchmark", "retest", "--set", "heldout_v2", "--smoke", "--out",
+                 str(out)]) == 0
+    doc = json.loads((out / "heldout_v2" / "benchmark.json").read_text())
+    e = doc["envs"][COUPLED]
+    names = [s.name for s in get_scenario_set("heldout_v2", COUPLED)]
+    assert e["scenarios"] == names and len(names) == 12
+    assert e["controllers"]["ppo"]["runs"] == 2 and e["controllers"]["lqr"]["runs"] == 1
+    assert doc["meta"]["retest_of"]["scenario_set"] == "heldout_v1"
+    assert "A re-evaluation, without retraining" in (out / "heldout_v2" / "benchmark.md"
+                                                     ).read_text()
+    first = e["controllers"]["ppo"]["iqm_return"]["point"]
+    monkeypatch.setattr(bm, "_play", lambda *a, **k: pytest.fail("not cached"))
+    doc = bm.retest(bm.get_preset("smoke"), out, "heldout_v2", log=lambda m: None)
+    assert doc["envs"][COUPLED]["controllers"]["ppo"]["iqm_return"]["point"] == first
+    with pytest.raises(ValueError, match="scenario set 'heldout_v9' is unknown"):
+        bm.retest(bm.get_preset("smoke"), out, "heldout_v9")
+    assert main(["benchmark", "--set", "heldout_v2", "--smoke", "--out", str(out)]) == 2
+
+
 def test_smoke_benchmark_resumes_and_redoes_stale_trials(smoke, monkeypatch):
     import hsv_gym_agents.benchmark as bm
 

@@ -25,9 +25,14 @@ def register(subparsers: Any) -> None:
     p = add_command(subparsers, "benchmark", run,
                     help="multi-seed benchmark of learned controllers vs baselines",
                     description=__doc__.split("\n\n")[1].replace("\n", " "))
-    p.add_argument("action", nargs="?", default="run", choices=("run", "plan", "export-best"),
+    p.add_argument("action", nargs="?", default="run",
+                   choices=("run", "plan", "export-best", "retest"),
                    help="run (or resume) the benchmark; plan: list the trials and their "
-                        "state; export-best: ship the best policy per env")
+                        "state; export-best: ship the best policy per env; retest: evaluate "
+                        "the finished trials on another scenario set (--set) without "
+                        "retraining, report in OUT/<set>/")
+    p.add_argument("--set", default=None, metavar="NAME", dest="retest_set",
+                   help="retest: the scenario set (e.g. heldout_v2)")
     p.add_argument("--preset", default=None,
                    help="smoke, quick, full or full_v2 (default: full)")
     p.add_argument("--smoke", action="store_true",
@@ -123,6 +128,19 @@ def run(args: argparse.Namespace) -> int:
 
     preset = _preset(args)
     out = args.out or f"benchmark_{preset.name}"
+    if (args.retest_set is not None) != (args.action == "retest"):
+        raise CliError("retest needs --set NAME, and --set is for retest only")
+    if args.action == "retest":
+        from hsv_gym_agents.scenarios import SCENARIO_SETS
+
+        if args.retest_set.lower() not in SCENARIO_SETS:
+            raise CliError(f"--set {args.retest_set!r} is unknown; available: "
+                           f"{sorted(SCENARIO_SETS)}")
+        bm.retest(preset, out, args.retest_set,
+                  command=_command_line(args, preset.name, out).replace(
+                      "benchmark --preset", f"benchmark retest --set {args.retest_set} "
+                      "--preset", 1))
+        return 0
     if args.action == "export-best":
         from hsv_gym_agents.pretrained import export_best
 
