@@ -4,12 +4,15 @@ Protocol (:data:`PROTOCOL_VERSION`)
 -----------------------------------
 For each env id of a :class:`BenchmarkPreset` and each learner (:data:`LEARNERS`: an
 algorithm plus an RL-Zoo hyperparameter file in ``agents/hyperparams/``), ``seeds``
-independent training runs on ``train_v1`` (:class:`~hsv_gym_agents.scenarios.
+independent training runs on the preset's ``training`` distribution (``train_v1``, or
+``train_v2``, which draws the pre-heat per episode too; :class:`~hsv_gym_agents.scenarios.
 TrainingDistribution`), each evaluated with deterministic actions on every scenario of
 the held-out set (default ``heldout_v1``); the baselines (:data:`~hsv_gym_agents.
 baselines.BASELINES`: *oracle* ones re-designed per episode on the model identified at
-the episode's exact state, *fixed* ones designed once on the training grid) are played on
-the same scenarios once (they are deterministic). Learning curves come from the periodic
+the episode's exact state, *fixed* ones designed once on the training grid, at the
+training distribution's pre-heats) are played on the same scenarios once (they are
+deterministic). :func:`retest` plays the finished trials on another scenario set
+(``heldout_v2``) without retraining. Learning curves come from the periodic
 evaluation on the in-distribution ``eval_v1`` set during training (``curve_points``
 evaluations per run); the baselines are played on that set too, as reference lines.
 

@@ -218,6 +218,7 @@ def export_best(out: str | os.PathLike, dest: str | os.PathLike | None = None, *
         meta = {"name": name, "family": family, "env_id": env_id, "learner": best,
                 "algo": trial["spec"]["algo"], "seed": trial["spec"]["seed"],
                 "training_signal": c.get("training_signal", "reward"),
+                "training_distribution": trial["spec"].get("training", "train_v1"),
                 "timesteps": trial["train"]["timesteps"], "config": phys["config"],
                 "config_hash": phys["config_hash"], "rom_id": phys["rom_id"],
                 "rom_fingerprint": phys.get("rom_fingerprint"),

@@ -322,6 +322,7 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
     assert path.name == f"coupled-{best}"
     meta = available(dest)[path.name]
     assert meta["training_signal"] == ("reward" if best == "ppo" else "teacher+reward")
+    assert meta["training_distribution"] == "train_v1"
     assert meta["size_bytes"] <= MAX_BYTES and meta["config"] == "test"
     assert {"model.zip", "vecnormalize.pkl", "run.json"} <= set(meta["files"])
     # it reproduces its own held-out returns (deterministic)
