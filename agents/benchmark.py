@@ -140,10 +140,52 @@ made it worse on SurfacePitch-v3 seed 0: held-out mean −10.29 vs −10.08, its
 curve drifting from −8.03 to −8.07…−8.30; it is kept as a learner (and in the smoke
 preset) but not in ``full``.
 
-Commands: ``hsv-gym benchmark --preset full --out agents/results`` (the final run),
-``hsv-gym benchmark --smoke`` (CI-sized, in the test suite), ``hsv-gym benchmark
-export-best --out agents/results`` (ship the best policy per env, see
-:mod:`hsv_gym_agents.pretrained`).
+Round 8: ``train_v2`` and a fresh held-out set. The unseen-heating failure is a gap of
+the training distribution, not of the learner, so ``train_v2`` draws the pre-heat per
+episode (200-1000 s) and the fixed baselines of such a run are designed at those five
+pre-heats (``lqr_sched`` then schedules on the thermal observation too: on
+``heldout_v1`` it improves from −2.13 to −1.58 coupled and from −11.33 to −10.22
+surface, which raises the bar). ``heldout_v2`` (:mod:`hsv_gym_agents.scenarios`) was
+fixed before any controller was played on it; :func:`retest` plays finished trials on
+it without retraining. Preset ``full_v2`` (``agents/results/``, PPO at 300k), IQM return
+[95 % CI] (mean return):
+
+| env, set | dagger_lqr | ppo_lownoise | ppo | oracle LQR | lqr_sched |
+|---|---|---|---|---|---|
+| Coupled, v1 | −1.45 [−1.48, −1.42] (−1.80) | −2.73 | −3.75 | −1.54 (−2.19) | −1.58 |
+| Surface, v1 | −9.63 [−9.70, −9.57] (−9.66) | −11.55 | −11.80 | −10.01 (−9.81) | −10.22 |
+| Coupled, v2 | −1.07 [−1.14, −1.00] (−1.24) | −1.82 | −2.42 | −0.91 (−1.12) | −1.01 |
+| Surface, v2 | −9.49 [−9.52, −9.46] (−8.38) | −11.42 | −11.76 | −9.42 (−8.37) | −9.44 |
+
+(v1, v2: ``heldout_v1``, ``heldout_v2``; ``zvd_fixed``, the next fixed baseline: −4.31,
+−10.53, −2.36, −11.43.)
+
+On ``heldout_v1`` the unclamped ``dagger_lqr`` now meets issue 19's targets on both envs
+(above the oracle's IQM, above every fixed baseline with separated intervals); the
+pre-heat rows are at the teacher's level (SurfacePitch ``preheat1200_step`` −9.20 vs
+−9.15; round 7: −15.49), while the flight-extrapolation rows got somewhat worse on
+CoupledPitch (``M5_h25_step`` −8.19 for seed 1; the same 700 episodes now cover five
+times as many starts). On ``heldout_v2`` it ties the oracle and ``lqr_sched`` (within
+0.07 surface, 0.16 coupled in IQM, surface mean return equal) and does not beat them:
+there the oracle's linearisation is good everywhere, so there is little for the student
+to gain, and the 1500 s pre-heat lies beyond ``train_v2``'s 1000 s (coupled
+``preheat1500_long`` −0.54 vs the oracle's −0.15). The ``train_v1`` learners on
+``heldout_v2`` (``agents/results/train_v1/heldout_v2/``): ``dagger_lqr`` −1.53 coupled,
+−9.97 surface, ``dagger_lqr_clamp`` the same (−1.53, −9.97): the clamp does not carry
+over to the unseen 700 and 1500 s pre-heats (surface ``preheat1500_step`` −15.83 vs the
+oracle's −8.89), so round 7's clamp gain was specific to ``heldout_v1``. From ``train_v1``
+to ``train_v2`` the PPO rows move little on CoupledPitch (``ppo_lownoise`` −2.77 →
+−2.73, ``ppo`` −3.77 → −3.75) and gain 0.6-0.9 on SurfacePitch (−12.15 → −11.55,
+−12.73 → −11.80), within PPO's run-to-run spread there. A ``train_v2`` PPO run takes
+~1.8× the wall time of a ``train_v1`` one on CoupledPitch (176-208 s vs ~100 s for 300k
+steps): its 2,025 (flight, pre-heat) starts exceed what 1,500 episodes prime, so most
+resets march their pre-heat; SurfacePitch (675 starts, primed) 134-155 s vs ~90 s.
+
+Commands: ``hsv-gym benchmark --preset full_v2 --out agents/results`` (the final run;
+``--preset full`` is the ``train_v1`` protocol), ``hsv-gym benchmark retest --set
+heldout_v2 --out agents/results``, ``hsv-gym benchmark --smoke`` (CI-sized, in the test
+suite), ``hsv-gym benchmark export-best --out agents/results`` (ship the best policy per
+env, see :mod:`hsv_gym_agents.pretrained`).
 """
 
 from __future__ import annotations
@@ -343,16 +385,17 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # SurfacePitch-v3 (5 seeds x 300k, round 6); frame stacking (ppo_fs4), faster
     # updates, RecurrentPPO, TQC and ARS did worse (see hsv_gym_agents.benchmark's
     # "Learner measurements"). dagger_lqr_clamp (imitation of the oracle LQR, schedule
-    # clamped to the trained range, ~3 min per seed) is the best learner on both envs;
-    # PPO after the imitation (dagger_lqr_ppo) did not help
+    # clamped to the trained range, ~3 min per seed) was round 7's best learner on both
+    # envs; PPO after the imitation (dagger_lqr_ppo) did not help
     BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
                                                 "dagger_lqr_clamp"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
                      "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000}),
     # the final benchmark on train_v2 (the pre-heat drawn per episode as well; the fixed
-    # baselines designed at its five pre-heats): same learners and budgets as "full"
-    BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
-                                                   "dagger_lqr_clamp"), 5,
+    # baselines designed at its five pre-heats): the budgets of "full"; no clamp learner
+    # (train_v2 covers the held-out heating, and the clamp did not carry over to the
+    # fresh heldout_v2 in round 8)
+    BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
                      "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000},
                     training="train_v2"),

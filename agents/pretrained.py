@@ -36,8 +36,10 @@ PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: size limit of one shipped policy (all its files)
 MAX_BYTES = 1_048_576
 _FILES = ("model.zip", "vecnormalize.pkl", "run.json")
+#: benchmark presets whose runs are final (not provisional) at their own budgets
+FINAL_PRESETS = ("full", "full_v2")
 _REBUILD = ("re-run the benchmark on the current physics and export again: "
-            "hsv-gym benchmark --preset full --out agents/results && "
+            "hsv-gym benchmark --preset full_v2 --out agents/results && "
             "hsv-gym benchmark export-best --out agents/results")
 
 
@@ -157,13 +159,15 @@ def _sha256(p: Path) -> str:
 
 def _provisional(preset: Mapping, learner: str) -> bool:
     """Whether ``learner``'s run in a benchmark's preset is short of the final one:
-    another preset, or the ``full`` preset with that learner's budget or the seeds
-    overridden (``--timesteps``, ``--seeds``)."""
+    another preset than the final ones (:data:`FINAL_PRESETS`), or one of them with that
+    learner's budget or the seeds overridden (``--timesteps``, ``--seeds``)."""
     from hsv_gym_agents.benchmark import get_preset
 
-    full = get_preset("full")
-    return (preset.get("name") != "full"
-            or dict(preset.get("timesteps", {})).get(learner) != full.timesteps.get(learner)
+    name = preset.get("name")
+    if name not in FINAL_PRESETS:
+        return True
+    full = get_preset(str(name))
+    return (dict(preset.get("timesteps", {})).get(learner) != full.timesteps.get(learner)
             or int(preset.get("seeds", 0)) < full.seeds)
 
 

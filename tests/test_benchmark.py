@@ -477,3 +477,7 @@ def test_a_shipped_policy_is_provisional_by_its_own_learners_budget():
     assert _provisional(full.with_options(seeds=2).as_dict(), "dagger_lqr")
     assert _provisional(bm.get_preset("quick").as_dict(), "ppo")
     assert not _provisional(full.as_dict(), "ppo")
+    v2 = bm.get_preset("full_v2")
+    assert not _provisional(v2.with_options(timesteps={**v2.timesteps, "ppo": 1}).as_dict(),
+                            "dagger_lqr")
+    assert _provisional(v2.with_options(timesteps={**v2.timesteps, "ppo": 1}).as_dict(), "ppo")

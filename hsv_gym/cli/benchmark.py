@@ -1,12 +1,14 @@
 """``hsv-gym benchmark``: the multi-seed benchmark of learned controllers vs baselines.
 
-Trains every learner of a preset for N seeds on ``train_v1``, evaluates each run and
-every baseline (oracle and fixed) on the held-out set, and writes ``benchmark.json``,
+Trains every learner of a preset for N seeds on its training distribution (``train_v1``
+or ``train_v2``), evaluates each run and every baseline (oracle and fixed) on the
+held-out set, and writes ``benchmark.json``,
 ``benchmark.md`` and figures (IQM with stratified-bootstrap intervals, per-scenario
 tables, learning curves, probability of improvement) into ``--out``. Resumable: every
 finished trial is stored under ``<out>/trials`` and a rerun skips the trials whose spec
 (hyperparameters, budget, physics hash ...) is unchanged. ``export-best`` copies the best
-policy per env into the package (``pretrained:<name>`` for ``hsv-gym evaluate``).
+policy per env into the package (``pretrained:<name>`` for ``hsv-gym evaluate``);
+``retest --set NAME`` plays the finished trials on another scenario set.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--set", default=None, metavar="NAME", dest="retest_set",
                    help="retest: the scenario set (e.g. heldout_v2)")
     p.add_argument("--preset", default=None,
-                   help="smoke, quick, full or full_v2 (default: full)")
+                   help="smoke, quick, full (train_v1) or full_v2 (train_v2; the default)")
     p.add_argument("--smoke", action="store_true",
                    help="the CI preset (test config, tiny budget, 2 seeds): --preset smoke")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -69,7 +71,7 @@ def _preset(args: argparse.Namespace):
 
     if args.smoke and args.preset not in (None, "smoke"):
         raise CliError(f"--smoke and --preset {args.preset} contradict each other")
-    name = "smoke" if args.smoke else (args.preset or "full")
+    name = "smoke" if args.smoke else (args.preset or "full_v2")
     p = get_preset(name)
     changes: dict[str, Any] = {"config": args.config, "seeds": args.seeds,
                                "training": args.training}
