@@ -106,7 +106,7 @@ the oracle's action is, to 93-98 %, a smooth function of the observation; DAgger
 that function from the oracle's own actions at the states the student visits instead of
 from returns. ``dagger_lqr`` (the ``ppo_lownoise`` network, 700 ``train_v1`` episodes =
 140k env steps, ~3 min per seed, no PPO step), 5 seeds, held-out IQM return [95 % CI]
-(mean return); the committed run ``agents/results/benchmark.md`` (``ppo`` and
+(mean return); round 7's run ``agents/results/train_v1/benchmark.md`` (``ppo`` and
 ``ppo_lownoise`` at 300k steps beside it: coupled −3.77 and −2.77, surface −12.73 and
 −12.15):
 
