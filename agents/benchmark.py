@@ -165,8 +165,9 @@ On ``heldout_v1`` the unclamped ``dagger_lqr`` now meets issue 19's targets on b
 pre-heat rows are at the teacher's level (SurfacePitch ``preheat1200_step`` −9.20 vs
 −9.15; round 7: −15.49), while the flight-extrapolation rows got somewhat worse on
 CoupledPitch (``M5_h25_step`` −8.19 for seed 1; the same 700 episodes now cover five
-times as many starts). On ``heldout_v2`` it ties the oracle and ``lqr_sched`` (within
-0.07 surface, 0.16 coupled in IQM, surface mean return equal) and does not beat them:
+times as many starts). On ``heldout_v2`` it ties the oracle and ``lqr_sched`` (it trails
+the oracle's IQM by 0.07 surface, 0.16 coupled; surface mean return equal) and does not
+beat them:
 there the oracle's linearisation is good everywhere, so there is little for the student
 to gain, and the 1500 s pre-heat lies beyond ``train_v2``'s 1000 s (coupled
 ``preheat1500_long`` −0.54 vs the oracle's −0.15). The ``train_v1`` learners on
