@@ -981,6 +981,7 @@ class _GridDesignMixin:
         self.design: GridDesign | None = None
         self.designs: list[GridDesign] = []
         self.preheats: tuple[float | None, ...] = ()
+        self.nominal_preheat: float | None = None
 
     def reset(self, env=None) -> None:
         if env is not None:
@@ -991,7 +992,9 @@ class _GridDesignMixin:
                 self.preheats = design_preheats(env, self.training, self.design_preheat_s)
                 self.designs = [design_on_grid(env, self.grid, preheat_s=p)
                                 for p in self.preheats]
-                self.design = self.designs[(len(self.designs) - 1) // 2]
+                nominal = (len(self.preheats) - 1) // 2
+                self.design = self.designs[nominal]
+                self.nominal_preheat = self.preheats[nominal]
                 try:
                     self._design()
                 except ValueError as err:  # no solution on this grid's design
@@ -1026,8 +1029,7 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
     def describe(self):
         return {"name": self.name, "kind": self.kind, "grid": self.grid,
                 "training": self.training, "design_flight": self.design_flight,
-                "design_preheat_s": (self.preheats[(len(self.preheats) - 1) // 2]
-                                     if self.preheats else None), "taps": self.taps.tolist(),
+                "design_preheat_s": self.nominal_preheat, "taps": self.taps.tolist(),
                 "modes": [m for _, m in self.poles]}
 
 

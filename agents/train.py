@@ -573,8 +573,9 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     if vectorization == "native":
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             autoreset_mode="SameStep", **kw)
-        if dist is not None and _should_prime(prime, prime_budget,
-                                              venv.settings.episode_steps, dist):
+        if dist is not None and _should_prime(prime, _episodes(prime_budget,
+                                                               venv.settings.episode_steps),
+                                              dist):
             prime_training_starts(venv, dist, progress)
         fn = None if dist is None else (lambda i, rng: dist.sample(rng))
         tf = (None if residual_scale is None
@@ -596,15 +597,21 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
                         vec_env_cls=SubprocVecEnv if vectorization == "subproc"
                         else DummyVecEnv)
     steps = venv.get_attr("settings")[0].episode_steps
-    if dist is not None and _should_prime(prime, prime_budget, steps, dist):
+    if dist is not None and _should_prime(prime, _episodes(prime_budget, steps), dist):
         prime_training_starts(venv, dist)
     return venv
 
 
-def _should_prime(prime: bool, budget: int | None, episode_steps: int, dist) -> bool:
-    """Prime unless disabled, or unless the budget has fewer episodes than the
-    distribution has (flight, pre-heat) starts."""
-    return prime and (budget is None or budget / episode_steps >= len(dist.starts()))
+def _episodes(budget: int | None, episode_steps: int) -> float | None:
+    """Episodes in a budget of env steps (None: unbounded)."""
+    return None if budget is None else budget / episode_steps
+
+
+def _should_prime(prime: bool, episodes: float | None, dist) -> bool:
+    """Prime unless disabled, or unless the budget has fewer ``episodes`` than the
+    distribution has (flight, pre-heat) starts (a short run would pre-heat starts it
+    never visits)."""
+    return prime and (episodes is None or episodes >= len(dist.starts()))
 
 
 def make_eval_env(env_id: str, scenarios: Sequence, *, config: str = "paper",
@@ -926,7 +933,7 @@ def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, c
 
     def env_factory() -> gym.Env:
         env = make_env(env_id, **_env_kwargs(config, env_kwargs))
-        if _should_prime(True, episodes, 1, dist):
+        if _should_prime(True, episodes, dist):
             prime_training_starts(env.unwrapped, dist)
         return env
 

@@ -287,6 +287,9 @@ def test_train_env_on_train_v2_plays_several_preheats(test_bundle):
         sub = next(a for a in ap._subparsers._group_actions[0].choices.values())
         act = next(a for a in sub._actions if a.dest == "training")
         assert tuple(act.choices) == TRAINING_DISTRIBUTIONS
+    from hsv_gym.cli import TRAINING_CHOICES
+
+    assert TRAINING_CHOICES == TRAINING_DISTRIBUTIONS
 
 
 @pytest.mark.parametrize("variant", ["ppo_fs", "ppo_lstm", "tqc"])

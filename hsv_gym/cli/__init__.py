@@ -53,6 +53,8 @@ __all__ = [
     "add_command",
     "add_config_option",
     "add_json_option",
+    "add_training_option",
+    "TRAINING_CHOICES",
     "to_jsonable",
     "print_json",
     "emit",
@@ -135,6 +137,17 @@ def add_config_option(parser: argparse.ArgumentParser, default: str = "paper") -
     """``--config FILE|PRESET`` (a YAML path or a preset name in ``envs_config/``)."""
     parser.add_argument("--config", default=default, metavar="FILE",
                         help="YAML config file or shipped preset name (e.g. paper, test)")
+
+
+#: ``hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS`` (not imported here: it would load
+#: the agents package for ``--help``; tests/test_agents.py checks they agree)
+TRAINING_CHOICES = ("train_v1", "train_v2")
+
+
+def add_training_option(parser: argparse.ArgumentParser, help: str,
+                        default: str | None = "train_v1") -> None:
+    """``--training train_v1|train_v2``: a training scenario distribution."""
+    parser.add_argument("--training", default=default, choices=TRAINING_CHOICES, help=help)
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

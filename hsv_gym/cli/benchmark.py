@@ -18,7 +18,7 @@ import shlex
 import sys
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command
+from hsv_gym.cli import CliError, add_command, add_training_option
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 
@@ -48,10 +48,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--learner", action="append", default=None,
                    help="restrict to these learners (repeatable; see agents/benchmark.py)")
     p.add_argument("--seeds", type=int, default=None, help="seeds per learner")
-    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS (not imported: keeps --help light)
-    p.add_argument("--training", default=None, choices=("train_v1", "train_v2"),
-                   help="training scenario distribution (default: the preset's; train_v2 "
-                        "draws the pre-heat per episode too)")
+    add_training_option(p, "training scenario distribution (default: the preset's; "
+                           "train_v2 draws the pre-heat per episode too)", default=None)
     p.add_argument("--timesteps", action="append", default=None, metavar="[LEARNER=]N",
                    help="training budget (env steps) of every learner, or LEARNER=N for "
                         "one (repeatable)")

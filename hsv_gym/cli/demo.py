@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option
+from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
 
 #: PPO budget of the demo per env (~80 s of training on the paper config on 2 cores)
 DEFAULT_TIMESTEPS = 300_000
@@ -56,9 +56,8 @@ def register(subparsers: Any) -> None:
                    help="pre-heat override for training and evaluation (quick runs)")
     p.add_argument("--design-grid", default="coarse", choices=("train", "coarse"),
                    help="training grid the fixed baselines are designed on")
-    p.add_argument("--training", default="train_v1", choices=("train_v1", "train_v2"),
-                   help="training scenario distribution of the agent and of the fixed "
-                        "baselines' design (train_v2 draws the pre-heat per episode too)")
+    add_training_option(p, "training scenario distribution of the agent and of the fixed "
+                           "baselines' design (train_v2 draws the pre-heat per episode too)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

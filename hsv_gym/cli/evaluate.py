@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option
+from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 #: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state)
@@ -54,11 +54,9 @@ def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
                    help="skip the 1 kHz replay (faster; plots and peaks at 100 Hz)")
     p.add_argument("--design-grid", default="train", choices=("train", "coarse"),
                    help="training grid the fixed baselines are designed on (coarse: CI runs)")
-    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS (not imported: keeps --help light)
-    p.add_argument("--training", default="train_v1", choices=("train_v1", "train_v2"),
-                   help="training distribution the fixed baselines are designed for "
-                        "(train_v2: at its five pre-heats, the schedule over the thermal "
-                        "state too)")
+    add_training_option(p, "training distribution the fixed baselines are designed for "
+                           "(train_v2: at its five pre-heats, the schedule over the "
+                           "thermal state too)")
 
 
 def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option
+from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 
@@ -35,10 +35,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the YAML")
     p.add_argument("--preheat-s", type=float, default=None,
                    help="pre-heat duration env kwarg (default: the config's)")
-    # hsv_gym_agents.scenarios.TRAINING_DISTRIBUTIONS
-    p.add_argument("--training", choices=("train_v1", "train_v2"), default="train_v1",
-                   help="training scenario distribution (train_v2 also draws the pre-heat "
-                        "per episode, 200-1000 s)")
+    add_training_option(p, "training scenario distribution (train_v2 also draws the "
+                           "pre-heat per episode, 200-1000 s)")
     p.add_argument("--eval-set", default="eval_v1",
                    help="scenario set of the periodic EvalCallback ('none' to disable)")
     p.add_argument("--eval-freq", type=int, default=None, help="evaluate every N env steps")
