@@ -24,6 +24,16 @@ Baselines
                bilinear-transformed (with pre-warping) at the control rate.
 ``lqr``        discrete LQR on the linearised ROM whose stage cost is the env reward's
                quadratic form (moment oscillation, tracking, command rate).
+``lqr_preview`` the LQR acting on the observation's one-step reference preview as well
+               (δ_ref(t_{n+1}) is in the ``reference`` block): the certainty-equivalent
+               optimum of the coming period (:func:`lqr_design`); it is ``lqr`` whenever
+               the reference does not change over the coming period.
+``*_fixed``, ``lqr_sched``, ``lqr_sched_preview``: designed once on the training grid
+               (:class:`FixedShaper`, :class:`ScheduledLQR`).
+``lqr_clairvoyant`` not a baseline but a headroom reference: the optimal plan of the
+               episode's linear model knowing its whole reference schedule and
+               disturbance pulse in advance (:func:`preview_plan`), flown with the LQR
+               gain about the planned trajectory (:class:`ClairvoyantLQR`).
 
 Input shaping (Singer & Seering 1990)
 -------------------------------------
@@ -93,6 +103,23 @@ state augmented with :math:`u_{k-1}` for the rate term; the gain comes from
 :math:`K = (R + B^\top P B)^{-1}(B^\top P A + S^\top)` (e.g. Franklin, Powell & Workman
 §9.3; Anderson & Moore, *Optimal Control: Linear Quadratic Methods*, §2.4).
 
+One-step preview and clairvoyant plan
+-------------------------------------
+The observation's ``reference`` block holds δ_ref(t_n) and δ_ref(t_{n+1}); the env's
+tracking term of period n samples δ_ref at its sub-steps t_n + jΔt, j = 1..k, so its last
+sub-step already tracks δ_ref(t_{n+1}). ``lqr`` acts on δ_ref(t_n) only and so answers a
+reference change one period late. ``lqr_preview`` minimises that period's stage cost
+(first k − 1 sub-steps on δ_ref(t_n), the last on δ_ref(t_{n+1})) plus the LQR cost-to-go
+about the new steady state — the certainty-equivalent one-step preview law of preview
+control (M. Tomizuka, "Optimal continuous finite preview problem", *IEEE Trans. Autom.
+Control* 20(3):362-365, 1975; here with a one-period preview): a closed form, exact for
+the linear model when nothing more is to come (a step announced by the first
+observation, ``tests/test_preview.py``). :func:`preview_plan` minimises the same
+linearised cost over the whole episode for a *known* sub-step reference and α_net pulse
+(``identify_linear_model(disturbance=True)`` adds the pulse's response): a bounded linear
+least-squares problem in the N actions (``scipy.optimize.lsq_linear``), since the states
+are affine in them.
+
 Identification detail: the three-level scheme (Eqs. 18-24) also carries the loads of the
 two previous levels; they are held at their equilibrium values for the first of the k
 sub-steps of a perturbed run (they are not part of x), after which the loads are
@@ -105,7 +132,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -117,7 +144,8 @@ __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "PO
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
            "NotchCommand", "LQRController", "BASELINES", "make_baseline", "BASELINE_KINDS",
            "lqr_gain", "observed_state", "lqr_action", "GridDesign", "design_on_grid",
-           "design_flights", "DESIGN_GRIDS", "FixedShaper", "ScheduledLQR"]
+           "design_flights", "DESIGN_GRIDS", "FixedShaper", "ScheduledLQR", "ClairvoyantLQR",
+           "PreviewPlan", "preview_plan", "episode_inputs"]
 
 
 class Controller(Protocol):
@@ -293,6 +321,13 @@ class LinearModel:
     scales: np.ndarray | None = None
     #: uncoupled fuselage spring frequency √(K_f/M_f)/2π [Hz] (None: rigid mount)
     fuselage_freq_hz: float | None = None
+    #: response to the α_net disturbance (``identify_linear_model(disturbance=True)``;
+    #: None otherwise): ``E`` (nx, k) — column j the state change per rad of pulse active
+    #: at sub-step j + 1 only; ``Fm``/``Fd`` (k, k) — row i the sub-step-i output change
+    #: (M_y − M_qs [N·m], δ [rad]) per rad of pulse at sub-step j + 1 (zero for j > i)
+    E: np.ndarray | None = None
+    Fm: np.ndarray | None = None
+    Fd: np.ndarray | None = None
 
     def steady_state(self, u: float) -> np.ndarray:
         """x_ss for a constant action u (deviation from x0)."""
@@ -331,12 +366,17 @@ def _state_vector(st, i: int, m: int, dt: float, fus: bool) -> np.ndarray:
     return np.concatenate([np.atleast_1d(np.asarray(p, dtype=float)) for p in parts])
 
 
-def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
+def identify_linear_model(env, *, rel_eps: float = 1e-4,
+                          disturbance: bool = False) -> LinearModel:
     """Finite-difference linear model of one control period at the env's current state.
 
     ``env``: a (wrapped or unwrapped) hsv_gym pitch env right after ``reset``. The env
     itself is not stepped: a separate batched :class:`Simulation` over the same ROM is
     set to copies of the state (``get_state``) with one ± perturbation per member.
+    With ``disturbance`` the response to the α_net pulse (Sec. VI.B; it enters α_net
+    beside δ, Eq. 37) is identified too, one sub-step at a time (``E``, ``Fm``, ``Fd``;
+    2k more members): member pairs whose pulse of ± ``rel_eps`` rad is active at exactly
+    one sub-step (the kernel's pulse window [t_start, t_start + duration) at t = step·Δt).
     """
     u_env = env.unwrapped
     sim = u_env.simulation
@@ -356,9 +396,14 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
                              [dmax, omega * dmax], [Z_REF, ZDOT_REF] if fus else []])
     eps = rel_eps * scales
     eps_u = rel_eps
-    M = 2 * (nx + 1)
+    M0 = 2 * (nx + 1)
+    M = M0 + (2 * k if disturbance else 0)
     tiled = st0.select(np.zeros(M, dtype=np.int64))
-    tiled.pulse[:] = 0.0  # no disturbance during identification
+    tiled.pulse[:] = 0.0  # no disturbance during identification, but for the E members
+    s0 = int(st0.step[0])
+    for j in range(k if disturbance else 0):  # pulse at sub-step j + 1 only (t = step·Δt)
+        for sgn, row in ((1.0, M0 + 2 * j), (-1.0, M0 + 2 * j + 1)):
+            tiled.pulse[row] = ((s0 + j + 1) * dt, dt, sgn * rel_eps)
     cmd_gain = omega * dmax  # Eq. (36) input per unit action
     u = np.zeros(M)
     for j in range(nx + 1):
@@ -395,9 +440,9 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
         dl[j] = s.delta
     X1 = np.array([_state_vector(big.state, i, m, dt, fus) for i in range(M)])
     den = np.concatenate([2 * eps, [2 * eps_u]])
-    J = (X1[0::2] - X1[1::2]) / den[:, None]  # (nx+1, nx)
-    Jm = (mom[:, 0::2] - mom[:, 1::2]) / den[None, :]  # (k, nx+1)
-    Jd = (dl[:, 0::2] - dl[:, 1::2]) / den[None, :]
+    J = (X1[0:M0:2] - X1[1:M0:2]) / den[:, None]  # (nx+1, nx)
+    Jm = (mom[:, 0:M0:2] - mom[:, 1:M0:2]) / den[None, :]  # (k, nx+1)
+    Jd = (dl[:, 0:M0:2] - dl[:, 1:M0:2]) / den[None, :]
     A, B = J[:nx].T, J[nx]
     Cm, Dm, Cd, Dd = Jm[:, :nx], Jm[:, nx], Jd[:, :nx], Jd[:, nx]
     rom_w2 = np.linalg.eigvalsh(0.5 * (st0.k[0] + st0.k[0].T))
@@ -406,6 +451,11 @@ def identify_linear_model(env, *, rel_eps: float = 1e-4) -> LinearModel:
              if fus else None)
     model = LinearModel(A, B, Cm, Dm, Cd, Dd, x0, k * dt, m, fus, [], rom_f,
                         scales=scales, fuselage_freq_hz=f_fus)
+    if disturbance:
+        dw = 2 * rel_eps
+        model.E = (X1[M0::2] - X1[M0 + 1::2]).T / dw  # (nx, k)
+        model.Fm = (mom[:, M0::2] - mom[:, M0 + 1::2]) / dw  # (k, k)
+        model.Fd = (dl[:, M0::2] - dl[:, M0 + 1::2]) / dw
     model.modes = _modes(model)
     return model
 
@@ -474,6 +524,24 @@ def lqr_gain(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
     """LQR gain ``K`` (nx + 1,) on the augmented state ξ = [x − x_ss(u_ss); u_prev − u_ss]
     and the steady-state map x_ss(1) (nx,) of ``mdl`` (module doc, "LQR"); stage-cost
     weights from the env settings ``s`` times ``scales`` (moment, tracking, effort)."""
+    K, ss, _ = lqr_design(mdl, s, scales, control_reg)
+    return K, ss
+
+
+def lqr_design(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
+               control_reg: float = 1e-6) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`lqr_gain`'s ``K`` and x_ss(1), and the one-step preview gain ``g`` of
+    :func:`lqr_action` (``preview``): with the reference seen to change from δ_ref(t_n)
+    to δ_ref(t_{n+1}) over the coming period (the observation's ``reference`` block
+    shows both), the minimiser of the stage cost of that period — whose first k − 1
+    sub-steps still track δ_ref(t_n) and whose last one tracks δ_ref(t_{n+1}) — plus the
+    LQR cost-to-go ξ'Pξ about the new steady state is
+
+        u = u_{n+1} − K ξ(u_{n+1}) − g (δ_ref(t_{n+1}) − δ_ref(t_n)),
+        g = w_t Σ_{j<k} D_{δ,j} / (R + B_aᵀ P B_a)   [1/rad],
+
+    the certainty-equivalent optimum when the new level is expected to hold (it is
+    the LQR whenever the reference does not change over the coming period)."""
     from scipy.linalg import solve_discrete_are
 
     nx = mdl.A.shape[0]
@@ -499,8 +567,10 @@ def lqr_gain(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
     S[nx, 0] -= we
     Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(nx + 1) * max(np.trace(Q), 1e-30) / (nx + 1)
     P = solve_discrete_are(Aa, Ba, Q, R, s=S)
-    K = np.linalg.solve(R + Ba.T @ P @ Ba, Ba.T @ P @ Aa + S.T)[0]
-    return K, mdl.steady_state(1.0)
+    H = R + Ba.T @ P @ Ba
+    K = np.linalg.solve(H, Ba.T @ P @ Aa + S.T)[0]
+    g = wt * float(np.sum(mdl.Dd[:-1])) / float(H[0, 0])
+    return K, mdl.steady_state(1.0), g
 
 
 def observed_state(obs: np.ndarray, structure, s, has_fuselage: bool) -> np.ndarray:
@@ -519,12 +589,20 @@ def observed_state(obs: np.ndarray, structure, s, has_fuselage: bool) -> np.ndar
 
 
 def lqr_action(obs: np.ndarray, x_dev: np.ndarray, structure, K: np.ndarray,
-               ss_gain: np.ndarray) -> float:
-    """u = u_ss − K ξ for the deviation ``x_dev`` from the start equilibrium."""
-    u_ss = float(obs[structure["reference"]][0])
+               ss_gain: np.ndarray, preview: float | None = None, delta_max: float = 1.0
+               ) -> float:
+    """u = u_ss − K ξ for the deviation ``x_dev`` from the start equilibrium, u_ss the
+    normalised δ_ref(t_n). With ``preview`` (the gain g of :func:`lqr_design`) the
+    observed δ_ref(t_{n+1}) is used: u = u_{n+1} − K ξ(u_{n+1}) − g Δδ_ref [rad]
+    (``delta_max`` [rad] un-normalises the observed reference)."""
+    ref = obs[structure["reference"]]
+    u_ss = float(ref[0] if preview is None else ref[1])
     e = x_dev - ss_gain * u_ss
     u_prev = float(obs[structure["last_action"]][0])
-    return float(u_ss - K @ np.concatenate([e, [u_prev - u_ss]]))
+    u = float(u_ss - K @ np.concatenate([e, [u_prev - u_ss]]))
+    if preview is not None:
+        u -= preview * float(ref[1] - ref[0]) * delta_max
+    return u
 
 
 # ---------------------------------------------------------------------------- controllers
@@ -533,6 +611,8 @@ class _BaseController(abc.ABC):
 
     name = "base"
     needs_model = False
+    #: identify the α_net disturbance response too (``identify_linear_model``)
+    needs_disturbance = False
 
     def __init__(self) -> None:
         self.env = None
@@ -561,7 +641,7 @@ class _BaseController(abc.ABC):
             self.env = env.unwrapped
             self.structure = dict(self.env.observation_structure)
             if self.needs_model:
-                self.model = identify_linear_model(self.env)
+                self.model = identify_linear_model(self.env, disturbance=self.needs_disturbance)
                 try:
                     self._design()
                 except ValueError as err:  # a design that has no solution at this state
@@ -708,16 +788,22 @@ class LQRController(_BaseController):
     needs_model = True
 
     def __init__(self, moment_scale: float = 1.0, tracking_scale: float = 1.0,
-                 effort_scale: float = 1.0, control_reg: float = 1e-6) -> None:
+                 effort_scale: float = 1.0, control_reg: float = 1e-6,
+                 preview: bool = False) -> None:
         super().__init__()
         self.scales = (float(moment_scale), float(tracking_scale), float(effort_scale))
         self.control_reg = float(control_reg)
+        self.preview = bool(preview)
+        if self.preview:
+            self.name = "lqr_preview"
         self.K: np.ndarray | None = None
+        self._g: float | None = None
 
     def _design(self) -> None:
         assert self.model is not None
-        self.K, self._ss_gain = lqr_gain(self.model, self.env.settings, self.scales,
-                                         self.control_reg)
+        self.K, self._ss_gain, g = lqr_design(self.model, self.env.settings, self.scales,
+                                              self.control_reg)
+        self._g = g if self.preview else None
 
     def _state(self, obs: np.ndarray) -> np.ndarray:
         x = observed_state(obs, self.structure, self.env.settings, self.model.has_fuselage)
@@ -726,16 +812,160 @@ class LQRController(_BaseController):
         return x - self.model.x0
 
     def _act(self, obs):
-        return lqr_action(obs, self._state(obs), self.structure, self.K, self._ss_gain)
+        return lqr_action(obs, self._state(obs), self.structure, self.K, self._ss_gain,
+                          self._g, self.env.settings.delta_max)
 
     def describe(self):
-        return {"name": self.name, "scales": list(self.scales),
+        return {"name": self.name, "scales": list(self.scales), "preview": self.preview,
                 "gain_norm": None if self.K is None else float(np.linalg.norm(self.K))}
+
+
+# ---------------------------------------------------------------------------- clairvoyant plan
+@dataclass(frozen=True)
+class PreviewPlan:
+    """The optimal input sequence of one episode on its linear model (:func:`preview_plan`).
+
+    ``u`` (N,) normalised actions, ``x`` (N, nx) the predicted states (deviations from
+    the model's ``x0``) at the control instants k = 0..N−1, ``predicted_return`` the env
+    return the linear model predicts for ``u`` (−cost; termination not modelled)."""
+
+    u: np.ndarray
+    x: np.ndarray
+    predicted_return: float
+
+
+def episode_inputs(model: LinearModel, reference, pulse, n_steps: int, step0: int = 0,
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The sub-step reference δ_ref [rad] and α_net pulse [rad] of an episode, (N, k) each:
+    sub-step j = 1..k of control period n is the kernel's time level step0 + n·k + j,
+    at t = level·Δt (the time the compiled step evaluates both at)."""
+    k = model.Cm.shape[0]
+    dt = model.dt / k
+    t = (step0 + np.arange(n_steps * k) + 1.0) * dt
+    r = np.asarray(reference.value(t), dtype=float).reshape(n_steps, k)
+    on = (t >= pulse.t_start - 1e-12) & (t < pulse.t_start + pulse.duration - 1e-12)
+    w = np.where(on, float(pulse.amplitude), 0.0).reshape(n_steps, k)
+    return r, w
+
+
+def preview_plan(model: LinearModel, s, r: np.ndarray, w: np.ndarray, *,
+                 x0: np.ndarray | None = None, u_prev: float = 0.0) -> PreviewPlan:
+    """Clairvoyant finite-horizon LQ plan: the action sequence u ∈ [−1, 1]^N minimising
+    the linearised episode cost (the env reward's quadratic form, as :func:`lqr_gain`,
+    summed over the N control periods) for a *known* sub-step reference ``r`` and α_net
+    pulse ``w`` ((N, k) each, :func:`episode_inputs`), from the state deviation ``x0``
+    (default 0) and previous action ``u_prev``.
+
+    The states are affine in u: x_{n+1} = A x_n + B u_n + E w_n, so the cost is a linear
+    least-squares problem in u (N unknowns, N(2k + 1) residuals) solved with the bounds by
+    ``scipy.optimize.lsq_linear``; without the bounds it is the unique minimiser (the
+    effort term makes the problem strictly convex). ``model`` needs the disturbance
+    response (``identify_linear_model(disturbance=True)``) unless ``w`` is all zero."""
+    from scipy.optimize import lsq_linear
+
+    N, k = r.shape
+    nx = model.A.shape[0]
+    if w.shape != (N, k) or model.Cm.shape[0] != k:
+        raise ValueError(f"preview_plan: r {r.shape} and w {w.shape} must both be "
+                         f"(n_steps, {model.Cm.shape[0]})")
+    has_w = bool(np.any(w != 0.0))
+    if has_w and model.E is None:
+        raise ValueError("preview_plan: the episode has a disturbance pulse but the model "
+                         "has no disturbance response (identify it with disturbance=True)")
+    E = model.E if has_w else np.zeros((nx, k))
+    Fm = model.Fm if has_w else np.zeros((k, k))
+    Fd = model.Fd if has_w else np.zeros((k, k))
+    wm = math.sqrt(s.weights.moment / (k * s.moment_ref_nm ** 2))
+    wt = math.sqrt(s.weights.tracking / (k * s.delta_max ** 2))
+    we = math.sqrt(s.weights.effort)
+    G = np.zeros((nx, N))  # x_n = G u + h
+    h = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).copy()
+    rows = np.zeros((N, 2 * k + 1, N))
+    const = np.zeros((N, 2 * k + 1))
+    Gs = np.zeros((N, nx, N))
+    hs = np.zeros((N, nx))
+    for n in range(N):
+        Gs[n], hs[n] = G, h
+        rows[n, :k] = wm * (model.Cm @ G)
+        rows[n, :k, n] += wm * model.Dm
+        const[n, :k] = wm * (model.Cm @ h + Fm @ w[n])
+        rows[n, k:2 * k] = wt * (model.Cd @ G)
+        rows[n, k:2 * k, n] += wt * model.Dd
+        const[n, k:2 * k] = wt * (model.Cd @ h + Fd @ w[n] - r[n])
+        rows[n, 2 * k, n] = we
+        if n > 0:
+            rows[n, 2 * k, n - 1] = -we
+        else:
+            const[n, 2 * k] = -we * u_prev
+        G = model.A @ G
+        G[:, n] += model.B
+        h = model.A @ h + E @ w[n]
+    Amat = rows.reshape(N * (2 * k + 1), N)
+    b = -const.reshape(-1)
+    # ||A u − b|| = ||R u − Qᵀb|| + const: the triangle of the QR of [A | b] holds R and
+    # Qᵀb (Q is never formed), and the bounded solver iterates on N × N, not N(2k + 1) × N
+    Rab = np.linalg.qr(np.column_stack([Amat, b]), mode="r")
+    Rm, bq = Rab[:N, :N], Rab[:N, N]
+    u = np.linalg.solve(Rm, bq)
+    if np.max(np.abs(u)) > 1.0:
+        u = lsq_linear(Rm, bq, bounds=(-1.0, 1.0), method="bvls").x
+    res = Amat @ u - b
+    x = np.einsum("nij,j->ni", Gs, u) + hs
+    return PreviewPlan(u, x, -float(res @ res))
+
+
+class ClairvoyantLQR(LQRController):
+    """*Clairvoyant* reference controller: it reads the episode's whole reference schedule
+    and α_net disturbance pulse at ``reset(env)`` (``episode_reference``,
+    ``episode_disturbance`` — never in the observation), plans the optimal action
+    sequence on the episode's identified linear model (:func:`preview_plan`) and flies it
+    with the oracle LQR's gain on the deviation from the planned trajectory:
+    u_n = u*_n − K [x_n − x*_n; u_{n−1} − u*_{n−1}].
+
+    It is not a baseline to beat but a measure of headroom: on the linearised episode
+    no controller, causal or not, has a lower cost than the plan, so the distance from
+    the oracle LQR (which knows the model but not the future) to this row is what
+    knowledge of the future reference and disturbance is worth. On the simulator it is
+    an achievable return (its plan is optimal for the linear model only)."""
+
+    name = "lqr_clairvoyant"
+    needs_disturbance = True
+
+    def _design(self) -> None:
+        super()._design()
+        env = self.env
+        assert self.model is not None
+        N = env.settings.episode_steps
+        step0 = int(env.simulation.state.step[0])
+        r, w = episode_inputs(self.model, env.episode_reference, env.episode_disturbance,
+                              N, step0)
+        u_prev = 0.0  # every episode starts with a_{-1} = 0 (PitchCore.reset_member)
+        self.plan = preview_plan(self.model, env.settings, r, w, u_prev=u_prev)
+        self._u_prev0 = u_prev
+
+    def _reset_memory(self) -> None:
+        self._n = 0
+
+    def _act(self, obs):
+        p = self.plan
+        n = min(self._n, p.u.shape[0] - 1)
+        self._n += 1
+        x = self._state(obs)
+        u_prev = float(obs[self.structure["last_action"]][0])
+        u_prev_plan = p.u[n - 1] if n > 0 else self._u_prev0
+        dev = np.concatenate([x - p.x[n], [u_prev - u_prev_plan]])
+        return float(p.u[n] - self.K @ dev)
+
+    def describe(self):
+        d = super().describe()
+        d["predicted_return"] = None if getattr(self, "plan", None) is None \
+            else self.plan.predicted_return
+        return d
 
 
 # ---------------------------------------------------------------------------- fixed designs
 #: version of the grid design (part of its cache key)
-GRID_DESIGN_VERSION = 2  # 2: thermal_obs
+GRID_DESIGN_VERSION = 3  # 2: thermal_obs; 3: preview_gain
 #: design grids: ``"train"`` = every flight ``train_v1`` draws; ``"coarse"`` = its
 #: Mach 5.5/6.5/7.5 × 28/35/42 km sub-lattice (all α), for CI-sized runs
 DESIGN_GRIDS = ("train", "coarse")
@@ -768,11 +998,14 @@ class GridDesign:
     mode_id: np.ndarray  # int
     dt: float
     has_fuselage: bool
+    #: (n,) the one-step preview gain g of :func:`lqr_design` [1/rad]
+    preview_gain: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(getattr(self, k)) for k in
                 ("flights", "flight_obs", "thermal_obs", "K", "ss_gain", "mode_freq",
-                 "mode_zeta", "mode_weight", "mode_id")} | {"dt": np.array(self.dt),
+                 "mode_zeta", "mode_weight", "mode_id", "preview_gain")} | {
+                    "dt": np.array(self.dt),
                                                "has_fuselage": np.array(self.has_fuselage)}
 
     @classmethod
@@ -781,7 +1014,8 @@ class GridDesign:
                                                       "ss_gain", "mode_freq", "mode_zeta",
                                                       "mode_weight")},
                    mode_id=np.asarray(a["mode_id"]).astype(np.int64), dt=float(a["dt"]),
-                   has_fuselage=bool(a["has_fuselage"]))
+                   has_fuselage=bool(a["has_fuselage"]),
+                   preview_gain=np.asarray(a["preview_gain"], dtype=float))
 
     def nearest(self, flight_obs: np.ndarray) -> int:
         """Index of the grid flight nearest to an observed ``flight`` block, distances in
@@ -887,8 +1121,8 @@ def _build_grid_design(env, flights: Sequence[Mapping[str, float]], preheat_s: f
             obs, _ = denv.reset(seed=0, options={"flight": dict(f), "reference": "zero",
                                                  "disturbance": None})
             mdl = identify_linear_model(denv)
-            K, ss = lqr_gain(mdl, s)
-            rows.append({"obs": np.asarray(obs[structure["flight"]], dtype=float),
+            K, ss, g = lqr_design(mdl, s)
+            rows.append({"g": g, "obs": np.asarray(obs[structure["flight"]], dtype=float),
                          "thermal": np.asarray(obs[structure["thermal"]], dtype=float),
                          "K": K, "ss": ss, "modes": [
                              (m.freq_hz, m.zeta, m.weight, _mode_identity(mdl, m))
@@ -906,7 +1140,8 @@ def _build_grid_design(env, flights: Sequence[Mapping[str, float]], preheat_s: f
                       np.array([r["obs"] for r in rows]), np.array([r["thermal"] for r in rows]),
                       np.array([r["K"] for r in rows]),
                       np.array([r["ss"] for r in rows]), freq, zeta, wgt, mid,
-                      float(rows[0]["dt"]), bool(rows[0]["fus"]))
+                      float(rows[0]["dt"]), bool(rows[0]["fus"]),
+                      np.array([r["g"] for r in rows], dtype=float))
 
 
 _GRID_DESIGNS: dict[str, GridDesign] = {}
@@ -1054,12 +1289,16 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
     name = "lqr_sched"
 
     def __init__(self, grid: str = "train", design_preheat_s: float | None = None,
-                 training: str = "train_v1") -> None:
+                 training: str = "train_v1", preview: bool = False) -> None:
         super().__init__()
         self._grid_init(grid, design_preheat_s, training)
+        self.preview = bool(preview)
+        if self.preview:
+            self.name = "lqr_sched_preview"
         self.index: int | None = None
         self.preheat_index: int | None = None
         self.K: np.ndarray | None = None
+        self._g: float | None = None
 
     def _design(self) -> None:  # the whole grid is designed; the gain is picked per episode
         pass
@@ -1075,13 +1314,15 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
             j = self.preheat_index = int(np.argmin(
                 [np.sum((d.thermal_obs[i] - th) ** 2) for d in self.designs]))
             self.K, self._ss_gain = self.designs[j].K[i], self.designs[j].ss_gain[i]
+            self._g = float(self.designs[j].preview_gain[i]) if self.preview else None
             self._x0 = observed_state(obs, S, self.env.settings, self.design.has_fuselage)
         x = observed_state(obs, S, self.env.settings, self.design.has_fuselage) - self._x0
-        return lqr_action(obs, x, S, self.K, self._ss_gain)
+        return lqr_action(obs, x, S, self.K, self._ss_gain, self._g,
+                          self.env.settings.delta_max)
 
     def describe(self):
         d = {"name": self.name, "kind": self.kind, "grid": self.grid,
-             "training": self.training,
+             "training": self.training, "preview": self.preview,
              "schedule": "nearest grid flight to the observed (Mach, altitude, alpha)"
              + (", then the design pre-heat of the nearest thermal observation"
                 if len(self.preheats) > 1 else "")}
@@ -1106,15 +1347,22 @@ BASELINES = {
     "zvd_fixed": lambda: FixedShaper(order=2),
     "zvd2_fixed": lambda: FixedShaper(order=2, n_modes=2),
     "lqr_sched": ScheduledLQR,
+    "lqr_preview": lambda: LQRController(preview=True),
+    "lqr_sched_preview": lambda: ScheduledLQR(preview=True),
+    "lqr_clairvoyant": ClairvoyantLQR,
 }
 
 #: how each baseline is designed: ``"oracle"`` — per episode, on the linear model
 #: identified at the episode's exact flight condition and thermal state (knowledge a
 #: deployed controller does not have); ``"fixed"`` — once, on the training grid, using in
-#: an episode only what the observation shows; ``"open_loop"`` — no design
+#: an episode only what the observation shows; ``"open_loop"`` — no design;
+#: ``"clairvoyant"`` — an oracle that also knows the episode's future reference and
+#: disturbance (:class:`ClairvoyantLQR`): a headroom reference, not a baseline to beat
 BASELINE_KINDS = {"open_loop": "open_loop", "zv": "oracle", "zvd": "oracle", "zvd2": "oracle",
                   "notch": "oracle", "lqr": "oracle", "zv_fixed": "fixed",
-                  "zvd_fixed": "fixed", "zvd2_fixed": "fixed", "lqr_sched": "fixed"}
+                  "zvd_fixed": "fixed", "zvd2_fixed": "fixed", "lqr_sched": "fixed",
+                  "lqr_preview": "oracle", "lqr_sched_preview": "fixed",
+                  "lqr_clairvoyant": "clairvoyant"}
 
 
 def check_baseline(name: str, env) -> None:

@@ -274,6 +274,9 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
             "fitted by DAgger to the oracle LQR's actions (a training-time teacher; the "
             "policy sees only the observation), no PPO steps",
             imitation=_DAGGER),
+    Learner("dagger_lqr_preview", "ppo", "ppo_lownoise.yml", "``dagger_lqr`` with the "
+            "oracle LQR that also acts on the observation's one-step reference preview "
+            "(``lqr_preview``) as the teacher", imitation={**_DAGGER, "teacher": "lqr_preview"}),
     Learner("dagger_lqr_clamp", "ppo", "ppo_lownoise.yml", "``dagger_lqr`` with its "
             "flight and thermal inputs clamped to the range its training episodes covered "
             "(no extrapolation of the learned schedule)",
@@ -286,7 +289,8 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
 
 # ---------------------------------------------------------------------------- presets
 _ALL_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed", "zvd_fixed",
-                  "zvd2_fixed", "lqr_sched")
+                  "zvd2_fixed", "lqr_sched", "lqr_preview", "lqr_sched_preview",
+                  "lqr_clairvoyant")
 _ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
@@ -371,13 +375,14 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
     BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo", "dagger_lqr_ppo"),
                     2, {"ppo": 256, "dagger_lqr_ppo": 256},
-                    baselines=("open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched"),
+                    baselines=("open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched",
+                               "lqr_preview", "lqr_sched_preview", "lqr_clairvoyant"),
                     eval_limit=2, preheat_s=4.0, env_kwargs={"episode_duration_s": 0.3},
                     curve_points=2, design_grid="coarse",
                     hp_overrides={"ppo": _SMOKE_PPO, "dagger_lqr_ppo": _SMOKE_PPO},
                     bootstrap_reps=2000,
                     imitation_overrides={"dagger_lqr_ppo": {
-                        "teacher": "lqr", "rounds": [[6, 1.0], [4, 0.0]], "epochs_first": 5,
+                        "teacher": "lqr_preview", "rounds": [[6, 1.0], [4, 0.0]], "epochs_first": 5,
                         "epochs": 3}}),
     # a first look on the paper config: PPO only, 2 seeds, the demo's budget
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
@@ -396,9 +401,11 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # baselines designed at its five pre-heats): the budgets of "full"; no clamp learner
     # (train_v2 covers the held-out heating, and the clamp did not carry over to the
     # fresh heldout_v2 in round 8)
-    BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr"), 5,
+    BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
+                                                   "dagger_lqr_preview"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
-                     "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000},
+                     "dagger_lqr_clamp": 0, "dagger_lqr_ppo": 300_000,
+                     "dagger_lqr_preview": 0},
                     training="train_v2"),
 )}
 
@@ -1054,6 +1061,10 @@ def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         out["oracle_lqr_iqm_return"] = ctrl["lqr"]["iqm_return"]["point"]
         out["reaches_oracle_lqr"] = bool(b["iqm_return"]["point"]
                                          >= ctrl["lqr"]["iqm_return"]["point"])
+    if "lqr_preview" in ctrl:  # the stronger oracle found in round 9 (not the bar)
+        out["oracle_preview_iqm_return"] = ctrl["lqr_preview"]["iqm_return"]["point"]
+        out["reaches_oracle_preview"] = bool(b["iqm_return"]["point"]
+                                             >= ctrl["lqr_preview"]["iqm_return"]["point"])
     fixed = [n for n in ctrl if ctrl[n]["kind"] in ("fixed", "open_loop")]
     out["beats_fixed"] = {n: bool(b["iqm_return"]["ci_low"] > ctrl[n]["iqm_return"]["ci_high"])
                           for n in fixed}
@@ -1077,12 +1088,15 @@ def _label(name: str, kind: str, signal: str = "reward") -> str:
     if kind == "learned" and signal != "reward":
         return f"**{name}** (learned, {signal})"
     return {"learned": f"**{name}** (learned)", "oracle": f"{name} (oracle)",
-            "fixed": f"{name} (fixed)", "open_loop": f"{name}"}.get(kind, name)
+            "fixed": f"{name} (fixed)", "open_loop": f"{name}",
+            "clairvoyant": f"{name} (clairvoyant)"}.get(kind, name)
 
 
 def _target_line(t: Mapping[str, Any]) -> str:
+    pv = ("" if "reaches_oracle_preview" not in t else
+          f" (the oracle preview LQR's: **{'yes' if t['reaches_oracle_preview'] else 'no'}**)")
     return (f"Reaches the oracle LQR's IQM return: "
-            f"**{'yes' if t.get('reaches_oracle_lqr') else 'no'}**. Above every fixed "
+            f"**{'yes' if t.get('reaches_oracle_lqr') else 'no'}**{pv}. Above every fixed "
             f"baseline with non-overlapping intervals: "
             f"**{'yes' if t['beats_every_fixed'] else 'no'}** ("
             + ", ".join(f"{n} {'✓' if ok else '✗'}" for n, ok in t["beats_fixed"].items())
@@ -1134,7 +1148,10 @@ def _markdown(doc: Mapping[str, Any], figures: Mapping[str, str]) -> str:
               "run, no interval). *oracle*: re-designed every episode on the linear model "
               "identified at the episode's exact flight condition and thermal state; "
               "*fixed*: designed once on the training grid, in an episode using only what "
-              "the observation shows (see `agents/baselines.py`); *learned*: sees only "
+              "the observation shows (see `agents/baselines.py`); *clairvoyant*: an "
+              "oracle that also knows the episode's whole reference schedule and "
+              "disturbance in advance (the optimal plan on the episode's linear model), "
+              "a measure of headroom, not a baseline; *learned*: sees only "
               "the env observation when it flies; trained from the env reward, or "
               "(*teacher+reward*) first fitted by DAgger to the oracle LQR's actions at "
               "the states it visits during training (a privileged teacher at training "
@@ -1225,7 +1242,7 @@ def _plot(out: Path, doc: Mapping[str, Any]) -> dict[str, str]:
                 ax.fill_between(x, c["ci_low"], c["ci_high"], alpha=0.25)
             for j, (n, r) in enumerate(sorted(e["curve_set_return"].items(),
                                               key=lambda kv: -kv[1])):
-                if n in ("lqr", "lqr_sched", "zvd", "zvd_fixed", "open_loop"):
+                if n in ("lqr", "lqr_preview", "lqr_sched", "zvd", "open_loop"):
                     ax.axhline(r, ls="--", lw=0.9, color=f"C{(j + 4) % 10}", label=n)
             ax.set_xlabel("env steps")
             ax.set_ylabel(f"mean return on {doc['meta']['preset']['curve_set']}")
@@ -1240,7 +1257,8 @@ def _plot(out: Path, doc: Mapping[str, Any]) -> dict[str, str]:
         ctrl = e["controllers"]
         order = sorted(ctrl, key=lambda n: ctrl[n]["iqm_return"]["point"])
         fig, axes = plt.subplots(1, 2, figsize=(11, 0.35 * len(order) + 1.4), sharey=True)
-        colors = {"learned": "C0", "oracle": "C3", "fixed": "C2", "open_loop": "C7"}
+        colors = {"learned": "C0", "oracle": "C3", "fixed": "C2", "open_loop": "C7",
+                  "clairvoyant": "C4"}
         for ax, key, label in ((axes[0], "iqm_return", "IQM return"),
                                (axes[1], "iqm_score", "IQM score 1 − R/R_open_loop")):
             for i, n in enumerate(order):

@@ -60,7 +60,7 @@ __all__ = ["ImitationSettings", "ImitationReport", "imitate", "actor_parameters"
 #: teachers a student may imitate: baselines whose action at a state depends only on the
 #: observation and on memory driven by the reference (not on their own past actions), so
 #: that their label at a state the student visits is the action they would take there
-TEACHERS = ("lqr", "lqr_sched", "zvd", "zvd_fixed")
+TEACHERS = ("lqr", "lqr_sched", "lqr_preview", "lqr_sched_preview", "zvd", "zvd_fixed")
 #: the observation blocks a student's gains are scheduled on (``clamp_schedule``)
 SCHEDULE_BLOCKS = ("flight", "thermal")
 

@@ -184,7 +184,15 @@ def test_smoke_benchmark_writes_the_report(smoke):
     for c in ctrl.values():
         s = c["iqm_score"]
         assert s["ci_low"] <= s["point"] + 1e-12 and s["point"] <= s["ci_high"] + 1e-12
-    assert set(e["poi"]["ppo"]) == {"open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched"}
+    assert set(e["poi"]["ppo"]) == {"open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched",
+                                    "lqr_preview", "lqr_sched_preview", "lqr_clairvoyant"}
+    assert ctrl["lqr_clairvoyant"]["kind"] == "clairvoyant"
+    assert ctrl["lqr_preview"]["kind"] == "oracle"
+    assert ctrl["lqr_sched_preview"]["kind"] == "fixed"
+    # the clairvoyant plan is never a bar: not among the fixed baselines of the targets
+    assert "lqr_clairvoyant" not in e["targets"]["beats_fixed"]
+    assert "lqr_sched_preview" in e["targets"]["beats_fixed"]
+    assert "reaches_oracle_preview" in e["targets"]
     assert len(e["scenarios"]) == 2 and set(e["per_scenario"]) == set(e["scenarios"])
     curve = e["curves"]["ppo"]
     assert len(curve["timesteps"]) == 2 and len(curve["per_seed"]) == 2
@@ -195,12 +203,13 @@ def test_smoke_benchmark_writes_the_report(smoke):
     # the imitation learner: DAgger rounds first on its learning curve, then PPO
     d = ctrl["dagger_lqr_ppo"]
     assert d["kind"] == "learned" and d["training_signal"] == "teacher+reward"
-    assert d["teacher"] == "lqr" and d["imitation_env_steps"] == 10 * 30
+    assert d["teacher"] == "lqr_preview" and d["imitation_env_steps"] == 10 * 30
     dc = e["curves"]["dagger_lqr_ppo"]
     assert dc["timesteps"][:2] == [6 * 30, 10 * 30] and len(dc["timesteps"]) == 4
     assert e["targets"]["training_signal"] in ("reward", "teacher+reward")
     md = (out / "benchmark.md").read_text()
     for text in ("IQM score", "**ppo** (learned)", "lqr (oracle)", "lqr_sched (fixed)",
+                 "lqr_clairvoyant (clairvoyant)", "the oracle preview LQR's",
                  "**dagger_lqr_ppo** (learned, teacher+reward)", "env steps of DAgger",
                  "Probability of improvement", "Per-scenario return",
                  meta["physics"][COUPLED]["config_hash"], "curves_CoupledPitch-v3.png"):

@@ -19,10 +19,12 @@ from typing import Any
 from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
-#: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state)
-#: and the fixed ones (designed once on the training grid; see agents/baselines.py)
+#: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state),
+#: the fixed ones (designed once on the training grid) and the clairvoyant headroom
+#: reference (see agents/baselines.py; a test checks this is its BASELINES, in order)
 DEFAULT_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed",
-                     "zvd_fixed", "zvd2_fixed", "lqr_sched")
+                     "zvd_fixed", "zvd2_fixed", "lqr_sched", "lqr_preview",
+                     "lqr_sched_preview", "lqr_clairvoyant")
 
 
 def register(subparsers: Any) -> None:

@@ -863,6 +863,18 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         """The underlying batch-of-one :class:`Simulation` (read it, do not step it)."""
         return self._core.sim
 
+    @property
+    def episode_reference(self) -> ReferenceSchedule:
+        """The current episode's whole reference schedule δ_ref(t) [rad], as drawn or
+        given at ``reset`` (frozen; what a clairvoyant reference controller may read —
+        the observation shows only δ_ref at t and t + one control period)."""
+        return self._core.reference[0]
+
+    @property
+    def episode_disturbance(self) -> AlphaPulse:
+        """The current episode's α_net disturbance pulse (frozen; never observed)."""
+        return self._core.pulse[0]
+
     def _info(self) -> dict[str, Any]:
         return self._core.info_row(0)
 
