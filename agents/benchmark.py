@@ -182,6 +182,35 @@ to ``train_v2`` the PPO rows move little on CoupledPitch (``ppo_lownoise`` −2.
 steps): its 2,025 (flight, pre-heat) starts exceed what 1,500 episodes prime, so most
 resets march their pre-heat; SurfacePitch (675 starts, primed) 134-155 s vs ~90 s.
 
+Round 9: the preview the oracle ignored, and headroom. The observation's ``reference``
+block carries δ_ref(t_n) and δ_ref(t_{n+1}) and the env scores the last sub-step of each
+period against δ_ref(t_{n+1}), but ``lqr`` (and so its student) acts on δ_ref(t_n) only.
+``lqr_preview`` adds the certainty-equivalent one-step preview law
+(:func:`~hsv_gym_agents.baselines.lqr_design`; ``lqr_sched_preview`` its fixed,
+gain-scheduled form) and ``lqr_clairvoyant`` plans the whole episode on its linear model
+knowing the future reference and α pulse (headroom, never a bar). ``dagger_lqr_preview``
+imitates ``lqr_preview`` with ``dagger_lqr``'s recipe (nothing tuned). Same ``full_v2``
+run, IQM return [95 % CI]:
+
+| env, set | dagger_lqr_preview | dagger_lqr | lqr | lqr_preview | lqr_sched | lqr_sched_preview | clairvoyant |
+|---|---|---|---|---|---|---|---|
+| Coupled, v1 | −1.37 [−1.40, −1.33] | −1.45 | −1.54 | −1.41 | −1.58 | −1.45 | −0.92 |
+| Surface, v1 | −8.60 [−8.65, −8.53] | −9.63 | −10.01 | −9.03 | −10.22 | −9.24 | −7.53 |
+| Coupled, v2 | −0.99 [−1.18, −0.85] | −1.07 | −0.91 | −0.83 | −1.01 | −0.93 | −0.23 |
+| Surface, v2 | −8.37 [−8.39, −8.34] | −9.49 | −9.42 | −8.35 | −9.44 | −8.37 | −3.77 |
+
+The preview is worth 10-12 % of the cost of every SurfacePitch reference change and
+3-12 % of CoupledPitch's step rows (nothing on its pulse-only rows: the α pulse is not
+observed ahead). With it the student beats issue 19's bars on ``heldout_v1`` (both envs)
+and on SurfacePitch ``heldout_v2``, and ties the preview baselines there; on
+CoupledPitch ``heldout_v2`` it is short of ``lqr`` (−0.99 vs −0.91) through the
+out-of-envelope rows (1500 s pre-heat, M5.25/27 km), one or two seeds each. A
+receding-horizon version of the preview law with the action bounds (linear MPC over 20
+periods with the LQR cost-to-go as terminal cost; an experiment, not shipped: a bounded
+least-squares solve per step, seconds per episode) gained only 1.7 % more on SurfacePitch ``heldout_v2`` (IQM −8.21 vs −8.35), so
+the causal headroom above ``lqr_preview`` is small; the clairvoyant rows show that the
+rest is what knowing the future is worth, which no observation-only controller has.
+
 Commands: ``hsv-gym benchmark --preset full_v2 --out agents/results`` (the final run;
 ``--preset full`` is the ``train_v1`` protocol), ``hsv-gym benchmark retest --set
 heldout_v2 --out agents/results``, ``hsv-gym benchmark --smoke`` (CI-sized, in the test
