@@ -904,11 +904,14 @@ def preview_plan(model: LinearModel, s, r: np.ndarray, w: np.ndarray, *,
     b = -const.reshape(-1)
     # ||A u − b|| = ||R u − Qᵀb|| + const: the triangle of the QR of [A | b] holds R and
     # Qᵀb (Q is never formed), and the bounded solver iterates on N × N, not N(2k + 1) × N
-    Rab = np.linalg.qr(np.column_stack([Amat, b]), mode="r")
+    Rab = np.asarray(np.linalg.qr(np.column_stack([Amat, b]), mode="r"))
     Rm, bq = Rab[:N, :N], Rab[:N, N]
-    u = np.linalg.solve(Rm, bq)
-    if np.max(np.abs(u)) > 1.0:
+    u = np.linalg.lstsq(Rm, bq, rcond=None)[0]  # (least squares: effort weight 0 allowed)
+    if np.all(np.isfinite(u)) and np.max(np.abs(u)) > 1.0:
         u = lsq_linear(Rm, bq, bounds=(-1.0, 1.0), method="bvls").x
+    if not np.all(np.isfinite(u)):
+        raise FloatingPointError("preview_plan: the plan is not finite (non-finite linear "
+                                 "model or episode inputs)")
     res = Amat @ u - b
     x = np.einsum("nij,j->ni", Gs, u) + hs
     return PreviewPlan(u, x, -float(res @ res))
@@ -926,10 +929,17 @@ class ClairvoyantLQR(LQRController):
     no controller, causal or not, has a lower cost than the plan, so the distance from
     the oracle LQR (which knows the model but not the future) to this row is what
     knowledge of the future reference and disturbance is worth. On the simulator it is
-    an achievable return (its plan is optimal for the linear model only)."""
+    an achievable return, optimal for the linear model only: where the start
+    linearisation is poor (the M8/30 km step rows of ``heldout_v1``) other controllers
+    beat it."""
 
     name = "lqr_clairvoyant"
     needs_disturbance = True
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.plan: PreviewPlan | None = None
+        self._n = 0
 
     def _design(self) -> None:
         super()._design()
@@ -948,6 +958,7 @@ class ClairvoyantLQR(LQRController):
 
     def _act(self, obs):
         p = self.plan
+        assert p is not None, "reset(env) designs the plan"
         n = min(self._n, p.u.shape[0] - 1)
         self._n += 1
         x = self._state(obs)
@@ -958,8 +969,7 @@ class ClairvoyantLQR(LQRController):
 
     def describe(self):
         d = super().describe()
-        d["predicted_return"] = None if getattr(self, "plan", None) is None \
-            else self.plan.predicted_return
+        d["predicted_return"] = None if self.plan is None else self.plan.predicted_return
         return d
 
 

@@ -190,9 +190,10 @@ period against δ_ref(t_{n+1}), but ``lqr`` (and so its student) acts on δ_ref(
 gain-scheduled form) and ``lqr_clairvoyant`` plans the whole episode on its linear model
 knowing the future reference and α pulse (headroom, never a bar). ``dagger_lqr_preview``
 imitates ``lqr_preview`` with ``dagger_lqr``'s recipe (nothing tuned). Same ``full_v2``
-run, IQM return [95 % CI]:
+run, IQM return [95 % CI] (d_preview, d_lqr: ``dagger_lqr_preview``, ``dagger_lqr``;
+sched, sched_p: ``lqr_sched``, ``lqr_sched_preview``):
 
-| env, set | dagger_lqr_preview | dagger_lqr | lqr | lqr_preview | lqr_sched | lqr_sched_preview | clairvoyant |
+| env, set | d_preview | d_lqr | lqr | lqr_preview | sched | sched_p | clairvoyant |
 |---|---|---|---|---|---|---|---|
 | Coupled, v1 | −1.37 [−1.40, −1.33] | −1.45 | −1.54 | −1.41 | −1.58 | −1.45 | −0.92 |
 | Surface, v1 | −8.60 [−8.65, −8.53] | −9.63 | −10.01 | −9.03 | −10.22 | −9.24 | −7.53 |
@@ -207,9 +208,10 @@ CoupledPitch ``heldout_v2`` it is short of ``lqr`` (−0.99 vs −0.91) through 
 out-of-envelope rows (1500 s pre-heat, M5.25/27 km), one or two seeds each. A
 receding-horizon version of the preview law with the action bounds (linear MPC over 20
 periods with the LQR cost-to-go as terminal cost; an experiment, not shipped: a bounded
-least-squares solve per step, seconds per episode) gained only 1.7 % more on SurfacePitch ``heldout_v2`` (IQM −8.21 vs −8.35), so
-the causal headroom above ``lqr_preview`` is small; the clairvoyant rows show that the
-rest is what knowing the future is worth, which no observation-only controller has.
+least-squares solve per step, seconds per episode) gained only 1.7 % more on
+SurfacePitch ``heldout_v2`` (IQM −8.21 vs −8.35), so the causal headroom above
+``lqr_preview`` is small; the clairvoyant rows show that the rest is what knowing the
+future is worth, which no observation-only controller has.
 
 Commands: ``hsv-gym benchmark --preset full_v2 --out agents/results`` (the final run;
 ``--preset full`` is the ``train_v1`` protocol), ``hsv-gym benchmark retest --set
