@@ -782,7 +782,9 @@ class NotchCommand(_FilteredReference):
 class LQRController(_BaseController):
     """Discrete LQR on the identified control-period model; stage cost = the env's
     reward weights by default (``moment_weight``, ``tracking_weight``, ``effort_weight``
-    read from the env at ``reset(env)``), optionally scaled."""
+    read from the env at ``reset(env)``), optionally scaled. With ``preview``
+    (``lqr_preview``) it also acts on the observation's δ_ref(t_{n+1}) (module doc,
+    "One-step preview and clairvoyant plan")."""
 
     name = "lqr"
     needs_model = True
@@ -1294,7 +1296,11 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
     previous action, flight block, and on ``train_v2`` the thermal block). What it does
     not know: the episode's exact thermal state (on ``train_v1`` the ``thermal`` block is
     not scheduled on: the training grid has one pre-heat) and anything outside the grid
-    (held-out flights take the nearest edge point's gain)."""
+    (held-out flights take the nearest edge point's gain).
+
+    With ``preview`` (``lqr_sched_preview``) it acts on the observation's one-step
+    reference preview as :class:`LQRController` does, with the scheduled point's preview
+    gain (:func:`lqr_design`)."""
 
     name = "lqr_sched"
 
