@@ -58,7 +58,6 @@ def _rollout_cost(mdl, s, u, r, w, u_prev=0.0):
 def _closed_loop_cost(mdl, s, K, ss, g, r, w):
     """Cost on the linear model of the (preview) LQR law acting on the control-instant
     reference δ_ref(t_n) and δ_ref(t_{n+1}) (the observation's reference block)."""
-    k = mdl.Cm.shape[0]
     N = r.shape[0]
     r_obs = np.concatenate([[0.0], r[:, -1]])  # δ_ref(t_n): the last sub-step's of period n-1
     x = np.zeros(mdl.A.shape[0])
@@ -73,7 +72,6 @@ def _closed_loop_cost(mdl, s, K, ss, g, r, w):
         us.append(u)
         x = mdl.A @ x + mdl.B * u + (mdl.E @ w[n] if mdl.E is not None else 0.0)
         u_prev = u
-    del k
     return _rollout_cost(mdl, s, np.array(us), r, w), np.array(us)
 
 
