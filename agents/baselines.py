@@ -143,7 +143,8 @@ __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "PO
            "residual_vibration", "discrete_shaper", "notch_biquad", "LinearModel",
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
            "NotchCommand", "LQRController", "BASELINES", "make_baseline", "BASELINE_KINDS",
-           "lqr_gain", "observed_state", "lqr_action", "GridDesign", "design_on_grid",
+           "lqr_gain", "lqr_design", "stage_weights", "observed_state", "lqr_action",
+           "GridDesign", "design_on_grid",
            "design_flights", "DESIGN_GRIDS", "FixedShaper", "ScheduledLQR", "ClairvoyantLQR",
            "PreviewPlan", "preview_plan", "episode_inputs"]
 
@@ -519,6 +520,16 @@ def _modes(model: LinearModel) -> list[ModeEstimate]:
 
 
 # ---------------------------------------------------------------------------- LQR design
+def stage_weights(s, k: int, scales: Sequence[float] = (1.0, 1.0, 1.0)
+                  ) -> tuple[float, float, float]:
+    """(w_m, w_t, w_e) of the linearised stage cost per control period: the env reward's
+    moment and tracking weights per sub-step of ``k`` (divided by k M_ref² and k δ_max²)
+    and its effort weight, from the env settings ``s``, times ``scales``."""
+    return (s.weights.moment * scales[0] / (k * s.moment_ref_nm ** 2),
+            s.weights.tracking * scales[1] / (k * s.delta_max ** 2),
+            s.weights.effort * scales[2])
+
+
 def lqr_gain(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
              control_reg: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
     """LQR gain ``K`` (nx + 1,) on the augmented state ξ = [x − x_ss(u_ss); u_prev − u_ss]
@@ -546,9 +557,7 @@ def lqr_design(mdl: LinearModel, s, scales: Sequence[float] = (1.0, 1.0, 1.0),
 
     nx = mdl.A.shape[0]
     k = mdl.Cm.shape[0]
-    wm = s.weights.moment * scales[0] / (k * s.moment_ref_nm ** 2)
-    wt = s.weights.tracking * scales[1] / (k * s.delta_max ** 2)
-    we = s.weights.effort * scales[2]
+    wm, wt, we = stage_weights(s, k, scales)
     # augmented state ξ = [e; u_prev - u_ss], input v = u - u_ss
     Aa = np.zeros((nx + 1, nx + 1))
     Aa[:nx, :nx] = mdl.A
@@ -877,9 +886,7 @@ def preview_plan(model: LinearModel, s, r: np.ndarray, w: np.ndarray, *,
     E = model.E if has_w else np.zeros((nx, k))
     Fm = model.Fm if has_w else np.zeros((k, k))
     Fd = model.Fd if has_w else np.zeros((k, k))
-    wm = math.sqrt(s.weights.moment / (k * s.moment_ref_nm ** 2))
-    wt = math.sqrt(s.weights.tracking / (k * s.delta_max ** 2))
-    we = math.sqrt(s.weights.effort)
+    wm, wt, we = (math.sqrt(w) for w in stage_weights(s, k))
     G = np.zeros((nx, N))  # x_n = G u + h
     h = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).copy()
     rows = np.zeros((N, 2 * k + 1, N))
@@ -951,9 +958,9 @@ class ClairvoyantLQR(LQRController):
         step0 = int(env.simulation.state.step[0])
         r, w = episode_inputs(self.model, env.episode_reference, env.episode_disturbance,
                               N, step0)
-        u_prev = 0.0  # every episode starts with a_{-1} = 0 (PitchCore.reset_member)
-        self.plan = preview_plan(self.model, env.settings, r, w, u_prev=u_prev)
-        self._u_prev0 = u_prev
+        # every episode starts with a_{-1} = 0 (PitchCore.reset_member): preview_plan's
+        # default u_prev
+        self.plan = preview_plan(self.model, env.settings, r, w)
 
     def _reset_memory(self) -> None:
         self._n = 0
@@ -965,7 +972,7 @@ class ClairvoyantLQR(LQRController):
         self._n += 1
         x = self._state(obs)
         u_prev = float(obs[self.structure["last_action"]][0])
-        u_prev_plan = p.u[n - 1] if n > 0 else self._u_prev0
+        u_prev_plan = p.u[n - 1] if n > 0 else 0.0
         dev = np.concatenate([x - p.x[n], [u_prev - u_prev_plan]])
         return float(p.u[n] - self.K @ dev)
 

@@ -238,6 +238,7 @@ from typing import Any
 
 import numpy as np
 
+from .baselines import BASELINES
 from .imitation import DEFAULT_ROUNDS
 
 __all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESETS",
@@ -319,9 +320,7 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
 
 
 # ---------------------------------------------------------------------------- presets
-_ALL_BASELINES = ("open_loop", "zv", "zvd", "zvd2", "notch", "lqr", "zv_fixed", "zvd_fixed",
-                  "zvd2_fixed", "lqr_sched", "lqr_preview", "lqr_sched_preview",
-                  "lqr_clairvoyant")
+_ALL_BASELINES = tuple(BASELINES)  # every registered baseline, in the registry's order
 _ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
