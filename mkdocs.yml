@@ -13,6 +13,8 @@ strict: true
 
 theme:
   name: material
+  # system fonts: no request to Google Fonts, so the site looks the same offline
+  font: false
   features:
     - navigation.sections
     - navigation.indexes
@@ -91,9 +93,13 @@ markdown_extensions:
           class: mermaid
           format: !!python/name:pymdownx.superfences.fence_code_format
 
+# MathJax is vendored (docs/_assets/mathjax/: MathJax 3.2.2 tex-svg-full.js from the npm
+# registry, Apache-2.0, its LICENSE beside it; SVG output needs no font files), so the
+# built site renders its equations offline, opened as files (tests/test_docs.py checks
+# no page loads a script from the network).
 extra_javascript:
   - _assets/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - _assets/mathjax/tex-svg-full.js
 
 nav:
   - Home: index.md

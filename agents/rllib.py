@@ -186,7 +186,9 @@ def policy_format(path: str | os.PathLike) -> str:
 
 def load_controller(path: str | os.PathLike, name: str | None = None) -> Any:
     """A controller (``predict``/``reset``) from any supported policy format (module
-    doc): the loader ``hsv-gym evaluate --model`` and the sweeps use."""
+    doc): the loader ``hsv-gym evaluate --model`` and the sweeps use. A relative path is
+    taken from the working directory (RLlib's loaders want an absolute one)."""
+    path = Path(path).expanduser().resolve()
     fmt = policy_format(path)
     if fmt == "torch":
         return TorchPolicy.load(path, name=name)
@@ -343,7 +345,9 @@ class RLlibPolicy(_GreedyController):
                         ) -> RLlibPolicy:
         from ray.rllib.core.rl_module.rl_module import RLModule
 
-        side = Path(checkpoint) / _SIDECAR
+        # RLlib reads the path as a URI: a relative one fails with "URI has empty scheme"
+        checkpoint = Path(checkpoint).expanduser().resolve()
+        side = checkpoint / _SIDECAR
         meta = json.loads(side.read_text()) if side.is_file() else {}
         module: Any = RLModule.from_checkpoint(cls.module_dir(checkpoint))
         module.eval()  # a torch module

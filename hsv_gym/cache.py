@@ -46,6 +46,7 @@ import hashlib
 import io
 import json
 import logging
+import math
 import os
 import sys
 import tempfile
@@ -301,16 +302,19 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
                  encode: Callable[[T], tuple[Mapping[str, Any], Mapping[str, Any]]],
                  decode: Callable[[dict[str, np.ndarray], dict[str, Any]], T],
                  rebuild: bool = False, timeout: float = -1.0,
-                 announce: Callable[[str], None] | None = None) -> T:
+                 announce: Callable[[str], None] | None = None,
+                 heartbeat_s: float = 60.0) -> T:
     """Load the artifact at ``path`` or build it once, across processes.
 
     1. Unless ``rebuild``: :func:`load_artifact` (``kind``, ``key``) + ``decode(arrays,
        metadata)``; returned when both succeed.
     2. Otherwise take the artifact's exclusive lock (:func:`lock_path`; waits up to
        ``timeout`` s, negative = indefinitely; ``announce`` gets one line when another
-       process holds it), look the artifact up again (the other process may have just
-       written it: loaded, not rebuilt), else ``build()``, ``encode(obj) -> (arrays,
-       metadata)``, :func:`save_artifact` and return the built object.
+       process holds it, then one every ``heartbeat_s`` s of waiting with the time
+       waited, so a long wait never looks like a hang), look the artifact up again (the
+       other process may have just written it: loaded, not rebuilt), else ``build()``,
+       ``encode(obj) -> (arrays, metadata)``, :func:`save_artifact` and return the built
+       object.
 
     An artifact that exists but cannot be used (truncated, corrupted, foreign, other
     format, ``decode`` failing) is reported as one :class:`CacheWarning` line before it is
@@ -319,6 +323,8 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
     """
     from filelock import FileLock, Timeout
 
+    if not heartbeat_s > 0:
+        raise ValueError(f"heartbeat_s = {heartbeat_s!r} must be > 0")
     path = Path(path)
 
     def attempt() -> tuple[list[T], str | None]:
@@ -344,14 +350,9 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
         try:
             lock.acquire(timeout=0)
         except Timeout:
-            msg = f"hsv_gym cache: waiting for another process building {path.name}"
-            (announce or _log.info)(msg)
-            try:
-                lock.acquire()
-            except Timeout:
-                raise TimeoutError(f"hsv_gym cache: another process still holds "
-                                   f"{lock_path(path)} after timeout = {timeout} s; retry, "
-                                   "or remove the lock file if no build is running") from None
+            say = announce or _log.info
+            say(f"hsv_gym cache: waiting for another process building {path.name}")
+            _wait_for(lock, path, timeout, heartbeat_s, say)
     except TimeoutError:
         raise
     except OSError as err:
@@ -376,6 +377,31 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
         return obj
     finally:
         lock.release()
+
+
+def _wait_for(lock: Any, path: Path, timeout: float, heartbeat_s: float,
+              say: Callable[[str], None]) -> None:
+    """Acquire ``lock`` (held by another process), announcing the time waited every
+    ``heartbeat_s`` s; TimeoutError after ``timeout`` s (negative: wait indefinitely)."""
+    from filelock import Timeout
+
+    t0 = time.monotonic()
+    while True:
+        waited = time.monotonic() - t0
+        left = math.inf if timeout < 0 else timeout - waited
+        if left <= 0:
+            raise TimeoutError(f"hsv_gym cache: another process still holds "
+                               f"{lock_path(path)} after timeout = {timeout} s; retry, or "
+                               "remove the lock file if no build is running")
+        try:
+            lock.acquire(timeout=min(heartbeat_s, left))
+            return
+        except Timeout:
+            waited = time.monotonic() - t0
+            if timeout < 0 or waited < timeout:
+                say(f"hsv_gym cache: still waiting for another process building "
+                    f"{path.name} ({waited / 60:.1f} min so far; its lock: "
+                    f"{lock_path(path).name})")
 
 
 def stderr_line(msg: str) -> None:

@@ -279,7 +279,8 @@ def _run_excitation(run: TrainingRun, n_steps: int, dt: float, omega: float):
 
 def collect_snapshots(bundle, *, seed: int = 0, n_lhs: int = 6, duration: float = 0.5,
                       sample_every: int = 4, preheat: tuple[float, ...] = (50.0, 150.0, 400.0),
-                      runs: list[TrainingRun] | None = None) -> Snapshots:
+                      runs: list[TrainingRun] | None = None,
+                      progress: bool = False) -> Snapshots:
     """March full-panel training runs and record the per-panel piston velocities.
 
     Flight conditions: the 8 corners and the centre of the Table 3 box (M, h, α_net) and
@@ -292,7 +293,10 @@ def collect_snapshots(bundle, *, seed: int = 0, n_lhs: int = 6, duration: float 
     Every ``sample_every`` steps (from the start state on) the state gives the piston
     velocities v = BatchedPiston.normal_velocity(U, α_net, δ, δ̇, ż, d, ḋ) with ḋ =
     (d_n − d_n−1)/Δt, ż = (z_n − z_n−1)/Δt (the kinematics of the next step's loads).
+    ``progress``: a progress bar (stderr) over the runs.
     """
+    from tqdm.auto import tqdm
+
     from hsv_gym.dynamics.simulation import Simulation, SimulationError
 
     cfg = bundle.cfg
@@ -322,7 +326,8 @@ def collect_snapshots(bundle, *, seed: int = 0, n_lhs: int = 6, duration: float 
 
     from hsv_gym.dynamics.simulation import FlightCondition
 
-    for run in runs:
+    for run in tqdm(runs, disable=not progress, desc="panel sample: training runs",
+                    leave=False):
         sim = sims[run.fuselage]
         n_steps = int(round(run.duration / dt))
         cmd, pulse = _run_excitation(run, n_steps, dt, omega)
@@ -671,13 +676,16 @@ class _References:
     errors: list[str | None]
 
 
-def _references(bundle, scenarios) -> _References:
+def _references(bundle, scenarios, progress: bool = False) -> _References:
+    from tqdm.auto import tqdm
+
     from hsv_gym.dynamics.simulation import FlightCondition, Simulation, SimulationError
 
     th: list[np.ndarray] = []
     my: list[np.ndarray | None] = []
     errs: list[str | None] = []
-    for sc in scenarios:
+    for sc in tqdm(scenarios, disable=not progress, leave=False,
+                   desc="panel sample: all-panel reference marches"):
         sim = Simulation(bundle, n=1, fuselage="rigid")
         a0 = sim.preheated_state(FlightCondition(sc.mach, sc.altitude, sc.alpha),
                                  sc.preheat)
@@ -785,7 +793,8 @@ def build_hyperreduction(bundle, *, target_nrmse: float = 0.005, margin: float =
                          tols=DEFAULT_TOLS, max_panels: int | None = None, seed: int = 0,
                          exact_rows: str = "facet", increments: float = 1.0,
                          snapshots: Snapshots | None = None, scenarios=None,
-                         snapshot_kw: dict | None = None) -> HyperReduction:
+                         snapshot_kw: dict | None = None,
+                         progress: bool = False) -> HyperReduction:
     """ECSW sample of the pressure loads, validated by marching.
 
     Training snapshots (:func:`collect_snapshots`, ``seed``) → scaled, compressed matrix
@@ -795,21 +804,27 @@ def build_hyperreduction(bundle, *, target_nrmse: float = 0.005, margin: float =
     candidate is checked). Chosen: the smallest candidate with worst-case NRMSE ≤
     ``margin`` × ``target_nrmse``, else the smallest ≤ ``target_nrmse``; if none passes
     (or a candidate keeps every panel), the full set (``sample=None``) and a reason.
+    ``progress``: progress bars (stderr) over the training runs, the reference marches
+    and the candidates.
     """
+    from tqdm.auto import tqdm
+
     t0 = time.perf_counter()
     if snapshots is None:
-        snapshots = collect_snapshots(bundle, seed=seed, **(snapshot_kw or {}))
+        snapshots = collect_snapshots(bundle, seed=seed, progress=progress,
+                                      **(snapshot_kw or {}))
     t1 = time.perf_counter()
     R, _ = snapshot_matrix(bundle, snapshots, increments=increments)
     path = ecsw_path(R, tols=tols, max_panels=max_panels,
                      exact_rows=exactness_rows(bundle, exact_rows))
     t2 = time.perf_counter()
     refs = _references(bundle, validation_scenarios(bundle) if scenarios is None
-                       else tuple(scenarios))
+                       else tuple(scenarios), progress=progress)
     P = bundle.aero.n_panels
     cands = []
     seen: dict[int, dict] = {}
-    for pt in path:
+    for pt in tqdm(path, disable=not progress, leave=False,
+                   desc="panel sample: candidates marched"):
         key = pt.sample.index.size
         if key in seen and np.array_equal(seen[key]["index"], pt.sample.index):
             continue
@@ -901,17 +916,22 @@ def cached(bundle: Any) -> bool:
     return True
 
 
-def load_or_build(bundle: Any, *, rebuild: bool = False, **kw: Any) -> HyperReduction:
+def load_or_build(bundle: Any, *, rebuild: bool = False, progress: bool = False,
+                  **kw: Any) -> HyperReduction:
     """The cached :class:`HyperReduction` of a bundle (built by
     :func:`build_hyperreduction` with ``kw`` and saved on a miss; :mod:`hsv_gym.cache`:
     checksummed npz + manifest, built once across processes). The cache key is the
     bundle's config hash and :data:`VERSION`; pass ``rebuild=True`` after changing
-    ``kw``."""
-    from hsv_gym.cache import cached_build
+    ``kw``. ``progress``: a line when the build starts, progress bars while it runs, and
+    a line a minute while waiting for another process's build (stderr)."""
+    from hsv_gym.cache import cached_build, stderr_line
     from hsv_gym.jsonutil import to_jsonable
 
     def build() -> HyperReduction:
-        hr = build_hyperreduction(bundle, **kw)
+        if progress:
+            stderr_line("hsv_gym: building the hyper-reduced panel sample of this ROM once "
+                        "(ECSW + marched validation; cached)")
+        hr = build_hyperreduction(bundle, progress=progress, **kw)
         return HyperReduction(hr.sample, to_jsonable(hr.report))
 
     def encode(hr: HyperReduction) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -927,7 +947,8 @@ def load_or_build(bundle: Any, *, rebuild: bool = False, **kw: Any) -> HyperRedu
 
     return cached_build(_cache_path(bundle, "hyperreduction", VERSION), kind="ecsw",
                         key=_cache_key(bundle, VERSION), build=build, encode=encode,
-                        decode=decode, rebuild=rebuild)
+                        decode=decode, rebuild=rebuild,
+                        announce=stderr_line if progress else None)
 
 
 def report(bundle) -> dict:
@@ -947,13 +968,15 @@ FLUX_GUARD = 0.01
 
 
 def build_flux_sample(bundle, *, energy: float = 1 - 1e-10, n_train: int = 24,
-                      n_heldout: int = 12) -> tuple[Any, dict]:
+                      n_heldout: int = 12, progress: bool = False) -> tuple[Any, dict]:
     """The DEIM sample of the thermal ROM's surface flux (:mod:`hsv_gym.thermal.deim`):
     trained on full-flux ROM pre-heats (``cfg.time.preheat`` s at ``preheat_dt``) of a
     Latin hypercube of ``n_train`` Table 3 cases (seed 11, not the POD snapshot design),
     checked on ``n_heldout`` other cases (seed 99) and the paper's case. Returns
     (sample or None, report); the sample is None when the held-out error exceeds
-    :data:`FLUX_GUARD`."""
+    :data:`FLUX_GUARD`. ``progress``: progress bars (stderr) over the marches."""
+    from tqdm.auto import tqdm
+
     from hsv_gym.thermal.deim import build_flux_sample as build
     from hsv_gym.thermal.pod import paper_case, sample_envelope
 
@@ -962,10 +985,12 @@ def build_flux_sample(bundle, *, energy: float = 1 - 1e-10, n_train: int = 24,
     dur, dt = float(cfg.time.preheat), float(cfg.time.preheat_dt)
     t0 = time.perf_counter()
     sample = build(th, sample_envelope(cfg, n_train, seed=11), dur, dt, energy=energy,
-                   every=2)
+                   every=2, progress=progress)
     errs = []
     rec = dt * max(1, int(round(dur / 40.0 / dt)))  # about 40 records, a multiple of dt
-    for M, al, h, T0 in [*sample_envelope(cfg, n_heldout, seed=99), paper_case(cfg)]:
+    for M, al, h, T0 in tqdm([*sample_envelope(cfg, n_heldout, seed=99), paper_case(cfg)],
+                             disable=not progress, leave=False,
+                             desc="DEIM flux sample: held-out pre-heats"):
         kw = dict(reconstruct=False, record_every=rec)
         full = th.march(float(T0), dur, dt, (M, h, al), **kw)
         red = th.march(float(T0), dur, dt, (M, h, al), flux_sample=sample, **kw)
@@ -979,17 +1004,20 @@ def build_flux_sample(bundle, *, energy: float = 1 - 1e-10, n_train: int = 24,
     return (sample if rep["accepted"] else None), rep
 
 
-def load_or_build_flux_sample(bundle: Any, *, rebuild: bool = False
+def load_or_build_flux_sample(bundle: Any, *, rebuild: bool = False, progress: bool = False
                               ) -> tuple[Any, dict[str, Any]]:
     """The cached DEIM flux sample of a bundle (built and saved on a miss, as
     :func:`load_or_build`), or None when it did not pass its guard; returns (sample or
-    None, report)."""
-    from hsv_gym.cache import cached_build
+    None, report). ``progress``: as :func:`load_or_build`."""
+    from hsv_gym.cache import cached_build, stderr_line
     from hsv_gym.jsonutil import to_jsonable
     from hsv_gym.thermal.deim import FluxSample
 
     def build() -> tuple[Any, dict[str, Any]]:
-        sample, rep = build_flux_sample(bundle)
+        if progress:
+            stderr_line("hsv_gym: building the DEIM sample of this ROM's pre-heat flux once "
+                        "(cached)")
+        sample, rep = build_flux_sample(bundle, progress=progress)
         rep = to_jsonable(rep)
         return (None if sample is None else FluxSample(sample.index, sample.interp, rep)), rep
 
@@ -1010,4 +1038,5 @@ def load_or_build_flux_sample(bundle: Any, *, rebuild: bool = False
 
     return cached_build(_cache_path(bundle, "fluxdeim", FLUX_VERSION), kind="fluxdeim",
                         key=_cache_key(bundle, FLUX_VERSION), build=build, encode=encode,
-                        decode=decode, rebuild=rebuild)
+                        decode=decode, rebuild=rebuild,
+                        announce=stderr_line if progress else None)

@@ -364,6 +364,49 @@ def test_two_processes_build_the_test_rom_once(tmp_path):
 
 
 
+def test_waiting_on_another_build_reports_progress(tmp_path):
+    """Issue 30: a process waiting on another's build printed one line and then nothing
+    for ~10 minutes. It now announces the time waited every ``heartbeat_s`` s, then loads
+    what the other process wrote (no second build)."""
+    import threading
+
+    from filelock import FileLock
+
+    from hsv_gym.cache import cached_build, lock_path, save_artifact
+
+    path = tmp_path / "thing.npz"
+    said: list[str] = []
+    built: list[int] = []
+    held = FileLock(str(lock_path(path)))
+    held.acquire()
+
+    def finish() -> None:  # "the other process": writes the artifact, then unlocks
+        time.sleep(0.5)
+        save_artifact(path, {"a": np.arange(3.0)}, {}, kind="x", key={"k": 1})
+        held.release()
+
+    th = threading.Thread(target=finish)
+    th.start()
+    try:
+        out = cached_build(path, kind="x", key={"k": 1},
+                           build=lambda: built.append(1) or np.zeros(3),
+                           encode=lambda a: ({"a": a}, {}), decode=lambda arr, meta: arr["a"],
+                           announce=said.append, heartbeat_s=0.1)
+    finally:
+        th.join()
+    assert built == [] and np.array_equal(out, np.arange(3.0))
+    assert said[0] == "hsv_gym cache: waiting for another process building thing.npz"
+    beats = said[1:]
+    assert 2 <= len(beats) <= 6, said
+    assert all(b.startswith("hsv_gym cache: still waiting for another process building "
+                            "thing.npz (") and "min so far" in b for b in beats), said
+    with pytest.raises(ValueError, match=r"heartbeat_s = 0\.0 must be > 0"):
+        cached_build(tmp_path / "other.npz", kind="x", key={"k": 1}, build=np.zeros,
+                     encode=lambda a: ({"a": a}, {}), decode=lambda arr, m: arr["a"],
+                     heartbeat_s=0.0)
+    assert not (tmp_path / "other.npz").exists()
+
+
 def test_lock_timeout_is_a_clear_error_not_a_second_build(tmp_path):
     """Review regression: a lock held past ``timeout`` raises TimeoutError naming the
     lock instead of building a second copy without caching."""

@@ -57,6 +57,41 @@ def test_every_command_has_help(name, capsys):
     assert f"usage: hsv-gym {name}" in capsys.readouterr().out
 
 
+def test_help_states_each_default_once():
+    """Issue 30: a help text that already names its default got argparse's "(default:
+    ...)" appended a second time, and unset options showed "(default: None)"."""
+    import argparse
+
+    from hsv_gym.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    checked = 0
+    for name, p in sub.choices.items():
+        fmt = p._get_formatter()
+        for action in p._actions:
+            if not action.help or action.help == argparse.SUPPRESS:
+                continue
+            text = " ".join(fmt._expand_help(action).split())
+            low = text.lower()
+            where = f"hsv-gym {name} {'/'.join(action.option_strings) or action.dest}: {text}"
+            assert low.count("(default") <= 1, where
+            assert "(default: none)" not in low and "(default: false)" not in low, where
+            checked += 1
+        # the whole rendered page too (argparse expands %(default)s there)
+        page = " ".join(p.format_help().split())
+        assert "(default: None)" not in page, name
+    assert checked > 50
+    # a default that is stated nowhere still gets one
+    p = argparse.ArgumentParser(formatter_class=__import__("hsv_gym.cli",
+                                fromlist=["HelpFormatter"]).HelpFormatter)
+    p.add_argument("--n", type=int, default=3, help="count")
+    p.add_argument("--m", type=int, default=4, help="count (default: four)")
+    page = " ".join(p.format_help().split())
+    assert "count (default: 3)" in page and "count (default: four)" in page
+    assert page.count("(default:") == 2
+
+
 def test_no_command_and_bad_usage_exit_2(capsys):
     assert main([]) == 2
     assert "usage" in capsys.readouterr().err
@@ -122,6 +157,14 @@ def test_info_json(capsys, tmp_cache):
                                          os.path.join("rom", "basis.npz")]  # manifest, data
     assert arts[1]["size_bytes"] == (tmp_cache / "rom" / "basis.npz").stat().st_size > 0
     assert "modes" in info["commands"]
+    # every subcommand the parser accepts, also those a module registers beside its own
+    # (thermal -> thermal-rom), in the order of `hsv-gym --help`
+    from hsv_gym.cli import build_parser, command_names
+
+    assert "thermal-rom" in info["commands"]
+    assert info["commands"] == command_names(build_parser())
+    help_text = build_parser().format_help()
+    assert all(name in help_text for name in info["commands"])
 
 
 def test_info_text(capsys, tmp_cache):

@@ -79,6 +79,69 @@ def test_site_builds_strict_with_generated_and_executed_pages(site):
     assert "transition_reynolds" in config and "alpha_deg" in config
 
 
+def test_site_renders_offline_and_tables_have_headers(site):
+    """Issue 30: the equations showed as raw TeX offline (MathJax came from a CDN), and
+    some tables rendered an empty header row. No page may load a script or stylesheet
+    from the network; every page with math loads the vendored MathJax, which is in the
+    site; no table header is all empty."""
+    import html.parser
+
+    class Page(html.parser.HTMLParser):
+        def __init__(self) -> None:
+            super().__init__()
+            self.remote: list[str] = []
+            self.scripts: list[str] = []
+            self.math = 0
+            self.headers: list[list[str]] = []
+            self._th: list[str] | None = None
+            self._in_th = False
+
+        def handle_starttag(self, tag, attrs):
+            a = dict(attrs)
+            url = a.get("src") if tag == "script" else (
+                a.get("href") if tag == "link" and a.get("rel") in ("stylesheet",
+                                                                   "preload") else None)
+            if url:
+                self.scripts.append(url)
+                if url.startswith(("http:", "https:", "//")):
+                    self.remote.append(url)
+            if "arithmatex" in (a.get("class") or "").split():
+                self.math += 1
+            if tag == "thead":
+                self._th = []
+            elif tag == "th" and self._th is not None:
+                self._th.append("")
+                self._in_th = True
+
+        def handle_data(self, data):
+            if self._in_th and self._th is not None:
+                self._th[-1] += data.strip()
+
+        def handle_endtag(self, tag):
+            if tag == "th":
+                self._in_th = False
+            elif tag == "thead" and self._th is not None:
+                self.headers.append(self._th)
+                self._th = None
+
+    pages = sorted(site.rglob("*.html"))
+    math_pages = 0
+    for page in pages:
+        parsed = Page()
+        parsed.feed(page.read_text(encoding="utf-8"))
+        rel = page.relative_to(site)
+        assert not parsed.remote, (rel, parsed.remote)
+        for head in parsed.headers:
+            assert any(head), (rel, head)
+        if parsed.math:
+            math_pages += 1
+            mj = [u for u in parsed.scripts if u.endswith("mathjax/tex-svg-full.js")]
+            assert mj, rel
+            assert (page.parent / mj[0]).resolve().is_file(), (rel, mj[0])
+    assert math_pages >= 10  # the physics pages, tutorials, the config reference
+    assert (site / "_assets" / "mathjax" / "LICENSE").is_file()
+
+
 def test_strict_build_fails_on_a_broken_link_and_on_a_raising_block(tmp_path):
     """The two failures the site relies on strict mode for (a canary on the installed
     MkDocs / markdown-exec versions)."""

@@ -354,6 +354,61 @@ def test_rgb_array_render(env_id):
     env.close()
 
 
+def test_render_labels_do_not_overlap(env_id):
+    """Issue 30: the colourbar label sat over the M_y and δ axis labels, and "M_y" showed
+    a literal underscore. Every text of the frame (axis labels, tick labels, colourbar
+    label, legend, title) must lie inside the frame and clear of the texts of the other
+    panels; the symbols are mathtext, not raw names."""
+    env = make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.array([0.8]))
+    frame = env.render()
+    r = env.unwrapped._renderer
+    fig = r.fig
+    ren = fig.canvas.get_renderer()
+    H, W = frame.shape[:2]
+
+    def drawn(labels, lim, k):  # tick labels inside the view (the others are not drawn)
+        lo, hi = min(lim) - 1e-9, max(lim) + 1e-9
+        return [t for t in labels if t.get_text() and lo <= t.get_position()[k] <= hi]
+
+    def texts(ax):
+        out = [ax.xaxis.label, ax.yaxis.label, ax.title]
+        out += drawn(ax.get_xticklabels(), ax.get_xlim(), 0)
+        out += drawn(ax.get_yticklabels(), ax.get_ylim(), 1)
+        if ax.get_legend() is not None:
+            out += [ax.get_legend()]
+        return [t for t in out if (t.get_text() if hasattr(t, "get_text") else True)]
+
+    panels = {"planform": r.ax_s, "colourbar": r.ax_c, "moment": r.ax_m, "delta": r.ax_d}
+    boxes = {name: [t.get_window_extent(ren) for t in texts(ax)]
+             for name, ax in panels.items()}
+    boxes["title"] = [r.title.get_window_extent(ren)]
+    for name, bb in boxes.items():
+        assert bb, name
+        for b in bb:  # inside the frame
+            assert b.x0 >= 0 and b.y0 >= 0 and b.x1 <= W and b.y1 <= H, (name, b)
+    names = list(boxes)
+    for i, a in enumerate(names):
+        for b_name in names[i + 1:]:
+            for ba in boxes[a]:
+                for bb in boxes[b_name]:
+                    assert not ba.overlaps(bb), (a, b_name, ba, bb)
+    # the texts of one panel clear of the other panels' axes too
+    for name in panels:
+        for other, ax2 in panels.items():
+            if other != name:
+                frame_box = ax2.get_window_extent(ren)
+                for b in boxes[name]:
+                    assert not b.overlaps(frame_box), (name, other)
+    assert r.ax_m.get_ylabel().startswith("$M_y^{W/B}$")
+    assert "_" not in r.ax_m.get_ylabel().replace("$M_y^{W/B}$", "")
+    labels = [t.get_text() for t in r.ax_d.get_legend().get_texts()]
+    assert labels == [r"$\delta$", r"$\delta_\mathrm{ref}$"]
+    env.close()
+
+
 def test_pickle_roundtrip(env_id):
     env = make(env_id).unwrapped
     clone = pickle.loads(pickle.dumps(env))

@@ -145,3 +145,84 @@ def test_agents_folder_alone_points_to_hsv_gym_agents():
     r = _run("import agents", cwd=ROOT)
     assert r.returncode != 0
     assert "hsv_gym_agents" in r.stderr and "ImportError" in r.stderr
+
+
+# ---------------------------------------------------------------------------- locks (issue 30)
+def _lock(name: str) -> dict[str, tuple[str, set[str], int]]:
+    """requirements/<name>.lock as {normalised name: (version, extras, number of hashes)}."""
+    import re
+
+    from packaging.utils import canonicalize_name
+
+    out: dict[str, tuple[str, set[str], int]] = {}
+    current = None
+    for line in (ROOT / "requirements" / f"{name}.lock").read_text().splitlines():
+        m = re.match(r"^([A-Za-z0-9_.\-]+)(\[[^\]]*\])?==([^ \\]+)", line)
+        if m:
+            extras = set(m.group(2)[1:-1].split(",")) if m.group(2) else set()
+            current = canonicalize_name(m.group(1))
+            assert current not in out, f"{name}.lock pins {current} twice"
+            out[current] = (m.group(3), extras, 0)
+        elif current and line.strip().startswith("--hash=sha256:"):
+            v, e, n = out[current]
+            out[current] = (v, e, n + 1)
+        elif line and not line.startswith((" ", "#")):
+            raise AssertionError(f"{name}.lock: unexpected line {line!r}")
+    return out
+
+
+def _requirements(*extras: str) -> list:
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    reqs = [Requirement(r) for r in project["dependencies"]]
+    for e in extras:
+        reqs += [Requirement(r) for r in project["optional-dependencies"][e]]
+    return reqs
+
+
+@pytest.mark.parametrize("lock, extras", [("dev", ("dev",)), ("ray", ("ray", "test"))])
+def test_locks_satisfy_pyproject_and_carry_hashes(lock, extras):
+    """Every requirement of pyproject.toml (runtime + the lock's extras) is pinned by the
+    lock to a version inside its range, with the extras it asks for; every pin carries a
+    sha256 hash; torch is left to the torch-first step (requirements/torch.txt). Fails
+    after an edit of pyproject.toml that was not followed by `bash scripts/lock.sh`."""
+    from packaging.utils import canonicalize_name
+
+    pins = _lock(lock)
+    assert all(n >= 1 for _, _, n in pins.values()), [k for k, (_, _, n) in pins.items()
+                                                        if n == 0]
+    for req in _requirements(*extras):
+        name = canonicalize_name(req.name)
+        if name == "torch":
+            assert name not in pins
+            torch_pin = (ROOT / "requirements" / "torch.txt").read_text().split()[-1]
+            assert req.specifier.contains(torch_pin.split("==")[1]), (req, torch_pin)
+            continue
+        assert name in pins, f"{lock}.lock lacks {req}"
+        version, got_extras, _ = pins[name]
+        assert req.specifier.contains(version, prereleases=True), (lock, str(req), version)
+        assert set(req.extras) <= got_extras, (lock, str(req), got_extras)
+    # the build requirements of the editable install (no build isolation) are locked too
+    build = tomllib.loads((ROOT / "pyproject.toml").read_text())["build-system"]["requires"]
+    from packaging.requirements import Requirement
+
+    for r in map(Requirement, build):
+        assert r.specifier.contains(pins[canonicalize_name(r.name)][0]), (lock, str(r))
+
+
+def test_dev_lock_has_the_users_gymnasium_and_no_ray():
+    """The dev/CI environment tests the Gymnasium a plain `pip install hsv_gym` resolves
+    (the newest 1.x), not RLlib's pin; Ray lives in its own lock."""
+    from packaging.version import Version
+
+    dev, ray = _lock("dev"), _lock("ray")
+    assert "ray" not in dev and "ray" in ray
+    assert Version(dev["gymnasium"][0]) > Version(ray["gymnasium"][0])
+    shared = {k for k in dev if k in ray and k not in ("gymnasium",)}
+    # the two environments agree on everything else they share, so the Ray step tests
+    # the same numpy, SB3, ... as the main run
+    differ = {k: (dev[k][0], ray[k][0]) for k in shared if dev[k][0] != ray[k][0]}
+    assert not {k for k in differ if k in ("numpy", "scipy", "stable-baselines3", "numba",
+                                           "pydantic")}, differ
+    assert "pip" in _lock("pip")

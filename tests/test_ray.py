@@ -15,7 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("ray")
+if os.environ.get("HSV_GYM_REQUIRE_RAY") == "1":  # scripts/test.sh's Ray step: no skipping
+    import ray  # noqa: F401
+else:
+    pytest.importorskip("ray")
 
 ROOT = Path(__file__).resolve().parents[1]
 SURFACE = "hsv_gym/SurfacePitch-v3"
@@ -160,7 +163,7 @@ def test_rom_reaches_worker_without_shared_cache(ray_local, test_cfg, test_bundl
 
 
 def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_path,
-                                          capsys):
+                                          capsys, monkeypatch):
     sys.path.insert(0, str(ROOT / "examples"))
     try:
         import rllib_ppo
@@ -178,11 +181,14 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
     assert set(summary["heldout_return"]) == {"open_loop", "policy"}
     assert all(np.isfinite(v) for v in summary["heldout_return"].values())
     assert (out / "checkpoint" / "rllib_checkpoint.json").is_file()
-    # the example evaluated the exported torch policy through the harness; hsv-gym
-    # evaluate takes the RLlib checkpoint as well, and plays it the same
+    # the example evaluated the exported torch policy through the harness (absolute
+    # path); hsv-gym evaluate takes the RLlib checkpoint as well, and plays it the same,
+    # given as the relative path the docs show (issue 30: RLlib's loader raised "URI has
+    # empty scheme" on one)
+    monkeypatch.chdir(tmp_path)
     rc = main(["evaluate", "--env", COUPLED, "--config", "test", "--model",
-               str(out / "checkpoint"), "--baseline", "open_loop", "--episodes", "2",
-               "--no-replay", "--out", str(tmp_path / "eval_ckpt")])
+               os.path.join("rl", "checkpoint"), "--baseline", "open_loop", "--episodes",
+               "2", "--no-replay", "--out", "eval_ckpt"])
     assert rc == 0
     rows = {}
     for name, d in (("policy", out / "eval"), ("checkpoint", tmp_path / "eval_ckpt")):
@@ -192,6 +198,44 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
     for a, b in zip(rows["policy"], rows["checkpoint"]):
         assert a["return"] == pytest.approx(b["return"], rel=1e-6, abs=1e-9)
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("form", ["register", "module_id"])
+def test_plain_rllib_user_code_with_a_remote_env_runner(ray_local, test_cfg, test_bundle,
+                                                        form):
+    """Issue 30: `PPOConfig().environment("hsv_gym/SurfacePitch-v3")` after `import
+    hsv_gym` failed in RLlib's env runners, which never import the package. The two
+    documented forms (docs/scaling-out.md, hsv_gym.rllib): `hsv_gym.rllib.register()` in
+    the driver, or the module-qualified id; one PPO iteration each, sampled by a remote
+    env runner. The runner's cache holds the test ROM, as a shared cache would."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    import hsv_gym.rllib
+    from hsv_gym.parallel import config_artifacts
+
+    wc = ray_local["worker_cache"]
+    for name, data in config_artifacts(test_cfg, [SURFACE]).files.items():
+        if not (wc / name).exists():
+            (wc / name).write_bytes(data)
+    if form == "register":
+        assert SURFACE in hsv_gym.rllib.register()
+        env_id = SURFACE
+    else:
+        env_id = f"hsv_gym:{SURFACE}"
+    config = (PPOConfig().environment(env_id, env_config={"config": "test"})
+              .env_runners(num_env_runners=1, num_envs_per_env_runner=1,
+                           rollout_fragment_length=64)
+              .learners(num_learners=0)
+              .training(train_batch_size_per_learner=64, minibatch_size=32, num_epochs=1))
+    algo = config.build_algo()
+    try:
+        result = algo.train()
+        runner_pids = algo.env_runner_group.foreach_env_runner(
+            lambda runner: os.getpid(), local_env_runner=False)
+    finally:
+        algo.stop()
+    assert int(result["num_env_steps_sampled_lifetime"]) >= 64
+    assert runner_pids and os.getpid() not in runner_pids
 
 
 def test_grid_spec():

@@ -145,7 +145,8 @@ def page(env_id: str, spec: Any, cls: type, r: dict[str, Any]) -> str:
         ("Observation space", f"`Box({obs.low.min():g}…{obs.high.max():g}, {obs.shape}, "
                               f"{obs.dtype})` on the test config"),
     ]
-    table = "\n".join(["| | |", "|---|---|", *(f"| {k} | {v} |" for k, v in rows)])
+    table = "\n".join(["| property | value |", "|---|---|",
+                       *(f"| {k} | {v} |" for k, v in rows)])
     end = r["end"] or "truncation"
     doc = convert(inspect.cleandoc(cls.__doc__ or ""), resolver(module))
     return f"""# {env_id.split("/", 1)[1]}

@@ -51,6 +51,8 @@ __all__ = [
     "build_parser",
     "available_commands",
     "add_command",
+    "command_names",
+    "HelpFormatter",
     "add_config_option",
     "add_json_option",
     "add_training_option",
@@ -103,6 +105,16 @@ def available_commands(names: Sequence[str] | None = None) -> dict[str, ModuleTy
     return out
 
 
+def command_names(parser: argparse.ArgumentParser | None = None) -> list[str]:
+    """Every subcommand name of the parser (default: :func:`build_parser`'s), in order: a
+    module may register more than one (``thermal`` adds ``thermal-rom``)."""
+    parser = build_parser() if parser is None else parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return list(action.choices)
+    return []
+
+
 def build_parser(names: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The top-level parser with every available subcommand registered."""
     from hsv_gym import __version__
@@ -122,9 +134,21 @@ def build_parser(names: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------------- helpers
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults formatter, minus the noise: no "(default: ...)" is appended to
+    a help text that already states its default, nor for a default of ``None`` or
+    ``False`` (an unset option, a flag)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text.lower() or action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def add_command(subparsers: Any, name: str, run: Callable[[argparse.Namespace], int], *,
                 help: str, description: str | None = None,
-                formatter_class: type = argparse.ArgumentDefaultsHelpFormatter,
+                formatter_class: type = HelpFormatter,
                 ) -> argparse.ArgumentParser:
     """Add a subcommand parser whose ``args.func`` is ``run`` (see the module docstring)."""
     p = subparsers.add_parser(name, help=help, description=description or help,

@@ -12,7 +12,7 @@ import sys
 from importlib import metadata
 from typing import Any
 
-from hsv_gym.cli import add_command, add_json_option, available_commands, print_json
+from hsv_gym.cli import add_command, add_json_option, command_names, print_json
 
 #: Distribution names reported by ``info`` (distribution name -> label).
 DEPENDENCIES = {
@@ -78,7 +78,7 @@ def collect_info() -> dict[str, Any]:
         "config_dir": str(CONFIG_DIR),
         "config_dir_exists": CONFIG_DIR.is_dir(),
         "presets": _presets(),
-        "commands": list(available_commands()),
+        "commands": command_names(),
         "cache": {
             "dir": str(root),
             "env_var": CACHE_ENV_VAR,

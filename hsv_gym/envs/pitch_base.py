@@ -387,15 +387,9 @@ class PitchCore:
         """The ECSW sample of the aerodynamic panels (:mod:`hsv_gym.hyperreduction`,
         built once per ROM and cached), or None (all panels) when its marched M_y error
         did not pass the guard."""
-        import sys
-
-        from hsv_gym.hyperreduction import cached as hr_cached
         from hsv_gym.hyperreduction import load_or_build as load_hr
 
-        if not hr_cached(self.bundle):
-            print("hsv_gym: building the hyper-reduced panel sample of this ROM once "
-                  "(ECSW + marched validation; cached)", file=sys.stderr)
-        hr = load_hr(self.bundle)
+        hr = load_hr(self.bundle, progress=True)
         if hr.sample is None or not hr.accepted:
             gym.logger.warn(f"aero_panels='hyperreduced': the panel sample of this ROM did "
                             f"not pass the M_y guard ({hr.report.get('reason')}); using "
@@ -409,7 +403,7 @@ class PitchCore:
         cached), or None (all panels) when it did not pass its guard."""
         from hsv_gym.hyperreduction import load_or_build_flux_sample
 
-        sample, rep = load_or_build_flux_sample(self.bundle)
+        sample, rep = load_or_build_flux_sample(self.bundle, progress=True)
         if sample is None:
             gym.logger.warn(f"thermal_flux='deim': the flux sample of this ROM did not pass "
                             f"its guard (held-out error {rep.get('heldout_max_rel_T_error')})"

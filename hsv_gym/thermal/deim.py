@@ -68,14 +68,19 @@ class FluxSample:
         return int(self.index.size)
 
 
-def flux_snapshots(rom, cases, duration: float, dt: float, every: int = 1) -> Array:
+def flux_snapshots(rom, cases, duration: float, dt: float, every: int = 1, *,
+                   progress: bool = False) -> Array:
     """Net wall flux snapshots (P × n) [W/m²] along full-flux ROM marches of ``cases``
     (rows (M, α_net, h, T0), as :func:`hsv_gym.thermal.pod.sample_envelope`), every
-    ``every``-th step of ``dt`` [s]."""
+    ``every``-th step of ``dt`` [s]. ``progress``: a progress bar (stderr) over the
+    cases."""
+    from tqdm.auto import tqdm
+
     from hsv_gym.thermal.model import FlightSchedule
 
     cols: list[Array] = []
-    for M, alpha, h, T0 in np.asarray(cases, dtype=float):
+    for M, alpha, h, T0 in tqdm(np.asarray(cases, dtype=float), disable=not progress,
+                                desc="DEIM flux snapshots (pre-heats)", leave=False):
         hist = rom.march(float(T0), duration, dt, (M, h, alpha), record_every=dt * every,
                          reconstruct=False)
         prep = FlightSchedule(rom.surface, (M, h, alpha)).at(0.0)
@@ -86,14 +91,15 @@ def flux_snapshots(rom, cases, duration: float, dt: float, every: int = 1) -> Ar
 
 def build_flux_sample(rom, cases, duration: float, dt: float, *, energy: float = 1 - 1e-9,
                       max_modes: int = 80, oversample: float = 1.5,
-                      every: int = 1) -> FluxSample:
+                      every: int = 1, progress: bool = False) -> FluxSample:
     """POD of the flux snapshots (modes up to ``energy`` of the squared singular values,
     at most ``max_modes``), DEIM points, then ``oversample`` × k points in all (the
-    greedy DEIM points of the next modes) and the gappy-POD interpolation matrix."""
-    X = flux_snapshots(rom, cases, duration, dt, every)
+    greedy DEIM points of the next modes) and the gappy-POD interpolation matrix.
+    ``progress``: a progress bar over the snapshot marches."""
+    X = flux_snapshots(rom, cases, duration, dt, every, progress=progress)
     U, s, _ = np.linalg.svd(X, full_matrices=False)
     cum = np.cumsum(s**2) / np.sum(s**2)
-    k = int(min(np.searchsorted(cum, energy) + 1, max_modes, U.shape[1]))
+    k = min(int(np.searchsorted(cum, energy)) + 1, max_modes, int(U.shape[1]))
     n_pts = int(min(max(k, round(oversample * k)), U.shape[1], X.shape[0]))
     pts = deim_points(U[:, :n_pts])
     Uk = U[:, :k]
