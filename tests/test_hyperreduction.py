@@ -137,3 +137,25 @@ def test_build_report_cached(test_bundle, monkeypatch):
     assert (hr.sample is None) == (not rep["accepted"])
     val, why = hyperreduced_my_nrmse(test_bundle)
     assert why is None and val == pytest.approx(rep["my_nrmse"])
+
+
+def test_sample_builds_report_progress(test_bundle, capsys):
+    """Issue 30: the hyper-reduced panel sample and the DEIM flux sample printed no
+    progress for minutes on the paper config. With ``progress`` each build step has a
+    bar (stderr) that counts its runs; without, nothing is printed."""
+    from hsv_gym.thermal.deim import flux_snapshots
+    from hsv_gym.thermal.pod import sample_envelope
+
+    runs = H._training_runs(test_bundle, 0, 0, 0.02, (50.0,))[:3]
+    H.collect_snapshots(test_bundle, runs=runs, progress=True)
+    err = capsys.readouterr().err
+    assert "panel sample: training runs" in err and "3/3" in err, err[-500:]
+    cfg = test_bundle.cfg
+    cases = sample_envelope(cfg, 2, seed=11)
+    dt = float(cfg.time.preheat_dt)
+    flux_snapshots(test_bundle.thermal, cases, 4 * dt, dt, progress=True)
+    err = capsys.readouterr().err
+    assert "DEIM flux snapshots (pre-heats)" in err and "2/2" in err, err[-500:]
+    H.collect_snapshots(test_bundle, runs=runs[:1], progress=False)
+    flux_snapshots(test_bundle.thermal, cases[:1], 4 * dt, dt)
+    assert capsys.readouterr().err == ""
