@@ -431,15 +431,23 @@ def test_benchmark_learner_yaml_is_what_rl_zoo_accepts(algo, fname, env_id):
     assert hp.get("frame_stack", 1) == (4 if fname == "ppo_fs4.yml" else 1)
 
 
-def test_demo_trains_and_evaluates_on_the_coupled_env(tmp_path, test_bundle):
+def test_demo_trains_and_evaluates_on_the_coupled_env(tmp_path, test_bundle, capsys):
     """`hsv-gym demo` (the README's main job) on the design card's env by default, with
-    the oracle and the fixed baselines in its report (CI-sized: test config)."""
+    the oracle and the fixed baselines in its report (CI-sized: test config). Its first
+    line says what it will build and how long that takes (issue 30)."""
     from hsv_gym.cli import main
+    from hsv_gym.cli.demo import first_run_estimate
 
     out = tmp_path / "demo"
     rc = main(["demo", "--config", "test", "--timesteps", "2048", "--preheat-s", "4",
                "--episodes", "1", "--no-progress", "--out", str(out)])
     assert rc == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == first_run_estimate(True, 2048)  # the test ROM is cached
+    assert first.startswith("[0/4] ROM cached: PPO (1 x 2,048 steps)")
+    fresh = first_run_estimate(False, 300_000)
+    # the stage times add up to the two measured first demos (1,255 s and 3,581 s)
+    assert "~21 min in all on a quiet 2-core machine, ~60 on a loaded one" in fresh
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["meta"]["env_id"] == COUPLED
     assert {"ppo", "lqr", "lqr_sched", "zvd_fixed", "open_loop"} <= set(doc["aggregate"])

@@ -377,23 +377,25 @@ def test_waiting_on_another_build_reports_progress(tmp_path):
     path = tmp_path / "thing.npz"
     said: list[str] = []
     built: list[int] = []
-    held = FileLock(str(lock_path(path)))
-    held.acquire()
+    holding = threading.Event()
 
-    def finish() -> None:  # "the other process": writes the artifact, then unlocks
-        time.sleep(0.5)
-        save_artifact(path, {"a": np.arange(3.0)}, {}, kind="x", key={"k": 1})
-        held.release()
+    def other() -> None:  # "the other process": holds the lock, writes, then unlocks
+        held = FileLock(str(lock_path(path)))  # acquired and released in this thread
+        with held:
+            holding.set()
+            time.sleep(0.5)
+            save_artifact(path, {"a": np.arange(3.0)}, {}, kind="x", key={"k": 1})
 
-    th = threading.Thread(target=finish)
+    th = threading.Thread(target=other, daemon=True)
     th.start()
+    assert holding.wait(30)
     try:
         out = cached_build(path, kind="x", key={"k": 1},
                            build=lambda: built.append(1) or np.zeros(3),
                            encode=lambda a: ({"a": a}, {}), decode=lambda arr, meta: arr["a"],
-                           announce=said.append, heartbeat_s=0.1)
+                           announce=said.append, heartbeat_s=0.1, timeout=60.0)
     finally:
-        th.join()
+        th.join(30)
     assert built == [] and np.array_equal(out, np.arange(3.0))
     assert said[0] == "hsv_gym cache: waiting for another process building thing.npz"
     beats = said[1:]

@@ -39,6 +39,39 @@ DEMO_HYPERPARAMS = {"hsv_gym/CoupledPitch-v3": "ppo_lownoise.yml",
                     "hsv_gym/SurfacePitch-v3": "ppo.yml"}
 
 
+#: Wall times [s] of the first ``hsv-gym demo`` (paper config, 300k PPO steps, empty
+#: cache) measured on two 2-core machines: ``quiet`` round 10's run (shared with one test
+#: run for part of it: ROM 809 s, panel and flux samples 258 s, PPO at 1,886 steps/s,
+#: evaluation 27 s; 1,255 s in all), ``loaded`` issue 30's fresh-machine run (ROM 1,345 s,
+#: PPO at 269 steps/s, 3,581 s in all, so the samples and the evaluation took the other
+#: 1,121 s together). :func:`first_run_estimate` reads them.
+MEASURED_FIRST_DEMO = {
+    "quiet": {"rom": 809.0, "samples": 258.0, "evaluate": 27.0, "ppo_steps_per_s": 1886.0},
+    "loaded": {"rom": 1345.0, "samples_and_evaluate": 1121.0, "ppo_steps_per_s": 269.0},
+}
+
+
+def first_run_estimate(rom_cached: bool, timesteps: int, n_envs: int = 1) -> str:
+    """The demo's first line: what it will build and how long that took on the measured
+    machines (:data:`MEASURED_FIRST_DEMO`), for ``timesteps`` PPO steps on ``n_envs``
+    envs."""
+    q, ld = MEASURED_FIRST_DEMO["quiet"], MEASURED_FIRST_DEMO["loaded"]
+    ppo_q = n_envs * timesteps / q["ppo_steps_per_s"]
+    ppo_l = n_envs * timesteps / ld["ppo_steps_per_s"]
+    if rom_cached:
+        quiet = ppo_q + n_envs * q["evaluate"]
+        return (f"[0/4] ROM cached: PPO ({n_envs} x {timesteps:,} steps) and the evaluation; "
+                f"~{quiet / 60:.0f} min on a quiet 2-core machine, PPO alone "
+                f"~{ppo_l / 60:.0f} min on a loaded one (from measured stage times)")
+    quiet = q["rom"] + q["samples"] + ppo_q + n_envs * q["evaluate"]
+    loaded = ld["rom"] + ld["samples_and_evaluate"] + ppo_l
+    return (f"[0/4] first run with this config: builds and caches the ROM and its samples "
+            f"(ROM ~{q['rom'] / 60:.0f}-{ld['rom'] / 60:.0f} min), then PPO ({n_envs} x "
+            f"{timesteps:,} steps) and the evaluation; ~{quiet / 60:.0f} min in all on a "
+            f"quiet 2-core machine, ~{loaded / 60:.0f} on a loaded one (from measured stage "
+            "times)")
+
+
 def register(subparsers: Any) -> None:
     p = add_command(subparsers, "demo", run,
                     help="train a small PPO agent, evaluate vs baselines, write a report",
@@ -64,7 +97,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from hsv_gym.cli.evaluate import DEFAULT_BASELINES, evaluate_to_dir
     from hsv_gym.config import load_config
-    from hsv_gym.rom.bundle import load_or_build
+    from hsv_gym.rom.bundle import artifact_path, load_or_build
     from hsv_gym_agents.train import HYPERPARAMS_DIR, train
 
     if args.timesteps < 1:
@@ -73,9 +106,11 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     envs = ENV_IDS if args.env == "both" else (args.env,)
     t_all = time.perf_counter()
+    cfg = load_config(args.config)  # loaded once: training and evaluation share it
+    print(first_run_estimate(artifact_path(cfg).is_file(), args.timesteps, len(envs)),
+          flush=True)
     print(f"[1/4] ROM for config {args.config!r} (cached after the first build)", flush=True)
     t0 = time.perf_counter()
-    cfg = load_config(args.config)  # loaded once: training and evaluation share it
     bundle = load_or_build(cfg, progress=True)
     print(f"      {bundle.n_modes} structural modes, ready in {time.perf_counter() - t0:.1f} s",
           flush=True)
