@@ -47,7 +47,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
@@ -125,8 +124,12 @@ def hyperparams_entry(algo: str, env_id: str, path: str | os.PathLike | None = N
     p = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not p.is_file():
         raise FileNotFoundError(f"hyperparameter file {p} not found")
-    with open(p) as fh:
-        data = yaml.safe_load(fh) or {}
+    from hsv_gym.yamlio import load_yaml
+
+    data = load_yaml(p, what="hyperparameter file") or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: top level must be a mapping of env ids, got "
+                         f"{type(data).__name__}")
     if env_id not in data:
         raise ValueError(f"{p} has no entry for {env_id!r}; entries: {sorted(data)}")
     hp = dict(data[env_id])

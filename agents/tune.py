@@ -65,12 +65,12 @@ _RUN_FILES = ("model.zip", "vecnormalize.pkl", "run.json", "eval/evaluations.npz
 
 def load_space(path: str | os.PathLike) -> dict[str, Any]:
     """Read and check a search-space YAML (module doc)."""
-    import yaml
+    from hsv_gym.yamlio import load_yaml
 
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"search space {p} not found")
-    doc = yaml.safe_load(p.read_text()) or {}
+    doc = load_yaml(p, what="search space") or {}
     if not isinstance(doc, dict) or not isinstance(doc.get("space"), dict) \
             or not doc["space"]:
         raise ValueError(f"{p}: expected a mapping with a non-empty 'space' mapping")
@@ -155,14 +155,17 @@ class _Reporter(threading.Thread):
 
 def _entry(algo: str, env_id: str, path: str | None) -> dict[str, Any]:
     """The raw (YAML-valued) hyperparameter entry of ``env_id``."""
-    import yaml
-
     from .train import HYPERPARAMS_DIR
 
     p = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not p.is_file():
         raise FileNotFoundError(f"hyperparameter file {p} not found")
-    data = yaml.safe_load(p.read_text()) or {}
+    from hsv_gym.yamlio import load_yaml
+
+    data = load_yaml(p, what="hyperparameter file") or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: top level must be a mapping of env ids, got "
+                         f"{type(data).__name__}")
     if env_id not in data:
         raise ValueError(f"{p} has no entry for {env_id!r}; entries: {sorted(data)}")
     return dict(data[env_id])

@@ -115,6 +115,10 @@ def cache_dir(create: bool = False) -> Path:
     """
     env = os.environ.get(CACHE_ENV_VAR, "").strip()
     root = Path(env).expanduser() if env else Path.home() / ".cache" / "hsv_gym"
+    if root.exists() and not root.is_dir():
+        what = f"${CACHE_ENV_VAR} = {env!r}" if env else f"the cache folder {root}"
+        raise ValueError(f"{what} is not a directory; point ${CACHE_ENV_VAR} at a folder "
+                         "(it is created when missing)")
     if create:
         root.mkdir(parents=True, exist_ok=True)
     return root
@@ -213,10 +217,29 @@ def save_artifact(path: str | Path, arrays: Mapping[str, Any],
     return path
 
 
+def _read_bounded(path: Path, size: int) -> bytes:
+    """The bytes of the regular file ``path`` (``size`` from its stat), read no further
+    than ``size`` + 1 bytes: a file that grows while read is not read without end."""
+    with open(path, "rb") as fh:
+        return fh.read(size + 1)
+
+
+def _regular(path: Path, artifact: Path, what: str) -> os.stat_result:
+    """``path``'s stat (symlinks followed) when it is a regular file; ArtifactError for a
+    FIFO, a device (a link to /dev/zero), a socket or a folder, which are never opened."""
+    import stat
+
+    st = path.stat()
+    if not stat.S_ISREG(st.st_mode):
+        raise ArtifactError(artifact, f"{what} {path.name} is not a regular file (a FIFO, "
+                            "device, socket or folder): not read")
+    return st
+
+
 def _read_manifest(path: Path) -> dict[str, Any]:
     mpath = manifest_path(path)
     try:
-        size = mpath.stat().st_size
+        size = _regular(mpath, path, "manifest").st_size
     except FileNotFoundError:
         if path.exists():
             raise ArtifactError(path, f"has no manifest ({mpath.name}): incomplete write or "
@@ -225,7 +248,7 @@ def _read_manifest(path: Path) -> dict[str, Any]:
     if size > _MAX_MANIFEST_BYTES:
         raise ArtifactError(path, f"manifest {mpath.name} is {size} bytes (not a manifest)")
     try:
-        manifest = json.loads(mpath.read_bytes())
+        manifest = json.loads(_read_bounded(mpath, size))
     except (OSError, ValueError) as err:
         raise ArtifactError(path, f"manifest {mpath.name} unreadable "
                             f"({type(err).__name__})") from None
@@ -260,7 +283,11 @@ def load_artifact(path: str | Path, *, kind: str | None = None,
         raise ArtifactError(path, f"is a foreign file: manifest describes "
                             f"{m.get('data_file')!r}")
     try:
-        data = path.read_bytes()
+        size = _regular(path, path, "data file").st_size
+        if size != m.get("size_bytes"):
+            raise ArtifactError(path, f"is truncated or resized: {size} bytes, manifest "
+                                f"says {m.get('size_bytes')}")
+        data = _read_bounded(path, size)
     except FileNotFoundError:
         raise ArtifactError(path, "data file missing (manifest present)") from None
     except OSError as err:

@@ -30,7 +30,6 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
@@ -255,12 +254,18 @@ class TimeConfig(_Frozen):
 
     @model_validator(mode="after")
     def _multiples(self) -> TimeConfig:
-        """``dt_ht`` and ``dt_at`` are positive integer multiples of ``dt_ae``."""
+        """``dt_ht`` and ``dt_at`` are positive integer multiples of ``dt_ae``; ``preheat``
+        is a whole number of ``preheat_dt`` steps (the pre-heat marches whole steps; the
+        envs' ``preheat_s`` obeys the same rule)."""
         for name in ("dt_ht", "dt_at"):
             ratio = getattr(self, name) / self.dt_ae
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
                 raise ValueError(f"{name} = {getattr(self, name)} must be a positive integer "
                                  f"multiple of dt_ae = {self.dt_ae}")
+        n_pre = self.preheat / self.preheat_dt
+        if abs(n_pre - round(n_pre)) > 1e-6 * max(n_pre, 1.0):
+            raise ValueError(f"preheat = {self.preheat:g} must be an integer multiple of "
+                             f"preheat_dt = {self.preheat_dt:g} s")
         return self
 
 
@@ -462,16 +467,12 @@ def load_config(path: str | Path | None = None) -> HsvConfig:
         raise ConfigError(f"config file {str(path)!r} does not exist")
     if not p.is_file():
         raise ConfigError(f"config path {str(path)!r} is not a file")
-    try:
-        with open(p, encoding="utf-8") as fh:
-            raw = yaml.safe_load(fh)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise ConfigError(f"{p}: not valid YAML{where}: {problem}") from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{p}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+    from hsv_gym.yamlio import YamlError, load_yaml
+
+    try:  # bounded safe loader: no aliases bombs, cycles or duplicate keys
+        raw = load_yaml(p, what="config file")
+    except YamlError as err:
+        raise ConfigError(str(err)) from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(raw).__name__}")
     raw.pop("paper_reference", None)  # documentation-only block

@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
@@ -225,9 +224,13 @@ def load_materials(path: str | Path | None = None) -> dict[str, Material]:
     MaterialDataError (a ValueError) naming the offending field, e.g.
     ``"rene41.E.T must be strictly increasing"``.
     """
+    from hsv_gym.yamlio import YamlError, load_yaml
+
     p = DEFAULT_MATERIALS_PATH if path is None else Path(path)
-    with p.open(encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+    try:
+        data = load_yaml(p, what="material file")
+    except YamlError as err:
+        raise MaterialDataError(str(err)) from None
     if not isinstance(data, dict) or not data:
         raise MaterialDataError(f"{p}: top level must be a non-empty mapping of materials")
     return {str(k): _material(str(k), v) for k, v in data.items()}

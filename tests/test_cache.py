@@ -177,6 +177,61 @@ def test_artifact_manifest_and_checks(tmp_path):
         load_artifact(p)
 
 
+class _Deadline:
+    """SIGALRM after ``seconds``: a load that blocks (a FIFO) fails the test, not the run."""
+
+    def __init__(self, seconds: int) -> None:
+        self.seconds = seconds
+
+    def __enter__(self):
+        import signal
+
+        def fire(signum, frame):
+            raise TimeoutError(f"blocked for {self.seconds} s")
+
+        self.old = signal.signal(signal.SIGALRM, fire)
+        signal.alarm(self.seconds)
+
+    def __exit__(self, *exc):
+        import signal
+
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, self.old)
+
+
+@pytest.mark.parametrize("which", ["manifest", "data"])
+@pytest.mark.parametrize("special", ["fifo", "dev_zero", "folder"])
+def test_special_files_in_the_cache_are_never_read(tmp_path, which, special):
+    """Issue 31 (8): a manifest that is a FIFO hung the load; a manifest or data file
+    linked to /dev/zero was read until memory ran out. Only regular files are opened (and
+    read no further than their size): each is one ArtifactError line, at once."""
+    p = save_artifact(tmp_path / "a.npz", {"x": np.arange(5.0)}, {}, kind="k", key={"h": 1})
+    target = manifest_path(p) if which == "manifest" else p
+    target.unlink()
+    if special == "fifo":
+        os.mkfifo(target)
+    elif special == "dev_zero":
+        target.symlink_to("/dev/zero")
+    else:
+        target.mkdir()
+    with _Deadline(20), pytest.raises(ArtifactError, match=r"is not a regular file \(a FIFO"):
+        load_artifact(p, kind="k", key={"h": 1})
+
+
+def test_cache_env_var_naming_a_file_is_a_clear_error(tmp_path, monkeypatch):
+    """Issue 31 (8): HSV_GYM_CACHE pointing at a regular file crashed with
+    NotADirectoryError deep inside a build."""
+    from hsv_gym.cache import cache_dir
+
+    f = tmp_path / "not_a_dir"
+    f.write_text("x")
+    monkeypatch.setenv("HSV_GYM_CACHE", str(f))
+    with pytest.raises(ValueError, match=r"\$HSV_GYM_CACHE = '.*not_a_dir' is not a directory"):
+        cache_dir()
+    monkeypatch.setenv("HSV_GYM_CACHE", str(tmp_path / "new"))
+    assert cache_dir() == tmp_path / "new" and not (tmp_path / "new").exists()
+
+
 class _Payload:
     """An object whose unpickling would create ``marker`` (it must never happen)."""
 

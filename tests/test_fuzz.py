@@ -20,6 +20,7 @@ import copy
 import math
 import os
 import tempfile
+import time
 import traceback
 import warnings
 from pathlib import Path
@@ -483,6 +484,9 @@ def test_regression_bad_kwargs_are_named(kwargs, match):
      r"spar_chord_fractions = \(nan,\) must be strictly increasing"),  # was accepted
     (lambda d: d.update(name="../../etc/x"), r"name = '\.\./\.\./etc/x'"),  # cache path
     (lambda d: d["time"].update(dt_ae=1e-300), r"time\.dt_ae = 1e-300"),
+    # issue 31 (7): passed loading, then failed after the ROM build naming no field
+    (lambda d: d["time"].update(preheat=400.3),
+     r"time = .*preheat = 400\.3 must be an integer multiple of preheat_dt = 1 s"),
 ])
 def test_regression_bad_config_fields_are_named(mutate, match):
     data = copy.deepcopy(BASE_CFG)
@@ -499,6 +503,62 @@ def test_regression_bad_config_fields_are_named(mutate, match):
 def test_regression_yaml_syntax_errors_are_config_errors(text, match):
     with pytest.raises(ConfigError, match=match):
         _load_text(text)
+
+
+def _alias_bomb(levels: int = 9, width: int = 9) -> str:
+    """The "billion laughs" document: ``levels`` anchors, each a list of ``width`` aliases
+    of the one before (9 x 9: ~780 bytes, 9^9 ≈ 3.9e8 nodes once expanded)."""
+    lines = ['l0: &l0 ["lol"]']
+    for i in range(1, levels):
+        lines.append(f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * width) + "]")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text, match", [
+    # issue 31 probes (7): each hung, exhausted memory or passed silently before
+    (_alias_bomb(), r"expands to [\d,]+ nodes with its aliases, more than the 100,000"),
+    ("a: &x [1, *x]\n", r"alias \*x refers to a node that contains it \(a cycle\)"),
+    ("a: &x {b: *x}\n", r"alias \*x refers to a node that contains it"),
+    ("time:\n  dt_ae: 0.001\ntime:\n  dt_ae: 0.002\n",
+     r"refused \(line 3, column 1\): duplicate key 'time' \(first at line 1\)"),
+    ("a: {b: 1, b: 2}\n", r"duplicate key 'b'"),
+    ("[" * 5000 + "]" * 5000 + "\n", r"nested too deeply|not valid YAML"),
+])
+def test_regression_yaml_bombs_cycles_and_duplicate_keys_are_refused(text, match):
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=match):
+        _load_text(text)
+    assert time.perf_counter() - t0 < 10.0  # refused up front, not after an expansion
+
+
+def test_yaml_bounds_keep_the_legitimate_uses(tmp_path):
+    """Anchors used a few times, merge keys overriding merged entries, and an explicit
+    null document still load; a file over the size bound is not read."""
+    from hsv_gym.yamlio import YamlError, load_yaml
+
+    f = tmp_path / "ok.yaml"
+    f.write_text("base: &b {x: 1, y: 2}\nother:\n  <<: *b\n  y: 3\nlist: [*b, *b]\n")
+    doc = load_yaml(f)
+    assert doc["other"] == {"x": 1, "y": 3} and doc["list"] == [{"x": 1, "y": 2}] * 2
+    f.write_text("")
+    assert load_yaml(f) is None
+    big = tmp_path / "big.yaml"
+    big.write_text("a: " + "x" * 2000 + "\n")
+    with pytest.raises(YamlError, match=r"big\.yaml: 2,004 bytes, more than the 1,000"):
+        load_yaml(big, max_bytes=1000)
+    with pytest.raises(YamlError, match=r"is not a regular file"):
+        load_yaml(tmp_path)
+    # the paper config itself is far inside both bounds
+    from hsv_gym.config import default_config_path
+    from hsv_gym.yamlio import _BoundedLoader, _expanded_size
+
+    text = default_config_path("paper").read_text()
+    assert len(text.encode()) < 100_000
+    loader = _BoundedLoader(text)
+    try:
+        assert _expanded_size(loader.get_single_node()) < 10_000
+    finally:
+        loader.dispose()
 
 
 def test_regression_load_config_argument_type_and_directory():
