@@ -138,3 +138,4 @@ nav:
       - development/index.md
       - Tests, CI and the docs build: development/testing.md
       - Robustness (soak and fuzz): development/robustness.md
+      - Security: development/security.md

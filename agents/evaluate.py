@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 import os
-import pickle
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -166,39 +165,55 @@ def _model_class(p: Path, run: Mapping[str, Any] | None):
     return out
 
 
-def load_policy(path: str | os.PathLike, name: str | None = None) -> SB3Policy:
+def load_policy(path: str | os.PathLike, name: str | None = None, *,
+                trust_pickle: bool = False) -> SB3Policy:
     """Load ``model.zip`` (PPO, SAC, RecurrentPPO or TQC: run.json's ``algo``, else
     read from the archive) and, if present, ``vecnormalize.pkl`` beside it (frozen).
     ``path`` may be the run directory; ``pretrained:<name>`` loads a policy shipped with
     the package (:func:`hsv_gym_agents.pretrained.load_pretrained`: it refuses an env of
-    other physics)."""
+    other physics). Nothing in the files is run: both load through
+    :mod:`hsv_gym_agents.safe_load` (``trust_pickle``: SB3's and pickle's own loaders),
+    and a folder with a ``meta.json`` listing file hashes (a shipped policy) is checked
+    against them first."""
     import json
+
+    from .safe_load import UnsafePolicyFile, load_sb3_model, load_vecnormalize
 
     if str(path).startswith("pretrained:"):
         from .pretrained import load_pretrained
 
-        return load_pretrained(str(path), label=name)
+        return load_pretrained(str(path), label=name, trust_pickle=trust_pickle)
     p = Path(path)
     if p.is_dir():
         p = p / "model.zip"
     if not p.is_file():
         raise FileNotFoundError(f"model file {p} not found (expected a model.zip from "
                                 "`hsv-gym train`)")
+    if (p.parent / "meta.json").is_file():
+        from .pretrained import verify_files
+
+        verify_files(p.parent)
     run = None
     for cand in (p.parent / "run.json", p.parent.parent / "run.json"):
         if cand.is_file():
             run = json.loads(cand.read_text())
             break
     model = None
-    errors = []
+    errors: list[str] = []
+    unsafe: list[str] = []
     for cls in _model_class(p, run):
         try:
-            model = cls.load(p, device="cpu")
+            model = load_sb3_model(p, cls, trust_pickle=trust_pickle)
             break
+        except UnsafePolicyFile as err:
+            unsafe.append(f"{cls.__name__}: {err}")
         except (ValueError, KeyError, TypeError, AssertionError) as err:
             errors.append(f"{cls.__name__}: {err}")
     if model is None:
-        raise ValueError(f"{p} could not be loaded as an SB3 model: {'; '.join(errors)}")
+        if unsafe and not errors:  # refused by the safe loader for every class tried
+            raise UnsafePolicyFile("; ".join(unsafe))
+        raise ValueError(f"{p} could not be loaded as an SB3 model: "
+                         f"{'; '.join(unsafe + errors)}")
     vn = None
     vpath = p.parent / "vecnormalize.pkl"
     if p.name != "model.zip":  # checkpoints: <prefix>_<n>_steps.zip + vecnormalize_<n>...
@@ -207,8 +222,7 @@ def load_policy(path: str | os.PathLike, name: str | None = None) -> SB3Policy:
         cand = p.parent / f"{prefix}_vecnormalize_{n}_steps.pkl"
         vpath = cand if cand.is_file() else p.parent.parent / "vecnormalize.pkl"
     if vpath.is_file():
-        with open(vpath, "rb") as fh:
-            vn = pickle.load(fh)
+        vn = load_vecnormalize(vpath, trust_pickle=trust_pickle)
     tf = None
     if run is not None and run.get("action_mode") == "residual":
         from .train import ResidualAction

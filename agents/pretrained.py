@@ -137,16 +137,51 @@ class PretrainedSpec:
                 + f". {hint[0].upper()}{hint[1:]}")
 
 
+#: the files of a policy folder that a load reads: each must be listed in meta.json
+_LOADED_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
+
+
+def verify_files(folder: str | os.PathLike) -> dict[str, Any]:
+    """Check a shipped policy folder against the sha256 values of its ``meta.json``
+    (``files``) before anything in it is loaded; returns the metadata. Every file a load
+    reads (:data:`_LOADED_FILES`, when present) must be listed and match: raises
+    :class:`hsv_gym_agents.safe_load.UnsafePolicyFile` naming the file otherwise."""
+    from .safe_load import UnsafePolicyFile
+
+    d = Path(folder)
+    try:
+        meta = json.loads((d / "meta.json").read_text())
+        listed = dict(meta["files"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise UnsafePolicyFile(f"{d / 'meta.json'}: no readable file list "
+                               f"({type(err).__name__}: {err})") from None
+    for fname in _LOADED_FILES:
+        f = d / fname
+        if not f.exists():
+            continue
+        if fname not in listed:
+            raise UnsafePolicyFile(f"{f} is not listed in {d / 'meta.json'}: refused")
+        got = _sha256(f)
+        if got != listed[fname]:
+            raise UnsafePolicyFile(f"{f} differs from its sha256 in meta.json ({got[:12]}... "
+                                   f"vs {str(listed[fname])[:12]}...): the folder was "
+                                   "modified after export; refused")
+    if "model.zip" not in listed or not (d / "model.zip").is_file():
+        raise UnsafePolicyFile(f"{d}: meta.json lists no model.zip present in the folder")
+    return meta
+
+
 def load_pretrained(name: str, root: str | os.PathLike | None = None,
-                    label: str | None = None):
+                    label: str | None = None, *, trust_pickle: bool = False):
     """The shipped policy ``name`` as an :class:`~hsv_gym_agents.evaluate.SB3Policy`
     (named ``label``, default ``pretrained:<folder>``) that refuses (``check_env`` / its
-    first ``reset(env)``) an env of other physics."""
+    first ``reset(env)``) an env of other physics. Its files are checked against the
+    sha256 values of its ``meta.json`` first (:func:`verify_files`)."""
     from .evaluate import load_policy
 
     d = pretrained_dir(name, root)
-    meta = json.loads((d / "meta.json").read_text())
-    pol = load_policy(d, name=label or f"pretrained:{d.name}")
+    meta = verify_files(d)
+    pol = load_policy(d, name=label or f"pretrained:{d.name}", trust_pickle=trust_pickle)
     pol.requires = PretrainedSpec.from_meta(meta)
     return pol
 

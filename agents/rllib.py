@@ -49,7 +49,8 @@ Policies in the harness
   ``rllib_checkpoint.json``): its RL module is loaded without starting Ray, the greedy
   action is the mean of the action distribution, clipped to [-1, 1], times the
   ``action_scale`` recorded by :func:`save_checkpoint` (``hsv_gym_policy.json``; 1 when
-  absent). RLlib checkpoints are pickles: load only checkpoints you trust.
+  absent). RLlib checkpoints are pickles: :func:`load_controller` refuses them unless
+  ``trust_pickle`` (``hsv-gym evaluate --trust-pickle``).
 """
 
 from __future__ import annotations
@@ -184,19 +185,35 @@ def policy_format(path: str | os.PathLike) -> str:
     return "sb3"
 
 
-def load_controller(path: str | os.PathLike, name: str | None = None) -> Any:
+def load_controller(path: str | os.PathLike, name: str | None = None, *,
+                    trust_pickle: bool = False) -> Any:
     """A controller (``predict``/``reset``) from any supported policy format (module
     doc): the loader ``hsv-gym evaluate --model`` and the sweeps use. A relative path is
-    taken from the working directory (RLlib's loaders want an absolute one)."""
+    taken from the working directory (RLlib's loaders want an absolute one). Nothing in
+    the files is run (:mod:`hsv_gym_agents.safe_load`): an RLlib checkpoint, which is a
+    pickle, is refused unless ``trust_pickle``; export it with
+    :func:`export_torch_policy` instead."""
+    if str(path).startswith("pretrained:"):
+        from .evaluate import load_policy
+
+        return load_policy(str(path), name=name, trust_pickle=trust_pickle)
     path = Path(path).expanduser().resolve()
     fmt = policy_format(path)
     if fmt == "torch":
         return TorchPolicy.load(path, name=name)
     if fmt == "rllib":
+        if not trust_pickle:
+            from .safe_load import UnsafePolicyFile
+
+            raise UnsafePolicyFile(
+                f"{path} is an RLlib checkpoint, which is a pickle and can run code when "
+                "loaded: refused. Export its policy (hsv_gym_agents.rllib."
+                "export_torch_policy: policy.npz + policy.json, loaded without pickle) or "
+                "pass --trust-pickle if you trust its source")
         return RLlibPolicy.from_checkpoint(path, name=name)
     from .evaluate import load_policy
 
-    return load_policy(path, name=name)
+    return load_policy(path, name=name, trust_pickle=trust_pickle)
 
 
 class _GreedyController(abc.ABC):

@@ -21,7 +21,10 @@ Either artifact then evaluates from the command line::
 
     hsv-gym evaluate --env hsv_gym/CoupledPitch-v3 --config test --model runs/rllib_ppo/policy \
         --baseline open_loop --out runs/rllib_eval
-    hsv-gym evaluate ... --model runs/rllib_ppo/checkpoint ...
+    hsv-gym evaluate ... --model runs/rllib_ppo/checkpoint --trust-pickle ...
+
+(an RLlib checkpoint is a pickle: ``hsv-gym evaluate`` loads one only with
+``--trust-pickle``; the exported policy loads without pickle).
 
 Budget: ``--iterations`` × ``--train-batch`` env steps (default 20 × 2000 = 40 000).
 Measured on the ``test`` config with the defaults (seed 0, 2 env runners, 207 s of

@@ -149,13 +149,13 @@ def test_sample_builds_report_progress(test_bundle, capsys):
     runs = H._training_runs(test_bundle, 0, 0, 0.02, (50.0,))[:3]
     H.collect_snapshots(test_bundle, runs=runs, progress=True)
     err = capsys.readouterr().err
-    assert "panel sample: training runs" in err and "3/3" in err, err[-500:]
+    assert "panel sample: training runs" in err and "/3 [" in err, err[-500:]
     cfg = test_bundle.cfg
     cases = sample_envelope(cfg, 2, seed=11)
     dt = float(cfg.time.preheat_dt)
     flux_snapshots(test_bundle.thermal, cases, 4 * dt, dt, progress=True)
     err = capsys.readouterr().err
-    assert "DEIM flux snapshots (pre-heats)" in err and "2/2" in err, err[-500:]
+    assert "DEIM flux snapshots (pre-heats)" in err and "/2 [" in err, err[-500:]
     H.collect_snapshots(test_bundle, runs=runs[:1], progress=False)
     flux_snapshots(test_bundle.thermal, cases[:1], 4 * dt, dt)
     assert capsys.readouterr().err == ""

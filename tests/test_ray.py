@@ -186,9 +186,15 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
     # given as the relative path the docs show (issue 30: RLlib's loader raised "URI has
     # empty scheme" on one)
     monkeypatch.chdir(tmp_path)
+    # an RLlib checkpoint is a pickle: refused without --trust-pickle (issue 31)
     rc = main(["evaluate", "--env", COUPLED, "--config", "test", "--model",
                os.path.join("rl", "checkpoint"), "--baseline", "open_loop", "--episodes",
-               "2", "--no-replay", "--out", "eval_ckpt"])
+               "2", "--no-replay", "--out", "eval_refused"])
+    assert rc == 2 and "is an RLlib checkpoint, which is a pickle" in capsys.readouterr().err
+    assert not (tmp_path / "eval_refused" / "metrics.json").exists()
+    rc = main(["evaluate", "--env", COUPLED, "--config", "test", "--model",
+               os.path.join("rl", "checkpoint"), "--trust-pickle", "--baseline", "open_loop",
+               "--episodes", "2", "--no-replay", "--out", "eval_ckpt"])
     assert rc == 0
     rows = {}
     for name, d in (("policy", out / "eval"), ("checkpoint", tmp_path / "eval_ckpt")):

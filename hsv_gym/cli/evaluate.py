@@ -35,7 +35,15 @@ def register(subparsers: Any) -> None:
                    help="model.zip or run directory, exported torch policy directory "
                         "(policy.npz), RLlib checkpoint directory, or pretrained:NAME (a "
                         "policy shipped with the package, e.g. pretrained:coupled; refused "
-                        "on other physics) (repeatable)")
+                        "on other physics) (repeatable). Nothing in a model file is run: SB3 "
+                        "zips and vecnormalize.pkl load without unpickling, shipped policies "
+                        "are checked against their sha256 first, RLlib checkpoints (pickles) "
+                        "are refused; see --trust-pickle")
+    p.add_argument("--trust-pickle", action="store_true",
+                   help="load model files with SB3's, pickle's and RLlib's own loaders, "
+                        "which run any code the files hold: only for files from a source "
+                        "you trust (an RLlib checkpoint, an SB3 model with entries the "
+                        "safe loader does not know)")
     p.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = "
                         + ", ".join(DEFAULT_BASELINES) + ")")
@@ -86,10 +94,12 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
                     training: Mapping[str, Any] | None = None, verbose: bool = True,
                     policies: Mapping[str, Any] | None = None,
                     design_grid: str = "train",
-                    design_training: str = "train_v1") -> dict[str, Path]:
+                    design_training: str = "train_v1",
+                    trust_pickle: bool = False) -> dict[str, Path]:
     """Evaluate and write the report (shared by ``evaluate`` and ``demo``); the fixed
     baselines are designed on ``design_grid`` for training distribution
-    ``design_training``."""
+    ``design_training``; ``models`` load without running code from them unless
+    ``trust_pickle`` (:func:`hsv_gym_agents.rllib.load_controller`)."""
     from hsv_gym_agents.baselines import make_baseline
     from hsv_gym_agents.evaluate import aggregate, evaluate_controllers
     from hsv_gym_agents.report import write_report
@@ -109,7 +119,8 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
         p = Path(m)
         label = str(m) if str(m).startswith("pretrained:") else model_label(p, i)
         try:
-            ctrls[label] = load_controller(p, name=label)
+            ctrls[label] = load_controller(m if str(m).startswith("pretrained:") else p,
+                                           name=label, trust_pickle=trust_pickle)
         except FileNotFoundError as err:
             raise CliError(str(err)) from None
         learned.append(label)
@@ -141,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
                             scenario_set=args.scenario_set, episodes=args.episodes,
                             config=args.config, preheat_s=args.preheat_s,
                             replay=not args.no_replay, design_grid=args.design_grid,
-                            design_training=args.training)
+                            design_training=args.training, trust_pickle=args.trust_pickle)
     print(f"report: {paths['report']}")
     print(f"metrics: {paths['metrics']}")
     return 0
