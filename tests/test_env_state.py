@@ -251,3 +251,77 @@ def test_longer_reference_schedule_grows_the_env_arena():
     assert b._core._env_layout.shapes["ref_t"][0] < s.env["ref_t"].shape[0]
     b.set_state(s)
     assert_rows_equal(rollout(b, actions(12, seed=4)), ref)
+
+
+def _failing_sim_reset(core):
+    """A simulator reset that writes garbage into the member's rows, then fails (as the
+    Newton equilibrium does at a buckled flight: issue 31 item 3)."""
+    from hsv_gym.dynamics.simulation import SimulationError
+
+    def reset(fcs, *, idx, **kw):
+        st = core.sim.state
+        st.X[idx] = 1e9
+        st.XI[idx] = 7
+        raise SimulationError("static equilibrium did not converge (injected)")
+
+    return reset
+
+
+@pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
+def test_a_failed_reset_leaves_the_env_as_it_was(env_id, monkeypatch):
+    """Issue 31 (3): a reset that raised left a half-reset env that still stepped (t =
+    0.01 s, M_y ≈ -8.9e6 N·m). Now the env, its generator included, is exactly as before
+    the call: the next steps equal those of an env that never saw the failed reset."""
+    env = make(env_id, flight_sampling="fixed", thermal_reset_cache=False)
+    twin = make(env_id, flight_sampling="fixed", thermal_reset_cache=False)
+    for e in (env, twin):
+        e.reset(seed=3)
+        rollout(e, actions(5))
+    before = env.get_state()
+    monkeypatch.setattr(env._core.sim, "reset", _failing_sim_reset(env._core))
+    with pytest.raises(ValueError, match=r"injected"):
+        env.reset(seed=11, options={"flight": {"mach": 6.0, "altitude_km": 30.0}})
+    monkeypatch.undo()
+    assert env.get_state().same_as(before)
+    acts = actions(12, seed=5)
+    assert_rows_equal(rollout(env, acts), rollout(twin, acts))
+    # and a reset after it works as on the twin
+    o1, _ = env.reset(seed=4)
+    o2, _ = twin.reset(seed=4)
+    assert o1.tobytes() == o2.tobytes()
+
+
+def test_a_failed_member_reset_leaves_every_member_consistent(monkeypatch):
+    """The vector env: the member whose reset fails is left as it was (state and
+    generator), the members reset before it have new episodes with their counters
+    zeroed, those after it are untouched."""
+    venv = make_vec(COUPLED, 3, flight_sampling="fixed", thermal_reset_cache=False)
+    ref = make_vec(COUPLED, 3, flight_sampling="fixed", thermal_reset_cache=False)
+    for v in (venv, ref):
+        v.reset(seed=[1, 2, 3])
+        for _ in range(4):
+            v.step(np.full((3, 1), 0.5))
+    core = venv.unwrapped._core
+    before = [venv.unwrapped.get_state(i) for i in range(3)]
+    real = core.sim.reset
+    calls = []
+
+    def second_fails(fcs, *, idx, **kw):
+        calls.append(int(idx[0]))
+        if len(calls) == 2:
+            return _failing_sim_reset(core)(fcs, idx=idx, **kw)
+        return real(fcs, idx=idx, **kw)
+
+    monkeypatch.setattr(core.sim, "reset", second_fails)
+    with pytest.raises(ValueError, match=r"injected"):
+        venv.reset(options={"reset_mask": np.array([True, True, True])})
+    monkeypatch.undo()
+    after = [venv.unwrapped.get_state(i) for i in range(3)]
+    assert calls == [0, 1]
+    assert not after[0].same_as(before[0]) and after[0].elapsed_steps == 0
+    assert after[1].same_as(before[1]) and after[2].same_as(before[2])
+    # members 1 and 2 go on as the reference env's, which saw no reset
+    a = np.full((3, 1), -0.25)
+    o, *_ = venv.step(a)
+    o_ref, *_ = ref.step(a)
+    assert o[1:].tobytes() == o_ref[1:].tobytes()

@@ -574,6 +574,55 @@ class PitchCore:
         ``flight_sampling="uniform_validated"`` flights whose pre-heated state is outside
         the ROM's validated region (:meth:`_validated`) are redrawn too (at most 50).
         """
+        snapshot = self._member_snapshot(i)
+        try:
+            self._start_member(i, rng, options)
+        except BaseException:
+            # atomic: a failed reset (no equilibrium, every redraw buckled, bad options)
+            # leaves member i exactly as it was, never a half-reset simulator row
+            self._member_restore(i, snapshot)
+            raise
+
+    def _member_snapshot(self, i: int) -> tuple[Any, ...]:
+        """Copies of member i's state (the rows :mod:`hsv_gym.envs.env_state` captures,
+        raw: a few microseconds) for :meth:`_member_restore`."""
+        st = self.sim.state
+        rows = {name: getattr(self, name)[i].copy() for name in self.MEMBER_ROWS}
+        items = {name: getattr(self, name)[i] for name in self.MEMBER_ITEMS}
+        trace = None if self.trace is None or i != 0 else (list(self.trace),
+                                                             self._trace_pending)
+        return (st.X[i].copy(), st.XI[i].copy(), self._env_layout, self._E[i].copy(), rows,
+                items, trace)
+
+    def _member_restore(self, i: int, snap: tuple[Any, ...]) -> None:
+        X, XI, layout, E, rows, items, trace = snap
+        st = self.sim.state
+        st.X[i], st.XI[i] = X, XI
+        if layout is self._env_layout:
+            self._E[i] = E
+        else:  # the failed reset grew the env arena (a longer reference schedule)
+            for name in layout.names:
+                src = layout.view(E[None, :], name)[0]
+                full = self._env_layout.view(self._E, name)
+                if np.ndim(src) == 0:
+                    full[i] = src
+                else:
+                    dst = full[i]
+                    dst[:src.shape[0]] = src
+                    if name == "ref_v":
+                        dst[src.shape[0]:] = src[-1]
+                    elif name == "ref_t":
+                        dst[src.shape[0]:] = np.inf
+        for name, row in rows.items():
+            getattr(self, name)[i] = row
+        for name, item in items.items():
+            getattr(self, name)[i] = item
+        if trace is not None and self.trace is not None:
+            self.trace[:] = trace[0]
+            self._trace_pending = trace[1]
+
+    def _start_member(self, i: int, rng: np.random.Generator,
+                      options: Mapping[str, Any] | None) -> None:
         sampled = (self.s.flight_sampling != "fixed"
                    and not (isinstance(options, Mapping) and "flight" in options))
         validated = sampled and self.s.flight_sampling == "uniform_validated"
@@ -900,8 +949,15 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         self._ended = state.needs_reset
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        self._core.start_member(0, self.np_random, options)
+        # atomic: a reset that raises restores the generator too (start_member restores
+        # the member), so the env is exactly as before the call
+        rng, rng_seed = self._np_random, self._np_random_seed
+        try:
+            super().reset(seed=seed)
+            self._core.start_member(0, self.np_random, options)
+        except BaseException:
+            self._np_random, self._np_random_seed = rng, rng_seed
+            raise
         self._core.observe([0], [self.np_random])
         self._elapsed = 0
         self._ended = False

@@ -215,8 +215,6 @@ class PitchVectorEnv(VectorEnv):
             self._np_random, self._np_random_seed = seeding.np_random(int(seed))
         idx = np.flatnonzero(mask)
         self._reset_members(idx, options or None)
-        self._autoreset[idx] = False
-        self._elapsed[idx] = 0
         return self._out(self._core.obs), self._infos()
 
     def _reset_members(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
@@ -226,8 +224,18 @@ class PitchVectorEnv(VectorEnv):
         for i in idx:
             i = int(i)
             opts = options if options is not None or fn is None else fn(i)
-            core.start_member(i, self._rngs[i], opts)
+            # a member whose reset raises is left as it was (PitchCore.start_member is
+            # atomic), with its generator; the members before it are reset, those after
+            # it untouched: every member is consistent when the exception propagates
+            saved = self._rngs[i].bit_generator.state
+            try:
+                core.start_member(i, self._rngs[i], opts)
+            except BaseException:
+                self._rngs[i].bit_generator.state = saved
+                raise
             core.observe([i], [self._rngs[i]])
+            self._autoreset[i] = False
+            self._elapsed[i] = 0
 
     def step(self, actions):
         if self.num_threads is not None:
