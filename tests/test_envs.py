@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import pickle
+import re
 import subprocess
 import sys
 import warnings
@@ -458,6 +459,65 @@ def test_flight_without_static_equilibrium_is_redrawn_or_named(monkeypatch):
     calls["n"] = 0
     with pytest.raises(ValueError, match=r"flight mach = 6\.5, altitude_km = 35.*buckled"):
         env.reset(options={"flight": {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.0}})
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_start_guards_hold_at_every_preheat(env_id):
+    """Issue 31 (2): the guards held only at the config's own pre-heat; at 800-1500 s a
+    start the ROM shows as buckled, or above the skin's temperature limit, was accepted
+    and the episode died at its first step. Over a (flight, pre-heat) grid spanning the
+    envelope corners and the pre-heats the training and held-out sets use, every explicit
+    flight either starts valid (k* positive definite, skin and shield under their limits,
+    no thermal_limit at the first step) or is refused naming why; a sampled flight always
+    starts valid (redrawn)."""
+    import itertools
+
+    env = make(env_id, flight_sampling="fixed")
+    core = env.unwrapped._core
+    cfg = core.s.cfg
+    (m0, m1), (h0, h1) = cfg.envelope.mach, cfg.envelope.altitude
+    refused = started = 0
+    for preheat, mach, alt in itertools.product((200.0, 800.0, 1500.0), (m0, m1), (h0, h1)):
+        opts = {"flight": {"mach": mach, "altitude_km": alt / 1e3, "alpha_deg": 2.0},
+                "preheat_s": preheat}
+        try:
+            env.reset(seed=0, options=opts)
+        except ValueError as err:
+            assert re.search(r"buckled|above its limit|equilibrium", str(err)), err
+            refused += 1
+            continue
+        started += 1
+        assert np.linalg.eigvalsh(core.sim.state.k[0])[0] > 0
+        *_, term, _, info = env.step(np.zeros(1))
+        assert info["termination_reason"] != "thermal_limit", (preheat, mach, alt)
+    assert started > 0
+    sampled = make(env_id, flight_sampling="uniform")
+    for preheat in (200.0, 800.0, 1500.0):
+        for seed in range(3):
+            sampled.reset(seed=seed, options={"preheat_s": preheat})
+            c = sampled.unwrapped._core
+            assert np.linalg.eigvalsh(c.sim.state.k[0])[0] > 0
+            assert c._start_refusal(0) is None
+
+
+def test_start_guards_refuse_and_redraw(monkeypatch):
+    """The guards fire: with the skin limit below every start temperature an explicit
+    flight is refused naming the temperature and the limit and a sampled one exhausts
+    its redraws; an indefinite k* is refused as buckled."""
+    env = make("hsv_gym/CoupledPitch-v3", flight_sampling="uniform", thermal_reset_cache=False)
+    core = env.unwrapped._core
+    env.reset(seed=0)
+    monkeypatch.setattr(core, "T_skin_max", 200.0)
+    with pytest.raises(ValueError, match=r"flight mach = 6\.5.*the pre-heated skin starts at "
+                                         r"\d+ K, above its limit 200 K"):
+        env.reset(options={"flight": {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 2.0}})
+    with pytest.raises(ValueError, match=r"above its limit 200 K.*\(20 sampled flights"):
+        env.reset(seed=1)
+    monkeypatch.undo()
+    monkeypatch.setattr(np.linalg, "eigvalsh", lambda a: np.array([-3.5, 1.0]))
+    with pytest.raises(ValueError, match=r"buckled in the ROM \(lowest eigenvalue of the "
+                                         r"reduced stiffness k\* = -3\.5 <= 0\)"):
+        env.reset(options={"flight": {"mach": 6.5, "altitude_km": 35.0, "alpha_deg": 2.0}})
 
 
 def test_uniform_validated_sampling_redraws_outside_the_validated_region(monkeypatch):

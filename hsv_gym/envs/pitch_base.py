@@ -655,9 +655,9 @@ class PitchCore:
                              f"row start outside the ROM's validated region (last: {where}: "
                              f"{err}); use flight_sampling='uniform' or another preheat_s")
         raise ValueError(
-            f"{where}: {err}. The pre-heated surface is thermally buckled there or close to "
-            "it; use a higher altitude, a lower Mach number, a lower alpha or a shorter "
-            "pre-heat"
+            f"{where}: {err}. The pre-heated surface is thermally buckled there, close to "
+            "it or too hot; use a higher altitude, a lower Mach number, a lower alpha or a "
+            "shorter pre-heat"
             + (" (20 sampled flights in a row)" if sampled else "")) from err
 
     def _map_buckled(self, flight: FlightSpec, preheat_s: float) -> bool:
@@ -678,8 +678,29 @@ class PitchCore:
         inside = not bool(b.surrogate.gp.extrapolating(st.a[i:i + 1, :b.kriging_dims])[0])
         return inside and bool(np.linalg.eigvalsh(st.k[i])[0] > 0.0)
 
+    def _start_refusal(self, i: int) -> str | None:
+        """Why member i's pre-heated start state is not a valid episode start, or None:
+        the guards at the episode's own flight and pre-heat (issue 31): the ROM's reduced
+        stiffness k* is positive definite (not buckled), and the skin and heat-shield
+        maxima are at or below their materials' limits (the thermal_limit termination
+        would end the episode at its first step). Needs :func:`env_observe` of member i."""
+        lam = float(np.linalg.eigvalsh(self.sim.state.k[i])[0])
+        if not lam > 0.0:
+            return ("the pre-heated surface is buckled in the ROM (lowest eigenvalue of the "
+                    f"reduced stiffness k* = {lam:.3g} <= 0)")
+        skin, shield = float(self._O[i, L.O_SKIN]), float(self._O[i, L.O_SHIELD])
+        if not skin <= self.T_skin_max:
+            return (f"the pre-heated skin starts at {skin:.0f} K, above its limit "
+                    f"{self.T_skin_max:.0f} K (TIMETAL 834)")
+        if not shield <= self.T_shield_max:
+            return (f"the pre-heated heat shield starts at {shield:.0f} K, above its limit "
+                    f"{self.T_shield_max:.0f} K (René 41)")
+        return None
+
     def reset_member(self, i: int, scenario: EpisodeScenario) -> None:
-        """Pre-heat (or take the cached pre-heated state), equilibrate, start member i."""
+        """Pre-heat (or take the cached pre-heated state), equilibrate, start member i;
+        SimulationError when the start state fails :meth:`_start_refusal` (the caller
+        redraws a sampled flight or names an explicit one)."""
         flight, ref, pulse, preheat = scenario
         s = self.s
         fc = FlightCondition(flight.mach, flight.altitude, flight.alpha)
@@ -690,7 +711,7 @@ class PitchCore:
         skey = key + (pulse.amplitude if on0 else 0.0,)
         row = self._state_cache.get(skey) if s.thermal_reset_cache else None
         if row is not None:  # the exact start state a reset computed before
-            st.X[i], st.XI[i] = row
+            st.X[i], st.XI[i], refusal = row
             st.pulse[i] = (pulse.t_start, pulse.duration, pulse.amplitude)
         else:
             cached = self._thermal_cache.get(key) if s.thermal_reset_cache else None
@@ -698,16 +719,19 @@ class PitchCore:
             self.sim.reset([fc], preheat=preheat, pulse=[pulse], idx=idx,
                            thermal_state=None if cached is None else cached[None, :],
                            **self._fuselage_kw())
+            # anchor the temperature maxima now, so a cache hit starts anchored (the
+            # anchor is a function of the state: the maxima stay bitwise the same)
+            env_observe(*self._kargs(), np.array([i], dtype=np.int64), self._O,
+                        self._raw, self.obs)
+            refusal = self._start_refusal(i)
             if s.thermal_reset_cache:
                 if cached is None:
                     self._cache_thermal(key, st.a[i].copy())
-                # anchor the temperature maxima now, so a cache hit starts anchored (the
-                # anchor is a function of the state: the maxima stay bitwise the same)
-                env_observe(*self._kargs(), np.array([i], dtype=np.int64), self._O,
-                            self._raw, self.obs)
-                self._state_cache[skey] = (st.X[i].copy(), st.XI[i].copy())
+                self._state_cache[skey] = (st.X[i].copy(), st.XI[i].copy(), refusal)
                 while len(self._state_cache) > 512:
                     self._state_cache.popitem(last=False)
+        if refusal is not None:
+            raise SimulationError(refusal)
         st = self.sim.state
         self.flight[i], self.reference[i], self.pulse[i] = flight, ref, pulse
         self._set_reference_arrays(i, ref)
