@@ -128,9 +128,11 @@ class PretrainedSpec:
         """Raise :class:`PretrainedMismatch` unless ``env`` has this policy's physics."""
         diffs = self.differences(env)
         if diffs:
-            physics = any(not d.startswith("env family") for d in diffs)
-            hint = (f"the physics changed since it was exported; {_REBUILD}" if physics
-                    else f"play it on {self.env_id}")
+            # another env family: the fix is the right env id, whatever else differs
+            # (the other family's ROM operators differ by construction)
+            family = any(d.startswith("env family") for d in diffs)
+            hint = (f"play it on {self.env_id}" if family
+                    else f"the physics changed since it was exported; {_REBUILD}")
             raise PretrainedMismatch(
                 f"pretrained policy {self.name!r} (trained on {self.env_id}, config "
                 f"{self.config!r}) does not match this env: " + "; ".join(diffs)

@@ -343,7 +343,9 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
         assert r.metrics["return"] == pytest.approx(
             meta["benchmark"]["heldout_return"][r.scenario], abs=1e-9)
     # refused on another env family, and on other physics, before any episode
-    with pytest.raises(PretrainedMismatch, match="env family coupled"):
+    # (issue 31: the hint told the user to re-run the benchmark; it names the env id now)
+    with pytest.raises(PretrainedMismatch, match=r"env family coupled.*Play it on "
+                                                 r"hsv_gym/CoupledPitch-v3$"):
         evaluate_controllers({"p": load_pretrained(path.name, root=dest)}, SURFACE,
                              scen[:1], config="test", replay=False)
     stale = tmp_path / "stale"

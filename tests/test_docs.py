@@ -142,6 +142,20 @@ def test_site_renders_offline_and_tables_have_headers(site):
     assert (site / "_assets" / "mathjax" / "LICENSE").is_file()
 
 
+def test_cache_format_page_names_the_current_files():
+    """Issue 31 (10): the cache-format page showed old file names (_v5, ecsw-1)."""
+    from hsv_gym.cache import CACHE_FORMAT
+    from hsv_gym.hyperreduction import FLUX_VERSION, VERSION
+    from hsv_gym.rom.bundle import FORMAT_VERSION
+
+    page = (ROOT / "docs" / "reference" / "cache-format.md").read_text()
+    for name in (f"rom_<config>_<config hash>_v{FORMAT_VERSION}.npz",
+                 f"hyperreduction_<config>_<hash>_{VERSION}_c{CACHE_FORMAT}.npz",
+                 f"fluxdeim_<config>_<hash>_{FLUX_VERSION}_c{CACHE_FORMAT}.npz",
+                 f"`format` (cache format, {CACHE_FORMAT})"):
+        assert name in page, name
+
+
 def test_strict_build_fails_on_a_broken_link_and_on_a_raising_block(tmp_path):
     """The two failures the site relies on strict mode for (a canary on the installed
     MkDocs / markdown-exec versions)."""

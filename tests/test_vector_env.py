@@ -131,3 +131,58 @@ def test_num_threads_is_validated():
     with pytest.raises(ValueError, match=r"num_threads = 0 must be an integer in \[1, "):
         gym.make_vec(ENV_IDS[0], num_envs=2, vectorization_mode="vector_entry_point",
                      num_threads=0, config="test")
+
+
+@pytest.mark.parametrize("seed, match", [
+    (1.5, r"seed = 1\.5 must be None, an integer or a list"),  # was: raw TypeError
+    ("7", r"seed = '7' must be None"),
+    (-3, r"seed = -3 must be an integer >= 0"),
+    ([0, 1.5], r"seed\[1\] = 1\.5 must be None or an integer >= 0"),
+    ([0, True], r"seed\[1\] = True"),
+])
+def test_bad_reset_seeds_are_named(seed, match):
+    """Issue 31 (10)."""
+    venv = gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2,
+                        vectorization_mode="vector_entry_point", config="test", preheat_s=20.0)
+    with pytest.raises(ValueError, match=match):
+        venv.reset(seed=seed)
+    venv.reset(seed=[3, None])  # still usable after the refusals
+
+
+def test_copy_must_be_a_bool():
+    """Issue 31 (10): copy="no" was read as true."""
+    with pytest.raises(ValueError, match=r"copy = 'no' must be True or False"):
+        gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2, copy="no",
+                     vectorization_mode="vector_entry_point", config="test", preheat_s=20.0)
+
+
+def test_num_envs_beyond_the_memory_is_refused_with_the_estimate(monkeypatch):
+    """Issue 31 (8): the documented maximum num_envs (2^20) needs ~15 GB and failed deep
+    inside with numpy's MemoryError. A vector env of >= MEMORY_CHECK_FROM members checks
+    its estimate against the available memory first. The estimate is checked against
+    tracemalloc's count of a real core."""
+    import tracemalloc
+
+    from hsv_gym.envs import vector as V
+
+    v = gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2, config="test", preheat_s=20.0,
+                     vectorization_mode="vector_entry_point")
+    settings = v.unwrapped.settings
+    per = V.member_bytes(settings)
+    tracemalloc.start()
+    core = V.PitchCore(settings, n=2048)
+    held, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    del core
+    assert 0.8 <= held / 2048 / per <= 1.25
+    assert peak / 2048 <= per * V.BUILD_PEAK_FACTOR * 1.1
+    monkeypatch.setattr(V, "available_memory", lambda: 64 * 2**20)  # 64 MiB
+    with pytest.raises(ValueError, match=r"num_envs = 8192 needs about 0\.\d GiB \([\d.]+ KiB "
+                                         r"per member\), more than the 0\.1 GiB of memory "
+                                         r"available; use at most \d+ members"):
+        gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=8192, config="test",
+                     preheat_s=20.0, vectorization_mode="vector_entry_point")
+    monkeypatch.setattr(V, "available_memory", lambda: 2**40)
+    big = gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=1024, config="test",
+                       preheat_s=20.0, vectorization_mode="vector_entry_point")
+    assert big.num_envs == 1024

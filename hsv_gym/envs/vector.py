@@ -71,6 +71,59 @@ from hsv_gym.envs.spec import EpisodeLengthSpec
 from hsv_gym.envs.surface_pitch import SurfacePitchEnv
 
 MAX_NUM_ENVS = 1 << 20  # members of one vector env (memory: ~14 kB each)
+#: a vector env of more members first checks its memory estimate against the memory
+#: available (:func:`check_memory`)
+MEMORY_CHECK_FROM = 1024
+
+
+#: peak / steady memory while a vector env is built (temporaries of its construction),
+#: calibrated: tracemalloc on the test config, N = 1,024 and 4,096, 18.3 / 6.2 and
+#: 18.1 / 6.0 KB per member
+BUILD_PEAK_FACTOR = 3.0
+
+
+def member_bytes(settings: Any) -> int:
+    """Bytes one member of a vector env with these settings holds [B]: the per-member rows
+    of the arrays of a one-member :class:`PitchCore` and its simulator (arenas, scratch,
+    outputs), measured on such a core (within 3 % of tracemalloc's count at N = 4,096)."""
+    core = PitchCore(settings, n=1)
+    seen: set[int] = set()
+    total = 0
+    for obj in (core, core.sim, core.sim.state):
+        for v in vars(obj).values():
+            if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == 1 \
+                    and id(v) not in seen:
+                seen.add(id(v))
+                total += v.nbytes
+    return total
+
+
+def available_memory() -> int | None:
+    """MemAvailable of /proc/meminfo [B] (None where there is none)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def check_memory(num_envs: int, settings: Any, available: int | None = None) -> None:
+    """Refuse (ValueError, with the estimate) a vector env whose members would need more
+    than 90 % of the available memory while it is built (:func:`member_bytes` x
+    :data:`BUILD_PEAK_FACTOR`), before anything of that size is allocated."""
+    avail = available_memory() if available is None else available
+    if avail is None:
+        return
+    per = int(member_bytes(settings) * BUILD_PEAK_FACTOR)
+    need = per * num_envs
+    if need > 0.9 * avail:
+        raise ValueError(f"num_envs = {num_envs} needs about {need / 2**30:.1f} GiB "
+                         f"({per / 1024:.1f} KiB per member), more than the "
+                         f"{avail / 2**30:.1f} GiB of memory available; use at most "
+                         f"{int(0.9 * avail // per)} members here")
 
 __all__ = ["PitchVectorEnv", "CoupledPitchVectorEnv", "SurfacePitchVectorEnv"]
 
@@ -109,6 +162,8 @@ class PitchVectorEnv(VectorEnv):
                             f"{sorted(defaults)}")
         self.settings = resolve_settings(self.env_class._variant, **{**defaults, **kwargs})
         self.num_envs = int(num_envs)
+        if self.num_envs >= MEMORY_CHECK_FROM:
+            check_memory(self.num_envs, self.settings)
         self._core = PitchCore(self.settings, n=self.num_envs)
         steps = self.settings.episode_steps
         if max_episode_steps is not None and (
@@ -122,6 +177,8 @@ class PitchVectorEnv(VectorEnv):
         #: the steps an episode lasts (a limit above the env's own length cannot lengthen it)
         self.max_episode_steps = steps if max_episode_steps is None else min(
             int(max_episode_steps), steps)
+        if not isinstance(copy, bool | np.bool_):
+            raise ValueError(f"copy = {copy!r} must be True or False")
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1
@@ -194,12 +251,21 @@ class PitchVectorEnv(VectorEnv):
         N = self.num_envs
         if seed is None:
             return [None] * N
-        if isinstance(seed, int | np.integer):
+        if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+            if seed < 0:
+                raise ValueError(f"seed = {seed!r} must be an integer >= 0")
             return [int(seed) + i for i in range(N)]
+        if isinstance(seed, str | bytes | bool) or not hasattr(seed, "__iter__"):
+            raise ValueError(f"seed = {seed!r} must be None, an integer or a list of "
+                             f"num_envs = {N} integers or None")
         seeds = list(seed)
         if len(seeds) != N:
             raise ValueError(f"seed list has {len(seeds)} entries; num_envs = {N}")
-        return seeds
+        for j, s in enumerate(seeds):
+            if s is not None and (isinstance(s, bool) or not isinstance(s, int | np.integer)
+                                  or s < 0):
+                raise ValueError(f"seed[{j}] = {s!r} must be None or an integer >= 0")
+        return [None if s is None else int(s) for s in seeds]
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
