@@ -4,6 +4,7 @@ conduction model (hsv_gym.thermal.model) on the coarse ``test`` configuration.""
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -208,3 +209,80 @@ def test_paper_condition_400s(model, cfg, record_property):
     assert mm["skin"][1] < 873.0
     assert mm["shield"][1] < 1500.0
     assert mm["all"][0] > 293.0
+
+
+_BUILD_WITH_WORKERS = """
+import sys
+import numpy as np
+from hsv_gym.config import load_config
+from hsv_gym.thermal.pod import build_thermal_model, collect_snapshots
+model = build_thermal_model(load_config("test"))
+cases = np.array([[6.5, 0.03, 35000.0, 293.0]] * 8)
+print("ready", flush=True)
+collect_snapshots(model, cases, 1.0e5, 0.05, None, n_workers=2, progress=False)
+"""
+
+
+def _children(pid: int) -> list[int]:
+    import pathlib
+
+    out = []
+    for p in pathlib.Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                stat = (p / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(p.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (dead, not yet reaped by init) counts as gone
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux")
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
+def test_a_killed_build_leaves_no_worker_alive(sig):
+    """Issue 31 (5): a ROM build stopped by SIGTERM or SIGKILL during the thermal snapshots
+    left its two worker processes alive (~176 MB each, one pair still alive after 28
+    minutes). The workers now die with the building process."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", _BUILD_WITH_WORKERS],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers: list[int] = []
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(workers) < 2:
+            time.sleep(0.2)
+            workers = _children(proc.pid)
+        assert len(workers) >= 2, workers
+        time.sleep(1.0)  # the workers are inside their runs
+        os.kill(proc.pid, getattr(signal, sig))
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.2)
+        assert not any(_alive(w) for w in workers), [w for w in workers if _alive(w)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for w in set(workers) | set(_children(proc.pid)):  # never leave one behind
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)

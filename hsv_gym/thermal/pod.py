@@ -140,9 +140,43 @@ def paper_case(cfg: HsvConfig) -> tuple[float, float, float, float]:
 _WORKER_MODEL: ThermalModel | None = None
 
 
-def _init_worker(model: ThermalModel) -> None:
+def _die_with_parent(parent_pid: int) -> None:
+    """In a worker: ask the kernel for SIGTERM when the parent process dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``), so a build killed with SIGKILL/SIGTERM leaves no worker
+    running; elsewhere a no-op. Exits at once if the parent is already gone."""
+    import os
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent_pid:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def _init_worker(model: ThermalModel, parent_pid: int | None = None) -> None:
     global _WORKER_MODEL
+    if parent_pid is not None:
+        _die_with_parent(parent_pid)
     _WORKER_MODEL = model
+
+
+def _terminate(ex: ProcessPoolExecutor) -> None:
+    """Cancel the pending runs and terminate the worker processes of ``ex``."""
+    procs = list(getattr(ex, "_processes", {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
 
 
 def _run_case(model: ThermalModel | None, case: Sequence[float], duration: float, dt: float,
@@ -168,7 +202,9 @@ def collect_snapshots(
     """Full-order runs for each case row ``(M, α_net, h, T0)`` → snapshots (n_dof, n_snap).
 
     Runs are distributed over ``n_workers`` processes (``ProcessPoolExecutor``; the model is
-    sent once per worker); ``n_workers <= 1`` runs serially in-process. Columns are ordered
+    sent once per worker); ``n_workers <= 1`` runs serially in-process. The workers end
+    with the build: they are terminated when it raises or is interrupted, and (Linux) the
+    kernel signals them when the building process dies, even by SIGKILL. Columns are ordered
     by case, then time (including the initial state of each run).
     """
     cases = np.atleast_2d(np.asarray(cases, dtype=float))
@@ -185,14 +221,23 @@ def collect_snapshots(
                 if bar is not None:
                     bar.update(1)
         else:
-            with ProcessPoolExecutor(max_workers=min(n_workers, len(cases)),
-                                     initializer=_init_worker, initargs=(model,)) as ex:
+            import os
+
+            ex = ProcessPoolExecutor(max_workers=min(n_workers, len(cases)),
+                                     initializer=_init_worker, initargs=(model, os.getpid()))
+            try:
                 futs = {ex.submit(_run_case, None, c, duration, dt, record_every, refresh_dt): i
                         for i, c in enumerate(cases)}
                 for f in as_completed(futs):
                     results[futs[f]] = f.result()
                     if bar is not None:
                         bar.update(1)
+            except BaseException:
+                # interrupted (KeyboardInterrupt, SIGTERM turned into an exception) or a
+                # failed run: stop the workers now rather than after their current runs
+                _terminate(ex)
+                raise
+            ex.shutdown(wait=True)
     finally:
         if bar is not None:
             bar.close()
