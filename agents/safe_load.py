@@ -15,8 +15,9 @@ any code when loaded. This module reads both without that:
   the weights (``*.pth``) it loads with ``torch.load(weights_only=True)``. An entry of any
   other kind is refused (:class:`UnsafePolicyFile`), naming it.
 * :func:`load_vecnormalize` unpickles with a restricted unpickler that resolves only the
-  globals a ``VecNormalize`` pickle holds (:data:`VECNORMALIZE_GLOBALS`: the class, its
-  ``RunningMeanStd``, gymnasium's ``Box``, numpy arrays, dtypes and random generators);
+  globals a ``VecNormalize`` pickle holds (:data:`VECNORMALIZE_GLOBALS`: the class and
+  hsv_gym's own subclass of it, its ``RunningMeanStd``, gymnasium's ``Box``, numpy arrays,
+  dtypes and random generators);
   anything else (``os.system``, ``builtins.eval``, ...) is refused before it is called.
 
 ``trust_pickle=True`` (``hsv-gym evaluate --trust-pickle``) uses SB3's and pickle's own
@@ -58,6 +59,8 @@ SAFE_CLASSES: frozenset[tuple[str, str]] = frozenset(
 #: the globals a VecNormalize pickle may resolve (module, name)
 VECNORMALIZE_GLOBALS: frozenset[tuple[str, str]] = frozenset([
     ("stable_baselines3.common.vec_env.vec_normalize", "VecNormalize"),
+    # hsv_gym's own subclass (the scheduled-clamp learners of the benchmark)
+    ("hsv_gym_agents.train", "ScheduleClampVecNormalize"),
     ("stable_baselines3.common.running_mean_std", "RunningMeanStd"),
     ("gymnasium.spaces.box", "Box"),
     ("numpy", "dtype"), ("numpy", "ndarray"),
