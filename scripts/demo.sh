@@ -16,7 +16,7 @@ python -c 'import tensorboard' 2>/dev/null || python -m pip install -q 'tensorbo
     || echo "note: tensorboard unavailable; training runs without TensorBoard logs" >&2
 
 if python -c 'import importlib.util, sys; sys.exit(importlib.util.find_spec("hsv_gym.cli.demo") is None)'; then
-    exec hsv-gym demo --out demo_out "$@"
+    exec hsv-gym demo --out demo_out --force "$@"
 fi
 
 echo "note: the 'hsv-gym demo' command (train + evaluate + report) is not available yet;" >&2

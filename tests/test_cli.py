@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -335,3 +336,56 @@ def test_stability_json_and_sweep(capsys, test_bundle):
     assert [r["altitude_km"] for r in sweep["rows"]] == [float(h) for h in range(25, 46)]
     assert main(["stability", "--config", "test", "--preheat-s", "-1"]) == 2
     assert "preheat" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------- outputs (issue 31)
+def test_out_folders_are_checked_before_any_work(tmp_path, capsys):
+    """Issue 31 (6): an unusable --out (an existing file, an unwritable path) was found only
+    after the whole evaluation, as a traceback; existing reports were overwritten
+    silently; --out "" wrote into the working directory. Each is now one line, exit 2,
+    before any work (the baselines below would take minutes)."""
+    f = tmp_path / "file"
+    f.write_text("x")
+    cases = [("", r"--out = '': give an output folder"),
+             (str(f), r"is an existing file, not a folder"),
+             (str(f / "sub"), r"cannot be written")]
+    for out, match in cases:
+        rc = main(["evaluate", "--config", "test", "--baseline", "all", "--out", out])
+        err = capsys.readouterr().err
+        assert rc == 2 and re.search(match, err) and err.count("\n") == 1, (out, err)
+    prev = tmp_path / "prev"
+    prev.mkdir()
+    (prev / "report.md").write_text("an earlier report")
+    rc = main(["evaluate", "--config", "test", "--baseline", "open_loop", "--out", str(prev)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "already holds a previous run (report.md); pass --force" in err
+    assert (prev / "report.md").read_text() == "an earlier report"
+    rc = main(["evaluate", "--config", "test", "--baseline", "open_loop", "--episodes", "1",
+               "--preheat-s", "4", "--no-replay", "--design-grid", "coarse", "--force",
+               "--out", str(prev)])
+    assert rc == 0 and (prev / "report.md").read_text() != "an earlier report"
+    capsys.readouterr()
+
+
+def test_scaled_preheats_and_training_arguments_are_checked_up_front(tmp_path, capsys):
+    """A --preheat-s that scales a set's explicit pre-heats off the thermal step aborted
+    after 12 of 13 scenarios with no report; --n-envs 0 was ignored; --hyperparams
+    errors were tracebacks."""
+    rc = main(["evaluate", "--config", "test", "--baseline", "open_loop", "--preheat-s", "3",
+               "--out", str(tmp_path / "e")])
+    err = capsys.readouterr().err
+    assert rc == 2 and re.search(r"pre-heat of scenario\(s\) .*preheat100_\w+ \(0\.75 s\)"
+                                 r".*--preheat-s 3 scales", err), err
+    assert not (tmp_path / "e" / "metrics.json").exists()
+    base = ["train", "--algo", "ppo", "--config", "test", "--out", str(tmp_path / "t")]
+    assert main([*base, "--n-envs", "0"]) == 2
+    assert "--n-envs = 0 must be >= 1" in capsys.readouterr().err
+    bad = tmp_path / "hp.yml"
+    bad.write_text("hsv_gym/CoupledPitch-v3: {n_envs: 2\n")
+    assert main([*base, "--hyperparams", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "--hyperparams: hyperparameter file" in err and "not valid YAML" in err
+    assert err.count("\n") == 1
+    assert main([*base, "--hyperparams", str(tmp_path / "missing.yml")]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert not (tmp_path / "t" / "model.zip").exists()

@@ -193,7 +193,7 @@ def test_tampered_shipped_policy_is_refused(tmp_path, capsys):
     (d / "meta.json").write_text(json.dumps(meta))
     with pytest.raises(UnsafePolicyFile, match=r"refers to pathlib"):
         load_pretrained(d.name, root)
-    assert not marker.exists() and not (tmp_path / "out").exists()
+    assert not marker.exists() and not (tmp_path / "out" / "metrics.json").exists()
     (d / "extra").write_text("x")  # a file no load reads: not a refusal
     (d / "run.json").write_text("{}")  # one it reads, changed: refused
     with pytest.raises(UnsafePolicyFile, match=r"run\.json differs"):

@@ -39,6 +39,7 @@ import importlib
 import json
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -55,6 +56,8 @@ __all__ = [
     "HelpFormatter",
     "add_config_option",
     "add_json_option",
+    "add_force_option",
+    "check_out_dir",
     "add_training_option",
     "TRAINING_CHOICES",
     "to_jsonable",
@@ -172,6 +175,43 @@ def add_training_option(parser: argparse.ArgumentParser, help: str,
                         default: str | None = "train_v1") -> None:
     """``--training train_v1|train_v2``: a training scenario distribution."""
     parser.add_argument("--training", default=default, choices=TRAINING_CHOICES, help=help)
+
+
+def add_force_option(parser: argparse.ArgumentParser, what: str = "report") -> None:
+    """``--force``: replace a previous ``what`` in ``--out`` (refused without it)."""
+    parser.add_argument("--force", action="store_true",
+                        help=f"replace a previous {what} in --out (refused without it)")
+
+
+def check_out_dir(out: Any, *, option: str = "--out", force: bool = False,
+                  holds: Sequence[str] = ()) -> Path:
+    """The output folder ``out``, checked before any work: not empty, not an existing
+    file, creatable and writable (created here), and holding none of ``holds`` (a previous
+    report or run) unless ``force``. Raises :class:`CliError` (exit code 2) naming the
+    option and the path."""
+    import os
+    import tempfile
+
+    text = "" if out is None else str(out)
+    if not text.strip():
+        raise CliError(f"{option} = {text!r}: give an output folder (an empty path would "
+                       "write into the working directory)")
+    p = Path(text).expanduser()
+    if p.exists() and not p.is_dir():
+        raise CliError(f"{option} = {text!r} is an existing file, not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".hsv_gym_write_check_", dir=p)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise CliError(f"{option} = {text!r} cannot be written "
+                       f"({err.strerror or type(err).__name__})") from None
+    previous = [n for n in holds if (p / n).exists()]
+    if previous and not force:
+        raise CliError(f"{option} = {text!r} already holds a previous run ({', '.join(previous)}"
+                       "); pass --force to replace it, or choose another folder")
+    return p
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

@@ -25,10 +25,16 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
+from hsv_gym.cli import (
+    CliError,
+    add_command,
+    add_config_option,
+    add_force_option,
+    add_training_option,
+    check_out_dir,
+)
 
 #: PPO budget of the demo per env (~80 s of training on the paper config on 2 cores)
 DEFAULT_TIMESTEPS = 300_000
@@ -72,11 +78,17 @@ def first_run_estimate(rom_cached: bool, timesteps: int, n_envs: int = 1) -> str
             "times)")
 
 
+def _sub(env_id: str) -> str:
+    """The subfolder of an env's report with ``--env both`` (coupled, surface)."""
+    return env_id.split("/")[-1].split("Pitch")[0].lower()
+
+
 def register(subparsers: Any) -> None:
     p = add_command(subparsers, "demo", run,
                     help="train a small PPO agent, evaluate vs baselines, write a report",
                     description=__doc__.split("\n\n")[0].replace("\n", " "))
     p.add_argument("--out", default="demo_out", metavar="DIR", help="output directory")
+    add_force_option(p, "demo report (scripts/demo.sh passes --force)")
     add_config_option(p)
     p.add_argument("--timesteps", type=int, default=DEFAULT_TIMESTEPS,
                    help="PPO training budget in env steps (per env)")
@@ -95,16 +107,17 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hsv_gym.cli.evaluate import DEFAULT_BASELINES, evaluate_to_dir
+    from hsv_gym.cli.evaluate import DEFAULT_BASELINES, REPORT_FILES, evaluate_to_dir
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import artifact_path, load_or_build
     from hsv_gym_agents.train import HYPERPARAMS_DIR, train
 
     if args.timesteps < 1:
         raise CliError(f"--timesteps = {args.timesteps} must be >= 1")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     envs = ENV_IDS if args.env == "both" else (args.env,)
+    subs = [""] if len(envs) == 1 else [f"{_sub(e)}/" for e in envs]
+    out = check_out_dir(args.out, force=args.force,
+                        holds=[f"{d}{n}" for d in subs for n in REPORT_FILES])
     t_all = time.perf_counter()
     cfg = load_config(args.config)  # loaded once: training and evaluation share it
     print(first_run_estimate(artifact_path(cfg).is_file(), args.timesteps, len(envs)),
@@ -117,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     env_kwargs = {} if args.preheat_s is None else {"preheat_s": args.preheat_s}
     reports = []
     for k, env_id in enumerate(envs):
-        sub = out if len(envs) == 1 else out / env_id.split("/")[-1].split("Pitch")[0].lower()
+        sub = out if len(envs) == 1 else out / _sub(env_id)
         tag = f" ({k + 1}/{len(envs)})" if len(envs) > 1 else ""
         hp_file = DEMO_HYPERPARAMS[env_id]
         print(f"[2/4] PPO ({hp_file}) on {env_id}: {args.timesteps} steps{tag}", flush=True)

@@ -16,7 +16,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
+from hsv_gym.cli import (
+    CliError,
+    add_command,
+    add_config_option,
+    add_force_option,
+    add_training_option,
+    check_out_dir,
+)
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 #: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state),
@@ -54,6 +61,11 @@ def register(subparsers: Any) -> None:
     add_config_option(p)
     add_playback_options(p, "override the scenarios' pre-heat (CI runs; not the released set)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_force_option(p)
+
+
+#: files of a report in an output folder (a previous one is not replaced without --force)
+REPORT_FILES = ("report.md", "metrics.json")
 
 
 def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
@@ -67,6 +79,28 @@ def add_playback_options(p: argparse.ArgumentParser, preheat_help: str) -> None:
     add_training_option(p, "training distribution the fixed baselines are designed for "
                            "(train_v2: at its five pre-heats, the schedule over the "
                            "thermal state too)")
+
+
+def check_preheats(scenarios: Sequence[Any], cfg: Any, preheat_s: float | None) -> None:
+    """Every scenario's pre-heat valid for ``cfg`` before the first episode (a
+    ``--preheat-s`` override scales the set's explicit pre-heats, which may then miss
+    the thermal step): one CliError naming the scenarios and the rule."""
+    from hsv_gym.envs.pitch_base import parse_preheat
+
+    bad = []
+    for sc in scenarios:
+        if sc.preheat_s is None:
+            continue
+        try:
+            parse_preheat("preheat_s", sc.preheat_s, cfg)
+        except ValueError:
+            bad.append(f"{sc.name} ({sc.preheat_s:g} s)")
+    if bad:
+        how = (f" (--preheat-s {preheat_s:g} scales the set's explicit pre-heats by "
+               f"{preheat_s:g} / 400)" if preheat_s is not None else "")
+        raise CliError(f"pre-heat of scenario(s) {', '.join(bad)} not a whole number of "
+                       f"the config's time.preheat_dt = {cfg.time.preheat_dt:g} s{how}; "
+                       "choose another --preheat-s")
 
 
 def resolve_baselines(baselines: Sequence[str], with_learned: bool) -> list[str]:
@@ -128,6 +162,7 @@ def evaluate_to_dir(out: str | Path, env_id: str, *, models: Sequence[str] = (),
         ctrls[label] = pol
         learned.append(label)
     scen = get_scenario_set(scenario_set, env_id, limit=episodes, preheat_s=preheat_s)
+    check_preheats(scen, config, preheat_s)
     t0 = time.perf_counter()
     if verbose:
         print(f"evaluating {len(ctrls)} controllers x {len(scen)} scenarios "
@@ -147,6 +182,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("give at least one --model PATH or --baseline NAME (or --baseline all)")
     if args.episodes is not None and args.episodes < 1:
         raise CliError(f"--episodes = {args.episodes} must be >= 1")
+    check_out_dir(args.out, force=args.force, holds=REPORT_FILES)
     # --model alone: compare with the open-loop step and ZVD (the report's targets)
     paths = evaluate_to_dir(args.out, args.env, models=args.model, baselines=args.baseline,
                             scenario_set=args.scenario_set, episodes=args.episodes,

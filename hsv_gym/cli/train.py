@@ -12,7 +12,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option, add_training_option
+from hsv_gym.cli import (
+    CliError,
+    add_command,
+    add_config_option,
+    add_force_option,
+    add_training_option,
+    check_out_dir,
+)
 
 ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
 
@@ -54,6 +61,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="run directory")
+    add_force_option(p, "run (model.zip)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,6 +79,17 @@ def run(args: argparse.Namespace) -> int:
     if args.timesteps is not None and args.timesteps < low:
         raise CliError(f"--timesteps = {args.timesteps} must be >= {low}"
                        + (" (0 with --imitate: imitation only)" if low == 0 else ""))
+    if args.n_envs is not None and args.n_envs < 1:
+        raise CliError(f"--n-envs = {args.n_envs} must be >= 1")
+    if args.eval_freq is not None and args.eval_freq < 1:
+        raise CliError(f"--eval-freq = {args.eval_freq} must be >= 1")
+    from hsv_gym_agents.train import load_hyperparams
+
+    try:  # the hyperparameter file read and parsed before any work (one-line errors)
+        load_hyperparams(args.algo, args.env, args.hyperparams)
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise CliError(f"--hyperparams: {err}") from None
+    check_out_dir(args.out, force=args.force, holds=("model.zip",))
     env_kwargs = {} if args.preheat_s is None else {"preheat_s": args.preheat_s}
     eval_set = None if str(args.eval_set).lower() == "none" else args.eval_set
     res = train(args.algo, args.env, args.out, timesteps=args.timesteps, seed=args.seed,
