@@ -488,3 +488,27 @@ def test_lock_timeout_is_a_clear_error_not_a_second_build(tmp_path):
     finally:
         held.release()
     assert built == []
+
+
+@pytest.mark.parametrize("cut", ["bundle.ops_ref.k", "bundle.aero.Psi_b",
+                                 "bundle.surrogate.gp.alpha"])
+def test_self_consistent_forgery_with_cut_arrays_is_refused_at_load(cut, tmp_cache, test_cfg,
+                                                                    test_bundle, monkeypatch):
+    """Issue 31 (7): a forged artifact whose manifest matches its arrays (checksum, names,
+    shapes) but whose arrays are cut to other shapes loaded and failed later with a numpy
+    broadcast error. The bundle's arrays are checked against each other at load
+    (RomBundle.check_shapes): one CacheWarning naming the array, then a rebuild."""
+    path = _seed_cache(test_cfg, test_bundle)
+    arrays = dict(test_bundle.to_arrays())
+    arrays[cut] = arrays[cut][..., :-1]
+    _, meta = load_artifact(path, kind="rom")
+    key = json.loads(manifest_path(path).read_text())["key"]
+    save_artifact(path, arrays, meta, kind="rom", key=key)  # a valid manifest for it
+    build = _Counter(test_bundle)
+    monkeypatch.setattr(bundle_mod, "build_bundle", build)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        load_or_build(test_cfg, progress=False)
+    msg = _one_warning(rec)
+    assert "inconsistent ROM arrays" in msg and cut.removeprefix("bundle.") in msg, msg
+    assert build.calls == 1

@@ -138,6 +138,42 @@ class RomBundle:
     def n_modes(self) -> int:
         return int(self.basis.Phi.shape[1])
 
+    def check_shapes(self) -> None:
+        """Raise ValueError, naming the array, unless the bundle's arrays agree with each
+        other: m = Φ's columns throughout the operators, the aerodynamic maps and the
+        kriging outputs (m(m+1)/2 + m + 2), the thermal POD size in the kriging trend. A
+        cache file that passes its checksum but holds arrays cut to other shapes is then
+        refused at load, not a numpy broadcast error later."""
+        m = self.n_modes
+        n_out = m * (m + 1) // 2 + m + 2
+        b, o, a, sg = self.basis, self.ops_ref, self.aero, self.surrogate
+        r = int(np.shape(self.thermal.Psi)[1]) if np.ndim(self.thermal.Psi) == 2 else -1
+        P = int(np.shape(a.Psi_rot)[0]) if np.ndim(a.Psi_rot) == 2 else -1
+        n_k = int(np.shape(sg.gp.X)[0]) if np.ndim(sg.gp.X) == 2 else -1
+        want = {
+            "basis.Phi": (np.shape(b.Phi)[0] if np.ndim(b.Phi) == 2 else -1, m),
+            "ops_ref.k": (m, m), "ops_ref.C_q": (m, 2), "ops_ref.A_qq": (2, 2),
+            "ops_ref.A_qd": (2, m), "ops_ref.A_wq": (2, 2), "ops_ref.A_wd": (2, m),
+            "aero.Psi_rot": (P, m), "aero.Psi_b": (P, m), "aero.Psi_d": (P, m),
+            "surrogate.y_ref": (n_out,), "surrogate.S": (n_out, r),
+            "surrogate.gp.X": (n_k, self.kriging_dims), "surrogate.gp.alpha": (n_k, n_out),
+            "surrogate.gp.y_mean": (n_out,), "surrogate.gp.y_std": (n_out,),
+        }
+        roots = {"basis": b, "ops_ref": o, "aero": a, "surrogate": sg}
+        bad = []
+        for name, shape in want.items():
+            obj: Any = roots[name.split(".")[0]]
+            for part in name.split(".")[1:]:
+                obj = getattr(obj, part)
+            if tuple(np.shape(obj)) != tuple(shape) or -1 in shape:
+                bad.append(f"{name} {tuple(np.shape(obj))} (expected {tuple(shape)})")
+        if b.n_modes + b.n_ldrv != m:
+            bad.append(f"basis n_modes + n_ldrv = {b.n_modes + b.n_ldrv} != {m} columns")
+        if not 1 <= self.kriging_dims <= max(r, 1):
+            bad.append(f"kriging_dims = {self.kriging_dims} outside [1, {r}]")
+        if bad:
+            raise ValueError("inconsistent ROM arrays: " + "; ".join(bad))
+
     @functools.cached_property
     def fingerprint(self) -> str:
         """SHA-256 (16 hex digits) of the structural and thermal bases: identifies the
@@ -587,6 +623,7 @@ def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any], key: str) -> Ro
     b = RomBundle.from_arrays(arrays)
     if b.config_hash != key or config_hash(b.cfg) != key:
         raise ValueError(f"bundle config hash {b.config_hash} differs from {key}")
+    b.check_shapes()
     return b
 
 
