@@ -395,6 +395,7 @@ def cached_build(path: str | Path, *, kind: str, key: Mapping[str, Any],
                 warnings.warn(f"hsv_gym cache: {path} {why}; rebuilding", CacheWarning,
                               stacklevel=2)
         obj = build()
+        release_heap()  # a build's temporaries (snapshots, factorisations) go back to the OS
         arrays, meta = encode(obj)
         try:
             save_artifact(path, arrays, meta, kind=kind, key=key)
@@ -429,6 +430,36 @@ def _wait_for(lock: Any, path: Path, timeout: float, heartbeat_s: float,
                 say(f"hsv_gym cache: still waiting for another process building "
                     f"{path.name} ({waited / 60:.1f} min so far; its lock: "
                     f"{lock_path(path).name})")
+
+
+def release_heap() -> None:
+    """Collect garbage and hand the freed heap back to the operating system (glibc's
+    ``malloc_trim``; elsewhere only the collection). A build frees its temporaries, but
+    glibc keeps the pages: measured on the paper config, the hyper-reduction build left
+    the process at 428 MB after ``gc.collect()`` and 257 MB after the trim (185 MB before
+    the build), and a whole first demo held 5.4 GB through its training."""
+    import gc
+
+    gc.collect()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL("libc.so.6").malloc_trim(0)
+        except (OSError, AttributeError):
+            pass
+
+
+def rss_mb() -> float | None:
+    """This process's resident set size [MB] (/proc/self/status; None elsewhere)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def stderr_line(msg: str) -> None:

@@ -7,10 +7,10 @@
 #
 # Environments .venv-latest (the dev extra) and .venv-latest-ray (the ray and test
 # extras), upgraded to the newest allowed releases on every run (pip --upgrade
-# --upgrade-strategy eager; torch stays the CPU wheel of TORCH_SPEC when none is
-# installed). It prints the resolved versions of the main dependencies first, so a failure
-# can be matched to the release that caused it; then the same pytest, mypy and Ray steps
-# as scripts/test.sh. Run it on a schedule (e.g. weekly) and before `bash scripts/lock.sh`;
+# --upgrade-strategy eager; torch too, to the newest release the range allows: on this
+# machine's pip that is the 2.14.1 build on its disk, a CUDA build of ~5.5 GB). It prints
+# the resolved versions of the main dependencies first, so a failure can be matched to
+# the release that caused it; then the same pytest, mypy and Ray steps as scripts/test.sh. Run it on a schedule (e.g. weekly) and before `bash scripts/lock.sh`;
 # CI's `.ci/run` uses the locks.
 set -euo pipefail
 # shellcheck source=scripts/test.sh

@@ -85,7 +85,11 @@ hsv_gym_setup() {
     source "$venv/bin/activate"
 
     local need_install=1
-    if [[ -n "$lock" && -z "${HSV_GYM_FORCE_INSTALL:-}" && -f "$stamp" &&
+    # the latest kinds upgrade once per shell (scripts/test-latest.sh sets them up twice)
+    local done_var="HSV_GYM_UPGRADED_${kind//-/_}"
+    if [[ -z "$lock" && -n "${!done_var:-}" ]]; then
+        need_install=0
+    elif [[ -n "$lock" && -z "${HSV_GYM_FORCE_INSTALL:-}" && -f "$stamp" &&
           "$stamp" -nt pyproject.toml && "$stamp" -nt "$lock" ]] &&
         python - "$HSV_GYM_ROOT" <<'PY' 2>/dev/null
 import pathlib, sys
@@ -118,6 +122,7 @@ PY
             hsv_gym_pip install -q --no-deps --no-build-isolation -e .
         fi
         touch "$stamp"
+        [[ -n "$lock" ]] || printf -v "$done_var" 1
     fi
 }
 

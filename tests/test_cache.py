@@ -512,3 +512,23 @@ def test_self_consistent_forgery_with_cut_arrays_is_refused_at_load(cut, tmp_cac
     msg = _one_warning(rec)
     assert "inconsistent ROM arrays" in msg and cut.removeprefix("bundle.") in msg, msg
     assert build.calls == 1
+
+
+def test_a_build_hands_its_freed_heap_back(tmp_path, monkeypatch):
+    """Issue 31 (8): the first demo held 5.4 GB through its training after the builds
+    (glibc keeps freed pages). cached_build releases the heap after every build (the
+    paper hyper-reduction build: 428 MB after gc, 257 MB after the trim), not on a load."""
+    import hsv_gym.cache as C
+
+    calls = []
+    monkeypatch.setattr(C, "release_heap", lambda: calls.append(1))
+    kw = dict(kind="x", key={"k": 1}, build=lambda: np.arange(4.0),
+              encode=lambda a: ({"a": a}, {}), decode=lambda arr, meta: arr["a"])
+    C.cached_build(tmp_path / "a.npz", **kw)
+    assert calls == [1]
+    C.cached_build(tmp_path / "a.npz", **kw)  # loaded: nothing to release
+    assert calls == [1]
+    monkeypatch.undo()
+    before = C.rss_mb()
+    C.release_heap()
+    assert before is not None and C.rss_mb() is not None

@@ -107,6 +107,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from hsv_gym.cache import rss_mb
     from hsv_gym.cli.evaluate import DEFAULT_BASELINES, REPORT_FILES, evaluate_to_dir
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import artifact_path, load_or_build
@@ -125,8 +126,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"[1/4] ROM for config {args.config!r} (cached after the first build)", flush=True)
     t0 = time.perf_counter()
     bundle = load_or_build(cfg, progress=True)
-    print(f"      {bundle.n_modes} structural modes, ready in {time.perf_counter() - t0:.1f} s",
-          flush=True)
+    rss = rss_mb()
+    print(f"      {bundle.n_modes} structural modes, ready in {time.perf_counter() - t0:.1f} s"
+          + ("" if rss is None else f" (process RSS {rss:.0f} MB)"), flush=True)
     env_kwargs = {} if args.preheat_s is None else {"preheat_s": args.preheat_s}
     reports = []
     for k, env_id in enumerate(envs):
@@ -138,8 +140,9 @@ def run(args: argparse.Namespace) -> int:
                     config=cfg, env_kwargs=env_kwargs, eval_preheat_s=args.preheat_s,
                     progress_bar=not args.no_progress,
                     hyperparams_file=str(HYPERPARAMS_DIR / hp_file), training=args.training)
-        print(f"      {res.timesteps} steps in {res.wall_s:.1f} s ({res.fps:.0f} steps/s)",
-              flush=True)
+        rss = rss_mb()
+        print(f"      {res.timesteps} steps in {res.wall_s:.1f} s ({res.fps:.0f} steps/s"
+              + ("" if rss is None else f"; process RSS {rss:.0f} MB") + ")", flush=True)
         print(f"[3/4] evaluation on heldout_v1{tag} (fixed baselines: {args.design_grid} grid)",
               flush=True)
         training = {"algo": "PPO", "hyperparams": f"agents/hyperparams/{hp_file}",
