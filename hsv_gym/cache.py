@@ -450,18 +450,6 @@ def release_heap() -> None:
             pass
 
 
-def rss_mb() -> float | None:
-    """This process's resident set size [MB] (/proc/self/status; None elsewhere)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
 def stderr_line(msg: str) -> None:
     """Print one message line to stderr (an ``announce`` callback for :func:`cached_build`)."""
     print(msg, file=sys.stderr, flush=True)

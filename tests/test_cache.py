@@ -529,6 +529,4 @@ def test_a_build_hands_its_freed_heap_back(tmp_path, monkeypatch):
     C.cached_build(tmp_path / "a.npz", **kw)  # loaded: nothing to release
     assert calls == [1]
     monkeypatch.undo()
-    before = C.rss_mb()
-    C.release_heap()
-    assert before is not None and C.rss_mb() is not None
+    C.release_heap()  # runs on this platform (glibc: malloc_trim; else the collection)

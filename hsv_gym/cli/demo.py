@@ -107,10 +107,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hsv_gym.cache import rss_mb
     from hsv_gym.cli.evaluate import DEFAULT_BASELINES, REPORT_FILES, evaluate_to_dir
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import artifact_path, load_or_build
+    from hsv_gym.soak import rss_mb
     from hsv_gym_agents.train import HYPERPARAMS_DIR, train
 
     if args.timesteps < 1:
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     bundle = load_or_build(cfg, progress=True)
     rss = rss_mb()
     print(f"      {bundle.n_modes} structural modes, ready in {time.perf_counter() - t0:.1f} s"
-          + ("" if rss is None else f" (process RSS {rss:.0f} MB)"), flush=True)
+          f" (process RSS {rss:.0f} MB)", flush=True)
     env_kwargs = {} if args.preheat_s is None else {"preheat_s": args.preheat_s}
     reports = []
     for k, env_id in enumerate(envs):
@@ -142,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
                     hyperparams_file=str(HYPERPARAMS_DIR / hp_file), training=args.training)
         rss = rss_mb()
         print(f"      {res.timesteps} steps in {res.wall_s:.1f} s ({res.fps:.0f} steps/s"
-              + ("" if rss is None else f"; process RSS {rss:.0f} MB") + ")", flush=True)
+              f"; process RSS {rss:.0f} MB)", flush=True)
         print(f"[3/4] evaluation on heldout_v1{tag} (fixed baselines: {args.design_grid} grid)",
               flush=True)
         training = {"algo": "PPO", "hyperparams": f"agents/hyperparams/{hp_file}",
