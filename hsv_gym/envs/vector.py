@@ -154,6 +154,8 @@ class PitchVectorEnv(VectorEnv):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {render_mode!r}; the vector env supports None "
                              "or 'rgb_array' (member 0)")
+        if not isinstance(copy, bool | np.bool_):
+            raise ValueError(f"copy = {copy!r} must be True or False")
         defaults = {k: p.default for k, p in _init_params(self.env_class).items()}
         defaults.pop("render_mode")
         unknown = set(kwargs) - set(defaults)
@@ -177,8 +179,6 @@ class PitchVectorEnv(VectorEnv):
         #: the steps an episode lasts (a limit above the env's own length cannot lengthen it)
         self.max_episode_steps = steps if max_episode_steps is None else min(
             int(max_episode_steps), steps)
-        if not isinstance(copy, bool | np.bool_):
-            raise ValueError(f"copy = {copy!r} must be True or False")
         self.copy = bool(copy)
         self.num_threads = _check_threads(num_threads)
         self._core.parallel = self.num_envs > 1 and self.num_threads != 1
