@@ -11,6 +11,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 
 from hsv_gym.envs.env_state import (
     FINGERPRINT_TOL,
@@ -90,3 +91,65 @@ def test_fingerprint_sees_one_flipped_entry_but_not_round_off(test_bundle):
     assert fingerprint_distance(f0, fp(flipped)) > 100 * FINGERPRINT_TOL
     noisy = W * (1.0 + 1e-9 * rng.standard_normal(W.size))
     assert fingerprint_distance(f0, fp(noisy)) < 1e-3 * FINGERPRINT_TOL
+
+
+def test_a_rebuild_in_the_same_process_is_bitwise_identical():
+    """Issue 31 (4): every rebuild differed (1e-11 to 5e-7 relative), because ARPACK drew
+    its starting vector from a generator whose state advances with each call in the
+    process (measured here before the fix: 20 of the test ROM's 63 arrays differed, by up
+    to 2e-7). Every eigen-solve of the build now starts from the fixed
+    ``arpack_start``: a rebuild in the same process, after other solves, is bitwise the
+    first build."""
+    import warnings
+
+    from hsv_gym.config import load_config
+    from hsv_gym.rom import bundle as bundle_mod
+
+    cfg = load_config("test")
+    memory = dict(bundle_mod._MEMORY)  # the session's bundles stay what later tests get
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            # force: two builds here, not the session's bundle from memory
+            a = bundle_mod.load_or_build(cfg, progress=False, cache=False,
+                                         force=True).to_arrays()
+            b = bundle_mod.load_or_build(cfg, progress=False, cache=False,
+                                         force=True).to_arrays()
+    finally:
+        bundle_mod._MEMORY.clear()
+        bundle_mod._MEMORY.update(memory)
+    assert a.keys() == b.keys() and len(a) > 50
+    differ = [k for k in a if k != "__tree__" and a[k].tobytes() != b[k].tobytes()]
+    assert differ == []
+
+
+_HASHES = textwrap.dedent("""
+    import hashlib, json, warnings
+    from hsv_gym.config import load_config
+    from hsv_gym.rom.bundle import load_or_build
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = load_or_build(load_config("test"), progress=False)
+    print(json.dumps({k: hashlib.sha256(v.tobytes()).hexdigest()
+                      for k, v in b.to_arrays().items() if k != "__tree__"}))
+""")
+
+
+@pytest.mark.slow
+def test_clean_builds_in_fresh_processes_are_bitwise_identical(tmp_path):
+    """Two clean builds of the test ROM in fresh processes and empty caches, at one and at
+    two BLAS/numba threads: bitwise identical at the same thread count. Across thread
+    counts the threaded reductions differ by round-off (the fingerprint shipped policies
+    are checked with accepts that, test above); not bitwise."""
+    def build(threads: int, name: str) -> dict:
+        env = {**os.environ, "HSV_GYM_CACHE": str(tmp_path / name)}
+        for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                    "MKL_NUM_THREADS"):
+            env[var] = str(threads)
+        out = subprocess.run([sys.executable, "-c", _HASHES], env=env, check=True,
+                             capture_output=True, text=True, timeout=900)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    for threads in (1, 2):
+        first, second = build(threads, f"a{threads}"), build(threads, f"b{threads}")
+        assert first == second, [k for k in first if first[k] != second.get(k)]

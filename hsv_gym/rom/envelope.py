@@ -54,6 +54,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from hsv_gym.structure.model import arpack_start
+
 __all__ = ["envelope_grid", "grid_axes", "full_order_modes", "map_lowest_eigenvalue",
            "map_buckled", "preheated_states", "classify_states", "rom_validated",
            "full_order_lowest", "audit_envelope", "signed_frequencies", "DEFAULT_GRID",
@@ -164,7 +166,7 @@ def full_order_lowest(sm, Kstar, n: int = 3) -> np.ndarray:
     Kuu = sm.partition(Kstar)["uu"].tocsc()
     Muu = sm.partition(sm.M)["uu"].tocsc()
     vals = spla.eigsh(Kuu, k=int(n), M=Muu, sigma=0.0, which="LM",
-                      return_eigenvectors=False)
+                      return_eigenvectors=False, v0=arpack_start(Kuu.shape[0]))
     return np.sort(vals)
 
 
@@ -174,7 +176,8 @@ def full_order_modes(sm, Kstar, n: int) -> tuple[np.ndarray, np.ndarray]:
     buckled state (its first eigenvalue is then ≤ 0)."""
     Kuu = sm.partition(Kstar)["uu"].tocsc()
     Muu = sm.partition(sm.M)["uu"].tocsc()
-    vals, vecs = spla.eigsh(Kuu, k=int(n), M=Muu, sigma=0.0, which="LM")
+    vals, vecs = spla.eigsh(Kuu, k=int(n), M=Muu, sigma=0.0, which="LM",
+                            v0=arpack_start(Kuu.shape[0]))
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     vecs = vecs / np.sqrt(np.einsum("ik,ik->k", vecs, Muu @ vecs))

@@ -54,6 +54,14 @@ def uniform_layers(n_nodes: int, T: float) -> LayerTemperatures:
     return {"shield": np.full(n_nodes, float(T)), "skin": np.full(n_nodes, float(T))}
 
 
+def arpack_start(n: int) -> np.ndarray:
+    """The fixed starting vector (n,) of every ARPACK eigen-solve of the build: without one
+    ARPACK draws it from an internal generator whose state advances with every call in
+    the process, so a rebuild (other call order, other process) differed from the first by
+    1e-11 to 5e-7 (issue 31). Seeded normal entries: not orthogonal to any mode."""
+    return np.random.default_rng(20260101).standard_normal(int(n))
+
+
 @dataclass(frozen=True, eq=False)
 class ThermalStructuralState:
     """Stiffness and loads of the structure at one thermal state (full order).
@@ -265,7 +273,7 @@ class StructuralModel:
         if not 1 <= n < self.n_u - 1:
             raise ValueError(f"n = {n} modes must be in [1, {self.n_u - 2}]")
         vals, vecs = spla.eigsh(blocks["uu"].tocsc(), k=n, M=Muu.tocsc(), sigma=0.0,
-                                which="LM")
+                                which="LM", v0=arpack_start(self.n_u))
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         if np.any(vals <= 0):
