@@ -154,7 +154,27 @@ def rate_vector(venv: gym.vector.VectorEnv, batches: int, seed: int = 0) -> floa
 def _quiet_make(env_id: str, **kwargs: Any) -> gym.Env:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # material-range / deprecation notices of the build
+        if env_id == HALFCHEETAH_ID:
+            return _without_mujoco_log(lambda: gym.make(env_id, **kwargs))
         return gym.make(env_id, **kwargs)
+
+
+def _without_mujoco_log(make: Any) -> Any:
+    """``make()`` with MuJoCo's compiler warnings sent to this module's logger instead of
+    its default handler, which appends them to ``MUJOCO_LOG.TXT`` in the working
+    directory (MuJoCo 3.16 and newer warn that Gymnasium's half_cheetah.xml uses the
+    deprecated ``settotalmass``)."""
+    import logging
+
+    import mujoco
+
+    log = logging.getLogger(__name__)
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: log.info("mujoco: %s", msg))
+    try:
+        return make()
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def _quiet_make_vec(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv:
