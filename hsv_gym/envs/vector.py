@@ -83,19 +83,10 @@ BUILD_PEAK_FACTOR = 3.0
 
 
 def member_bytes(settings: Any) -> int:
-    """Bytes one member of a vector env with these settings holds [B]: the per-member rows
-    of the arrays of a one-member :class:`PitchCore` and its simulator (arenas, scratch,
-    outputs), measured on such a core (within 3 % of tracemalloc's count at N = 4,096)."""
-    core = PitchCore(settings, n=1)
-    seen: set[int] = set()
-    total = 0
-    for obj in (core, core.sim, core.sim.state):
-        for v in vars(obj).values():
-            if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == 1 \
-                    and id(v) not in seen:
-                seen.add(id(v))
-                total += v.nbytes
-    return total
+    """Bytes one member of a vector env with these settings holds [B]:
+    :meth:`PitchCore.bytes_per_member` of a one-member core (within 4 % of tracemalloc's
+    count of a 4,096-member core on the test config)."""
+    return PitchCore(settings, n=1).bytes_per_member()
 
 
 def available_memory() -> int | None:
