@@ -84,16 +84,9 @@ class UnsafePolicyFile(ValueError):
 
 
 def _read(path: Path, what: str) -> bytes:
-    import stat
+    from hsv_gym.fileio import read_bounded
 
-    st = path.stat()
-    if not stat.S_ISREG(st.st_mode):
-        raise UnsafePolicyFile(f"{what} {path} is not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise UnsafePolicyFile(f"{what} {path}: {st.st_size:,} bytes, more than the "
-                               f"{MAX_FILE_BYTES:,} a policy file may have")
-    with open(path, "rb") as fh:
-        return fh.read(MAX_FILE_BYTES + 1)
+    return read_bounded(path, what=what, max_bytes=MAX_FILE_BYTES, error=UnsafePolicyFile)
 
 
 # ---------------------------------------------------------------------------- VecNormalize

@@ -117,30 +117,15 @@ def load_yaml(path: str | os.PathLike[str], *, what: str = "YAML file",
     """The document of the YAML file ``path`` (None when empty), through the bounded safe
     loader (module doc). ``what`` names the file in errors ("config file", ...). Raises
     :class:`YamlError`."""
-    p = Path(path)
-    try:
-        st = p.stat()
-    except OSError as err:
-        raise YamlError(f"{what} {str(p)!r}: cannot be read ({err.strerror or err})") from None
-    import stat
+    from hsv_gym.fileio import read_bounded
 
-    if not stat.S_ISREG(st.st_mode):
-        raise YamlError(f"{what} {str(p)!r} is not a regular file")
-    if st.st_size > max_bytes:
-        raise YamlError(f"{what} {p}: {st.st_size:,} bytes, more than the {max_bytes:,} a "
-                        "YAML file may have here")
+    p = Path(path)
+    data = read_bounded(p, what=what, max_bytes=max_bytes, error=YamlError)
     try:
-        with open(p, "rb") as fh:
-            data = fh.read(max_bytes + 1)
-        if len(data) > max_bytes:
-            raise YamlError(f"{what} {p}: more than the {max_bytes:,} bytes a YAML file may "
-                            "have here")
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise YamlError(f"{what} {p}: not UTF-8 text ({err.reason} at byte {err.start})"
                         ) from None
-    except OSError as err:
-        raise YamlError(f"{what} {str(p)!r}: cannot be read ({err.strerror or err})") from None
     loader: _BoundedLoader | None = None
     try:
         loader = _BoundedLoader(text)
