@@ -903,19 +903,6 @@ def _cache_key(bundle: Any, version: str) -> dict[str, str]:
             "rom_format": str(FORMAT_VERSION), "rom_fingerprint": bundle.fingerprint}
 
 
-def cached(bundle: Any) -> bool:
-    """Whether :func:`load_or_build` would load this bundle's result from disk (a valid,
-    checksummed artifact with this config hash and :data:`VERSION`)."""
-    from hsv_gym.cache import ArtifactError, load_artifact
-
-    try:
-        load_artifact(_cache_path(bundle, "hyperreduction", VERSION), kind="ecsw",
-                      key=_cache_key(bundle, VERSION))
-    except ArtifactError:
-        return False
-    return True
-
-
 def load_or_build(bundle: Any, *, rebuild: bool = False, progress: bool = False,
                   **kw: Any) -> HyperReduction:
     """The cached :class:`HyperReduction` of a bundle (built by
