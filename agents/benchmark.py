@@ -23,7 +23,8 @@ loop). Returns of different scenarios differ by an order of magnitude, so the ag
 reported beside the return's is the interquartile mean (IQM) of s over runs ×
 scenarios; both with stratified-bootstrap 95 % intervals (:mod:`hsv_gym_agents.stats`,
 rliable's estimators). Controllers are ranked, and the best learned one picked, by the
-IQM of the return (issue 19's target metric); s weighs every scenario's relative
+IQM of the return (the metric of the report's targets: the best learner against the oracle
+LQR and every fixed baseline); s weighs every scenario's relative
 improvement alike, the return weighs the costly scenarios more. Probability of improvement
 P(learned > baseline) is per scenario over the seeds (a per-scenario ranking, so the
 same for R and s), averaged over scenarios.
@@ -41,177 +42,23 @@ current spec hash, re-runs stale or failed ones, stores each result as it finish
 (resumable after an interruption) and writes ``benchmark.json``, ``benchmark.md`` and
 the figures (:func:`write_benchmark`).
 
-Learner measurements (behind the ``full`` preset)
--------------------------------------------------
-Paper config (hash ``c9ad3e21f599f42d``, force-summation ROM of issue 17 §1), held-out
-set ``heldout_v1``, one seed unless stated, on the 2-core development machine shared with
-three other jobs (load 5-10: PPO ran at ~0.7k steps/s there, 3.9k on an idle machine).
-IQM / mean return over the scenarios (higher is better):
-
-| CoupledPitch-v2 | budget | train | IQM return | mean return |
-|---|---|---|---|---|
-| ppo (ppo.yml), seeds 0-1 | 300k | 317 s | −3.06 [−3.43, −2.73] | −3.30 |
-| ppo, seed 0 | 300k | 414 s | −2.65 | −2.71 |
-| ppo_fs4 (4 stacked frames) | 300k | 365 s | −4.62 | −4.87 |
-| ppo, 16 envs × 128 steps, batch 512, 5 epochs | 300k | 250 s | −3.18 | −3.09 |
-| ppo_lstm (45 steps/s) | 60k (stopped) | ~22 min | eval_v1¹: −2.26 (30k), −4.11 (60k) | – |
-| tqc (90 steps/s) | 50k | 552 s | −5.63 | −13.20 |
-| lqr (oracle) | – | – | −1.58 | −1.79 |
-| lqr_sched (fixed) | – | – | −2.23 | −3.19 |
-| zvd_fixed (fixed) | – | – | −4.32 | −9.24 |
-| open_loop | – | – | −15.00 | −16.39 |
-
-¹ mean return on the in-distribution ``eval_v1`` set during training (PPO: −5.4 at 30k,
-−5.2 at 60k); the run was stopped for its wall time.
-
-SurfacePitch-v2, PPO 300k, seeds 0-1: IQM −10.61 [−11.19, −10.03] (mean −11.14) against
-the oracle LQR −9.79, zvd_fixed −10.63, lqr_sched −11.59, open loop −50.92. What helped:
-nothing beyond plain PPO at this budget — 4 stacked frames learned slower (the
-observation already holds the modal state, so history mostly adds inputs), fewer, larger
-updates were faster per step but not per wall-clock second, RecurrentPPO was more
-sample-efficient early but 16× slower per step, TQC 8× slower per step and far behind
-at equal wall time. PPO's learning curves still rise at 300k on both envs, so the
-budget is the lever the ``full`` preset pulls (2M steps, 5 seeds). What limits the
-learned controller against the oracle LQR is not observability (the observation holds
-the ROM's modal coordinates and rates, the actuator and fuselage states and the flight
-condition) but learning an accurate, flight-dependent linear feedback through a 20 rad/s
-actuator against 22-55 Hz modes sampled at 100 Hz, from returns alone.
-
-Round 6, paper config ``dde145cc69d3a58a`` (v3 ids), CoupledPitch-v3, seed 0, 300k steps
-unless stated, one after the other on an otherwise idle machine; held-out mean return
-(IQM over the 12 scenarios in brackets), eval_v1 = the training curve's last point:
-
-| CoupledPitch-v3 | train | eval_v1 | held-out |
-|---|---|---|---|
-| ppo (ppo.yml) | 113 s | −1.95 | −2.82 (−2.73) |
-| log_std_init −3 (std 0.05) | 90 s | −1.69 (−1.78 at 30k; ppo: −3.89) | −2.82 (−3.02) |
-| ppo_lownoise: log_std_init −3, learning rate 1e-4 | 100 s | −1.49 | −2.49 (−2.52) |
-| log_std_init −3, 256 × 256 networks | 170 s | −2.24 | −3.50 (−3.37) |
-| ARS V2-t, gains affine in flight + temperatures, 2.7M steps | 134 s | −6.5 | −824 (4 term.) |
-| ARS V2-t, one fixed linear gain, 2.8M steps | 195 s | −5.7 | −16.8 |
-
-Why a quieter exploration: the oracle LQR's correction to the reference command has a
-standard deviation of ~0.04 in normalised action units (40 ``train_v1`` episodes), so
-``ppo.yml``'s initial action std of 0.22 is ~6× the signal to learn, and the noise itself
-rings the modes the reward penalises. A least-squares fit of the oracle's correction on
-the normalised observation explains 93 % of its variance with one fixed linear gain and
-98 % with gains affine in the flight condition and temperatures; ARS (Mania et al. 2018;
-all candidates of an iteration batched in one vector env on the same scenarios) searches
-exactly that class from returns alone, but its random directions destabilise some
-high-q∞ flights and the learned schedule extrapolates badly off the training grid, so
-it was removed again (commit ``8e192c2`` has the implementation).
-
-Round 7: imitation of the oracle (:mod:`hsv_gym_agents.imitation`). The fit above says
-the oracle's action is, to 93-98 %, a smooth function of the observation; DAgger learns
-that function from the oracle's own actions at the states the student visits instead of
-from returns. ``dagger_lqr`` (the ``ppo_lownoise`` network, 700 ``train_v1`` episodes =
-140k env steps, ~3 min per seed, no PPO step), 5 seeds, held-out IQM return [95 % CI]
-(mean return); round 7's run ``agents/results/train_v1/benchmark.md`` (``ppo`` and
-``ppo_lownoise`` at 300k steps beside it: coupled −3.77 and −2.77, surface −12.73 and
-−12.15):
-
-| env | dagger_lqr | oracle LQR | best fixed | best reward-only |
-|---|---|---|---|---|
-| Coupled | −1.56 [−1.63, −1.48] (−1.77) | −1.54 (−2.19) | lqr_sched −2.13 | ppo_lownoise −2.77 |
-| Surface | −10.56 [−10.85, −10.29] (−10.63) | −10.01 (−9.81) | zvd_fixed −10.56 | ppo −12.73 |
-
-The student beats its teacher where the teacher's per-episode linearisation is poor
-(CoupledPitch M8/30 km step: −4.27 vs −10.01; SurfacePitch M8/30 km: −10.98 vs −12.26)
-and loses where the held-out heating is outside the training distribution (pre-heat
-100 s and 1200 s against the 400 s of ``train_v1``: SurfacePitch ``preheat1200_step``
-−15.49 vs −9.15). Fitting harder did not help (CoupledPitch-v3 seed 0, held-out mean
-return −1.75 as shipped): 60/30 epochs per round at learning rate 5e-4 −1.93, a
-128 × 128 actor −2.09 (both fit the training labels closer and generalise worse, most of
-it on the pre-heat scenarios).
-
-``dagger_lqr_clamp`` clamps the flight and thermal inputs to the range of round 0's
-episodes (:class:`~hsv_gym_agents.train.ScheduleClampVecNormalize`): the first thermal
-input sits at +6.6 σ of its training spread at the 1200 s pre-heat (−3.1 σ at 100 s),
-while every other held-out input stays within 2.7 σ. Same run, 5 seeds: CoupledPitch-v3
-−1.51 [−1.60, −1.45] (mean −1.74; reaches the oracle's IQM, above every fixed baseline
-with separated intervals), SurfacePitch-v3 −10.32 [−10.63, −10.05] (mean −10.06; above
-``zvd_fixed`` −10.56, intervals overlapping). The clamp was designed after looking at
-the held-out losses, so its held-out gain is not an unseen test; its bounds come from
-the training episodes alone.
-
-PPO after the imitation (``dagger_lqr_ppo``: ``ppo_finetune.yml``, action std 0.011,
-learning rate 3e-5, 40,960 steps of critic warm-up with the actor frozen, 300k steps)
-made it worse on SurfacePitch-v3 seed 0: held-out mean −10.29 vs −10.08, its ``eval_v1``
-curve drifting from −8.03 to −8.07…−8.30; it is kept as a learner (and in the smoke
-preset) but not in ``full``.
-
-Round 8: ``train_v2`` and a fresh held-out set. The unseen-heating failure is a gap of
-the training distribution, not of the learner, so ``train_v2`` draws the pre-heat per
-episode (200-1000 s) and the fixed baselines of such a run are designed at those five
-pre-heats (``lqr_sched`` then schedules on the thermal observation too: on
-``heldout_v1`` it improves from −2.13 to −1.58 coupled and from −11.33 to −10.22
-surface, which raises the bar). ``heldout_v2`` (:mod:`hsv_gym_agents.scenarios`) was
-fixed before any controller was played on it; :func:`retest` plays finished trials on
-it without retraining. Preset ``full_v2`` (``agents/results/``, PPO at 300k), IQM return
-[95 % CI] (mean return):
-
-| env, set | dagger_lqr | ppo_lownoise | ppo | oracle LQR | lqr_sched |
-|---|---|---|---|---|---|
-| Coupled, v1 | −1.45 [−1.48, −1.42] (−1.80) | −2.73 | −3.75 | −1.54 (−2.19) | −1.58 |
-| Surface, v1 | −9.63 [−9.70, −9.57] (−9.66) | −11.55 | −11.80 | −10.01 (−9.81) | −10.22 |
-| Coupled, v2 | −1.07 [−1.14, −1.00] (−1.24) | −1.82 | −2.42 | −0.91 (−1.12) | −1.01 |
-| Surface, v2 | −9.49 [−9.52, −9.46] (−8.38) | −11.42 | −11.76 | −9.42 (−8.37) | −9.44 |
-
-(v1, v2: ``heldout_v1``, ``heldout_v2``; ``zvd_fixed``, the next fixed baseline: −4.31,
-−10.53, −2.36, −11.43.)
-
-On ``heldout_v1`` the unclamped ``dagger_lqr`` now meets issue 19's targets on both envs
-(above the oracle's IQM, above every fixed baseline with separated intervals); the
-pre-heat rows are at the teacher's level (SurfacePitch ``preheat1200_step`` −9.20 vs
-−9.15; round 7: −15.49), while the flight-extrapolation rows got somewhat worse on
-CoupledPitch (``M5_h25_step`` −8.19 for seed 1; the same 700 episodes now cover five
-times as many starts). On ``heldout_v2`` it ties the oracle and ``lqr_sched`` (it trails
-the oracle's IQM by 0.07 surface, 0.16 coupled; surface mean return equal) and does not
-beat them:
-there the oracle's linearisation is good everywhere, so there is little for the student
-to gain, and the 1500 s pre-heat lies beyond ``train_v2``'s 1000 s (coupled
-``preheat1500_long`` −0.54 vs the oracle's −0.15). The ``train_v1`` learners on
-``heldout_v2`` (``agents/results/train_v1/heldout_v2/``): ``dagger_lqr`` −1.53 coupled,
-−9.97 surface, ``dagger_lqr_clamp`` the same (−1.53, −9.97): the clamp does not carry
-over to the unseen 700 and 1500 s pre-heats (surface ``preheat1500_step`` −15.83 vs the
-oracle's −8.89), so round 7's clamp gain was specific to ``heldout_v1``. From ``train_v1``
-to ``train_v2`` the PPO rows move little on CoupledPitch (``ppo_lownoise`` −2.77 →
-−2.73, ``ppo`` −3.77 → −3.75) and gain 0.6-0.9 on SurfacePitch (−12.15 → −11.55,
-−12.73 → −11.80), within PPO's run-to-run spread there. A ``train_v2`` PPO run takes
-~1.8× the wall time of a ``train_v1`` one on CoupledPitch (176-208 s vs ~100 s for 300k
-steps): its 2,025 (flight, pre-heat) starts exceed what 1,500 episodes prime, so most
-resets march their pre-heat; SurfacePitch (675 starts, primed) 134-155 s vs ~90 s.
-
-Round 9: the preview the oracle ignored, and headroom. The observation's ``reference``
-block carries δ_ref(t_n) and δ_ref(t_{n+1}) and the env scores the last sub-step of each
-period against δ_ref(t_{n+1}), but ``lqr`` (and so its student) acts on δ_ref(t_n) only.
-``lqr_preview`` adds the certainty-equivalent one-step preview law
-(:func:`~hsv_gym_agents.baselines.lqr_design`; ``lqr_sched_preview`` its fixed,
-gain-scheduled form) and ``lqr_clairvoyant`` plans the whole episode on its linear model
-knowing the future reference and α pulse (headroom, never a bar). ``dagger_lqr_preview``
-imitates ``lqr_preview`` with ``dagger_lqr``'s recipe (nothing tuned). Same ``full_v2``
-run, IQM return [95 % CI] (d_preview, d_lqr: ``dagger_lqr_preview``, ``dagger_lqr``;
-sched, sched_p: ``lqr_sched``, ``lqr_sched_preview``):
-
-| env, set | d_preview | d_lqr | lqr | lqr_preview | sched | sched_p | clairvoyant |
-|---|---|---|---|---|---|---|---|
-| Coupled, v1 | −1.37 [−1.40, −1.33] | −1.45 | −1.54 | −1.41 | −1.58 | −1.45 | −0.92 |
-| Surface, v1 | −8.60 [−8.65, −8.53] | −9.63 | −10.01 | −9.03 | −10.22 | −9.24 | −7.53 |
-| Coupled, v2 | −0.99 [−1.18, −0.85] | −1.07 | −0.91 | −0.83 | −1.01 | −0.93 | −0.23 |
-| Surface, v2 | −8.37 [−8.39, −8.34] | −9.49 | −9.42 | −8.35 | −9.44 | −8.37 | −3.77 |
-
-The preview is worth 10-12 % of the cost of every SurfacePitch reference change and
-3-12 % of CoupledPitch's step rows (nothing on its pulse-only rows: the α pulse is not
-observed ahead). With it the student beats issue 19's bars on ``heldout_v1`` (both envs)
-and on SurfacePitch ``heldout_v2``, and ties the preview baselines there; on
-CoupledPitch ``heldout_v2`` it is short of ``lqr`` (−0.99 vs −0.91) through the
-out-of-envelope rows (1500 s pre-heat, M5.25/27 km), one or two seeds each. A
-receding-horizon version of the preview law with the action bounds (linear MPC over 20
-periods with the LQR cost-to-go as terminal cost; an experiment, not shipped: a bounded
-least-squares solve per step, seconds per episode) gained only 1.7 % more on
-SurfacePitch ``heldout_v2`` (IQM −8.21 vs −8.35), so the causal headroom above
-``lqr_preview`` is small; the clairvoyant rows show that the rest is what knowing the
-future is worth, which no observation-only controller has.
+Learners and presets: why they are what they are
+------------------------------------------------
+Plain PPO's learning curves still rise at 300k steps on both envs, so the ``full``
+presets raise the budget (2M steps, 5 seeds); frame stacking, larger updates,
+RecurrentPPO, TQC and ARS did no better at equal wall time. ``ppo_lownoise`` explores
+more quietly because the oracle LQR's correction to the reference command is small
+(a standard deviation of ~0.04 in normalised action units, ~6× below ``ppo.yml``'s
+initial action std) and the exploration noise itself rings the modes the reward
+penalises. That correction is, to 93-98 % of its variance, a smooth function of the
+observation, so the ``dagger_*`` learners (:mod:`hsv_gym_agents.imitation`) learn it
+from the oracle's own actions at the states the student visits rather than from returns.
+``train_v2`` draws the pre-heat per episode because learners trained on one pre-heat
+extrapolate badly to others, and ``lqr_preview`` (and its student ``dagger_lqr_preview``)
+acts on the one-step reference preview the observation carries, which ``lqr`` ignores.
+The measurements behind these choices — tables of past runs, each with the config hash
+and ids it was measured on — are kept in ``agents/results/benchmark-history.md``; the
+current results are the generated reports in ``agents/results/``.
 
 Commands: ``hsv-gym benchmark --preset full_v2 --out agents/results`` (the final run;
 ``--preset full`` is the ``train_v1`` protocol), ``hsv-gym benchmark retest --set
@@ -418,11 +265,11 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     BenchmarkPreset("quick", "paper", _ENV_IDS, ("ppo",), 2, {"ppo": 300_000}),
     # the final benchmark (README "Benchmark": ~4 h on an idle 2-core machine). The two
     # PPO entries: ppo_lownoise is the better one on CoupledPitch-v3, ppo on
-    # SurfacePitch-v3 (5 seeds x 300k, round 6); frame stacking (ppo_fs4), faster
-    # updates, RecurrentPPO, TQC and ARS did worse (see hsv_gym_agents.benchmark's
-    # "Learner measurements"). dagger_lqr_clamp (imitation of the oracle LQR, schedule
-    # clamped to the trained range, ~3 min per seed) was round 7's best learner on both
-    # envs; PPO after the imitation (dagger_lqr_ppo) did not help
+    # SurfacePitch-v3 (5 seeds x 300k); frame stacking (ppo_fs4), faster
+    # updates, RecurrentPPO, TQC and ARS did worse (see
+    # agents/results/benchmark-history.md). dagger_lqr_clamp (imitation of the oracle LQR, schedule
+    # clamped to the trained range, ~3 min per seed) was the best learner on both envs
+    # on train_v1; PPO after the imitation (dagger_lqr_ppo) did not help
     BenchmarkPreset("full", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
                                                 "dagger_lqr_clamp"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
@@ -430,7 +277,7 @@ PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # the final benchmark on train_v2 (the pre-heat drawn per episode as well; the fixed
     # baselines designed at its five pre-heats): the budgets of "full"; no clamp learner
     # (train_v2 covers the held-out heating, and the clamp did not carry over to the
-    # fresh heldout_v2 in round 8)
+    # fresh heldout_v2)
     BenchmarkPreset("full_v2", "paper", _ENV_IDS, ("ppo", "ppo_lownoise", "dagger_lqr",
                                                    "dagger_lqr_preview"), 5,
                     {"ppo": 2_000_000, "ppo_lownoise": 2_000_000, "dagger_lqr": 0,
@@ -695,7 +542,7 @@ def map_trials(fn: Callable[[dict[str, Any]], dict[str, Any]],
 
     ``backend="local"``: in this process, one after the other (a training run already
     uses both cores of a small machine: the native vector env's threads and torch).
-    ``backend="ray"``: issue 20's :func:`hsv_gym.parallel.map_trials` (``address``: the
+    ``backend="ray"``: the Ray executor :func:`hsv_gym.parallel.map_trials` (``address``: the
     cluster, ``cache``: the :class:`hsv_gym.parallel.CacheFiles` every worker installs),
     one task of :data:`RAY_CPUS_PER_TRIAL` CPUs per trial, submitted in chunks of
     ``chunk`` trials (default: as many as the cluster runs at once) so that results are
@@ -711,7 +558,7 @@ def map_trials(fn: Callable[[dict[str, Any]], dict[str, Any]],
     try:
         from hsv_gym import parallel
     except ImportError as err:
-        raise ValueError(f"backend 'ray' needs hsv_gym.parallel (issue 20): {err}; use "
+        raise ValueError(f"backend 'ray' needs hsv_gym.parallel (the Ray executor): {err}; use "
                          "--backend local") from None
     with parallel.ray_session(address) as info:
         n = chunk or max(int(info["num_cpus"] // RAY_CPUS_PER_TRIAL), 1)
@@ -1074,7 +921,7 @@ def summarize(preset: BenchmarkPreset, results: Sequence[Mapping[str, Any]],
 
 
 def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """Issue 19's targets on one env: the best learned controller (by IQM return) vs the
+    """The benchmark's targets on one env: the best learned controller (by IQM return) vs the
     oracle LQR (IQM return ≥) and vs every fixed baseline (intervals not overlapping)."""
     learned = [n for n in ctrl if ctrl[n]["kind"] == "learned"]
     if not learned:
@@ -1091,7 +938,7 @@ def _targets(ctrl: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         out["oracle_lqr_iqm_return"] = ctrl["lqr"]["iqm_return"]["point"]
         out["reaches_oracle_lqr"] = bool(b["iqm_return"]["point"]
                                          >= ctrl["lqr"]["iqm_return"]["point"])
-    if "lqr_preview" in ctrl:  # the stronger oracle found in round 9 (not the issue's bar)
+    if "lqr_preview" in ctrl:  # the stronger preview oracle (reported, not a target)
         out["oracle_preview_iqm_return"] = ctrl["lqr_preview"]["iqm_return"]["point"]
         out["reaches_oracle_preview"] = bool(b["iqm_return"]["point"]
                                              >= ctrl["lqr_preview"]["iqm_return"]["point"])

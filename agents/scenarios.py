@@ -28,7 +28,7 @@ the heating envelope, not one thermal history. It never draws the held-out pre-h
 at the edge of (100 s: first thermal input 0.350 vs the grid's lowest 0.357) the range
 its starts span. ``train_v2`` was added after ``heldout_v1`` showed that learned
 controllers trained on one pre-heat extrapolate badly to others (see
-:mod:`hsv_gym_agents.benchmark`), so on its heating rows ``heldout_v1`` tests
+``agents/results/benchmark-history.md``), so on its heating rows ``heldout_v1`` tests
 interpolation, and a result on ``train_v2`` is not an unseen test of that choice.
 
 ``HELDOUT_V1`` uses only conditions outside that: Mach 5.0 and 8.0, altitudes 25-30 and
