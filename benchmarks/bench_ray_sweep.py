@@ -3,7 +3,7 @@
 Not a test: prints times and the ratio measured in the same run, the fastest of
 ``--repeats`` interleaved rounds of each (a shared machine's other load changes while it
 runs; interleaving exposes both to it alike; the sequential rounds run while the Ray
-instance idles, its daemons included). Issue 20's targets: an 8-trial sweep with 2 Ray
+instance idles, its daemons included). The targets: an 8-trial sweep with 2 Ray
 workers ≥ 1.7× faster than the sequential loop, identical per-trial numbers; a 1-trial
 sweep ≤ 10 s more than the direct command.
 

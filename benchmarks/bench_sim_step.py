@@ -4,7 +4,7 @@ same meshes, measured in one run. Prints ratios, no pass/fail.
 
     python benchmarks/bench_sim_step.py [--steps 2000]
 
-The design target (issue 7): the production step must not depend on the full-order size,
+The design target: the production step must not depend on the full-order size,
 i.e. ``E3(paper)/E3(test)`` ≈ 1 while ``E1(paper)/E1(test)`` grows with the DOF count.
 """
 

@@ -54,7 +54,7 @@ PATTERNS = ("random", "bang_bang", "chirp")
 
 @dataclass(frozen=True)
 class SoakTargets:
-    """Pass criteria of a soak (Issue 18, item 8)."""
+    """Pass criteria of a soak."""
 
     max_crashes: int = 0
     max_nonfinite: int = 0

@@ -384,7 +384,7 @@ def validate_loads(bundle: RomBundle,
                    flights: tuple[tuple[float, float, float], ...] = LOAD_CHECK_FLIGHTS,
                    *, exact: bool = True, free_oscillation: bool = True,
                    full_order: bool = True) -> dict:
-    """Interface-load consistency of the reduced models (issue 17 §1).
+    """Interface-load consistency of the reduced models.
 
     For each flight (pre-heat 400 s from 293 K, elastic equilibrium at rest, rigid
     mount): the relative differences of the interface load F^{W/B} (z force F_z, hinge

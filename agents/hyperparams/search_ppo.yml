@@ -1,4 +1,4 @@
-# Search space of PPO's hyperparameters for `hsv-gym sweep train` (issue 20's Ray Tune
+# Search space of PPO's hyperparameters for `hsv-gym sweep train` (a Ray Tune
 # search over `hsv-gym train`; format: hsv_gym_agents.tune), merged over the PPO entry of
 # agents/hyperparams/ppo.yml for the chosen env:
 #

@@ -54,7 +54,7 @@ def register(subparsers: Any) -> None:
                    help="training budget (env steps) of every learner, or LEARNER=N for "
                         "one (repeatable)")
     p.add_argument("--backend", default="local", choices=("local", "ray"),
-                   help="trial executor (ray: issue 20's cluster executor)")
+                   help="trial executor (ray: the trials spread over a Ray cluster)")
     p.add_argument("--address", default=None, help="Ray cluster address (--backend ray)")
     p.add_argument("--force", action="store_true", help="re-run finished trials too")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

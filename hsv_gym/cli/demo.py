@@ -46,9 +46,9 @@ DEMO_HYPERPARAMS = {"hsv_gym/CoupledPitch-v3": "ppo_lownoise.yml",
 
 
 #: Wall times [s] of the first ``hsv-gym demo`` (paper config, 300k PPO steps, empty
-#: cache) measured on two 2-core machines: ``quiet`` round 10's run (shared with one test
+#: cache) measured on two 2-core machines: ``quiet`` a run shared with one test
 #: run for part of it: ROM 809 s, panel and flux samples 258 s, PPO at 1,886 steps/s,
-#: evaluation 27 s; 1,255 s in all), ``loaded`` issue 30's fresh-machine run (ROM 1,345 s,
+#: evaluation 27 s; 1,255 s in all), ``loaded`` a run on a fresh, loaded machine (ROM 1,345 s,
 #: PPO at 269 steps/s, 3,581 s in all, so the samples and the evaluation took the other
 #: 1,121 s together). :func:`first_run_estimate` reads them.
 MEASURED_FIRST_DEMO = {

@@ -10,7 +10,7 @@ Table 5 study (Eq. 33 base excitation, 1 s): ``e2_vs_e1_nrmse``, ``e3_vs_e1_nrms
 hyper-reduced pressure loads (``e3hr_vs_e1_nrmse``, ``speedup_e3hr_vs_e1``,
 ``e3hr_panels``); ``--plot DIR`` writes the Fig. 13 analogue.
 
-``check`` also runs the envelope audit (:mod:`hsv_gym.rom.envelope`, issue 17 §2) on a
+``check`` also runs the envelope audit (:mod:`hsv_gym.rom.envelope`) on a
 ``--envelope-grid`` (default 4 × 3 × 5 flights over Table 3, 400 s pre-heat from 293 K):
 ``envelope_validated_fraction`` (flights inside the validated region among those whose
 full-order surface is not buckled; the target is 1), ``envelope_worst_freq_rel_error``

@@ -182,13 +182,13 @@ class CoupledPitchEnv(PitchEnv):
       ``gymnasium.make``.
     * v2: the interface loads are recovered by force summation (the aerodynamic
       resultants minus the surface's inertia) instead of the stiffness form at the
-      reference temperature (issue 17): at static equilibrium F^{W/B} now equals the
+      reference temperature: at static equilibrium F^{W/B} now equals the
       aerodynamic resultant it balances (v1's E3 ROM: lift 11 %, hinge moment 17 % low at
       the Sec. VI.B state), the fuselage feels the surface's whole 2,194 kg (v1: 1,924 kg),
       and the dynamic M_y^{W/B} follows the full-order Eq. (25) load within 3.3 % NRMSE
       (E-study); the observed ``interface`` loads, the moment reward and the hyper-reduced
       panel sample (135 panels, recipe ecsw-2) change with it.
-    * v3: the ROM is valid over the whole Table 3 envelope (issue 17 §2): cold-start
+    * v3: the ROM is valid over the whole Table 3 envelope: cold-start
       snapshot runs, an envelope design grid whose pre-heated states widen the kriging
       box, pool the vibration basis (flexibility-weighted) and set T_ref, thermal LDRVs
       from the exact full-order bowing (10 + 6 vectors, so the observation has 48

@@ -55,7 +55,7 @@ __all__ = ["PitchState", "StateMismatchError", "STATE_FORMAT_VERSION", "capture"
            "settings_fingerprint"]
 
 #: bumped whenever the meaning of a stored field changes (a state of another format is
-#: refused, never reinterpreted). 2: the force-summation interface loads (issue 17) —
+#: refused, never reinterpreted). 2: the force-summation interface loads —
 #: ``r_n``/``r_nm1`` hold past aerodynamic resultants, ``Fwz`` added; ``g_n``, ``gtau``,
 #: ``dT``, ``wqs``, ``cqs`` gone
 STATE_FORMAT_VERSION = 2

@@ -680,7 +680,7 @@ class PitchCore:
 
     def _start_refusal(self, i: int) -> str | None:
         """Why member i's pre-heated start state is not a valid episode start, or None:
-        the guards at the episode's own flight and pre-heat (issue 31): the ROM's reduced
+        the guards at the episode's own flight and pre-heat: the ROM's reduced
         stiffness k* is positive definite (not buckled), and the skin and heat-shield
         maxima are at or below their materials' limits (the thermal_limit termination
         would end the episode at its first step). Needs :func:`env_observe` of member i."""

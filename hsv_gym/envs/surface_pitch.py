@@ -117,11 +117,11 @@ class SurfacePitchEnv(PitchEnv):
       most torsional; the static M_y now rises with δ, as in the paper),
       with the ROM rebuilt on it; registered without ``max_episode_steps`` (the env
       truncates itself at ``episode_duration_s``), as ``CoupledPitch-v1``.
-    * v2: force-summation interface loads (issue 17), as ``CoupledPitch-v2``: the static
+    * v2: force-summation interface loads, as ``CoupledPitch-v2``: the static
       F^{W/B} equals the aerodynamic resultant, the whole surface inertia is carried, and
       the observed M_y^{W/B} oscillation after a step is larger (the stiffness recovery of
       v1 under-read it; the full-order Eq. 25 load is followed within 3.3 % NRMSE).
-    * v3: the ROM valid over the whole Table 3 envelope (issue 17 §2; observation 48
+    * v3: the ROM valid over the whole Table 3 envelope (observation 48
       entries on the paper config, v2: 46), as ``CoupledPitch-v3``.
     """
 

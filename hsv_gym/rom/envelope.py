@@ -1,4 +1,4 @@
-"""Envelope audit of the ROM over the Table 3 flight box, and its buckling map (issue 17 §2).
+"""Envelope audit of the ROM over the Table 3 flight box, and its buckling map.
 
 Every env episode starts from the state a 400 s pre-heat from 293 K reaches at its
 flight (M, α_net, h) (:meth:`hsv_gym.dynamics.simulation.Simulation.preheated_state`).

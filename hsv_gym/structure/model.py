@@ -58,7 +58,7 @@ def arpack_start(n: int) -> np.ndarray:
     """The fixed starting vector (n,) of every ARPACK eigen-solve of the build: without one
     ARPACK draws it from an internal generator whose state advances with every call in
     the process, so a rebuild (other call order, other process) differed from the first by
-    1e-11 to 5e-7 (issue 31). Seeded normal entries: not orthogonal to any mode."""
+    1e-11 to 5e-7. Seeded normal entries: not orthogonal to any mode."""
     return np.random.default_rng(20260101).standard_normal(int(n))
 
 
