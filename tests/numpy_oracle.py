@@ -1,11 +1,11 @@
-"""TEST ORACLE (not product code): the round-1 numpy transcription of the coupled step.
+"""TEST ORACLE (not product code): the original numpy transcription of the coupled step.
 
-Round 4 (issue 17): the interface loads F^W, F^{W/B} are recovered by force summation
+The interface loads F^W, F^{W/B} are recovered by force summation
 (the aerodynamic resultants minus the surface's inertia, :mod:`hsv_gym.rom.structural`)
-instead of the stiffness form; the rest is the round-1 code.
+instead of the stiffness form; the rest is the original numpy code.
 
 The methods below are the numpy step of ``hsv_gym/dynamics/simulation.py`` as it was
-before the compiled kernels replaced it (round 1, verified then against the P1/P2
+before the compiled kernels replaced it (verified then against the P1/P2
 full-order reference), kept verbatim so the tests can check the compiled step against
 an independent, line-by-line numpy implementation of Eqs. (18)-(29), (34)-(36), the
 Δt_AT refresh (PreparedHeating, kriging by ``RomBundle.surrogate_batch``) and the

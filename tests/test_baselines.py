@@ -200,7 +200,7 @@ def _two_pole_model():
 
 
 def test_actuator_double_pole_is_never_a_shaping_mode():
-    """Issue 18 (2): the actuator's split double pole (0.8187 + 2.7e-8 j) carried ~100 %
+    """Regression: the actuator's split double pole (0.8187 + 2.7e-8 j) carried ~100 %
     of the weight, and the shaper design failed with "no non-negative shaper with <= 64
     taps for pole (0.8187...+...j)". Only the flexible mode may be designed on."""
     from hsv_gym_agents.baselines import FLEXIBLE_KINDS

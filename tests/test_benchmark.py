@@ -343,7 +343,7 @@ def test_export_best_ships_a_policy_that_checks_its_physics(smoke, tmp_path):
         assert r.metrics["return"] == pytest.approx(
             meta["benchmark"]["heldout_return"][r.scenario], abs=1e-9)
     # refused on another env family, and on other physics, before any episode
-    # (issue 31: the hint told the user to re-run the benchmark; it names the env id now)
+    # (the hint once told the user to re-run the benchmark; it names the env id now)
     with pytest.raises(PretrainedMismatch, match=r"env family coupled.*Play it on "
                                                  r"hsv_gym/CoupledPitch-v3$"):
         evaluate_controllers({"p": load_pretrained(path.name, root=dest)}, SURFACE,
@@ -436,7 +436,7 @@ def test_benchmark_learner_yaml_is_what_rl_zoo_accepts(algo, fname, env_id):
 def test_demo_trains_and_evaluates_on_the_coupled_env(tmp_path, test_bundle, capsys):
     """`hsv-gym demo` (the README's main job) on the design card's env by default, with
     the oracle and the fixed baselines in its report (CI-sized: test config). Its first
-    line says what it will build and how long that takes (issue 30)."""
+    line says what it will build and how long that takes."""
     from hsv_gym.cli import main
     from hsv_gym.cli.demo import first_run_estimate
 

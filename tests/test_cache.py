@@ -1,4 +1,4 @@
-"""The artifact cache (issue 18, item 7): pickle-free, checksummed, built once across
+"""The artifact cache: pickle-free, checksummed, built once across
 processes; truncated / corrupted / foreign files are reported in one line and rebuilt."""
 
 from __future__ import annotations
@@ -202,7 +202,7 @@ class _Deadline:
 @pytest.mark.parametrize("which", ["manifest", "data"])
 @pytest.mark.parametrize("special", ["fifo", "dev_zero", "folder"])
 def test_special_files_in_the_cache_are_never_read(tmp_path, which, special):
-    """Issue 31 (8): a manifest that is a FIFO hung the load; a manifest or data file
+    """Regression: a manifest that is a FIFO hung the load; a manifest or data file
     linked to /dev/zero was read until memory ran out. Only regular files are opened (and
     read no further than their size): each is one ArtifactError line, at once."""
     p = save_artifact(tmp_path / "a.npz", {"x": np.arange(5.0)}, {}, kind="k", key={"h": 1})
@@ -219,7 +219,7 @@ def test_special_files_in_the_cache_are_never_read(tmp_path, which, special):
 
 
 def test_cache_env_var_naming_a_file_is_a_clear_error(tmp_path, monkeypatch):
-    """Issue 31 (8): HSV_GYM_CACHE pointing at a regular file crashed with
+    """Regression: HSV_GYM_CACHE pointing at a regular file crashed with
     NotADirectoryError deep inside a build."""
     from hsv_gym.cache import cache_dir
 
@@ -420,7 +420,7 @@ def test_two_processes_build_the_test_rom_once(tmp_path):
 
 
 def test_waiting_on_another_build_reports_progress(tmp_path):
-    """Issue 30: a process waiting on another's build printed one line and then nothing
+    """Regression: a process waiting on another's build printed one line and then nothing
     for ~10 minutes. It now announces the time waited every ``heartbeat_s`` s, then loads
     what the other process wrote (no second build)."""
     import threading
@@ -494,7 +494,7 @@ def test_lock_timeout_is_a_clear_error_not_a_second_build(tmp_path):
                                  "bundle.surrogate.gp.alpha"])
 def test_self_consistent_forgery_with_cut_arrays_is_refused_at_load(cut, tmp_cache, test_cfg,
                                                                     test_bundle, monkeypatch):
-    """Issue 31 (7): a forged artifact whose manifest matches its arrays (checksum, names,
+    """Regression: a forged artifact whose manifest matches its arrays (checksum, names,
     shapes) but whose arrays are cut to other shapes loaded and failed later with a numpy
     broadcast error. The bundle's arrays are checked against each other at load
     (RomBundle.check_shapes): one CacheWarning naming the array, then a rebuild."""
@@ -515,7 +515,7 @@ def test_self_consistent_forgery_with_cut_arrays_is_refused_at_load(cut, tmp_cac
 
 
 def test_a_build_hands_its_freed_heap_back(tmp_path, monkeypatch):
-    """Issue 31 (8): the first demo held 5.4 GB through its training after the builds
+    """Regression: the first demo held 5.4 GB through its training after the builds
     (glibc keeps freed pages). cached_build releases the heap after every build (the
     paper hyper-reduction build: 428 MB after gc, 257 MB after the trim), not on a load."""
     import hsv_gym.cache as C

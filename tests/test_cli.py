@@ -59,7 +59,7 @@ def test_every_command_has_help(name, capsys):
 
 
 def test_help_states_each_default_once():
-    """Issue 30: a help text that already names its default got argparse's "(default:
+    """Regression: a help text that already names its default got argparse's "(default:
     ...)" appended a second time, and unset options showed "(default: None)"."""
     import argparse
 
@@ -338,9 +338,9 @@ def test_stability_json_and_sweep(capsys, test_bundle):
     assert "preheat" in capsys.readouterr().err
 
 
-# ------------------------------------------------------------------------- outputs (issue 31)
+# ------------------------------------------------------------------------------------ outputs
 def test_out_folders_are_checked_before_any_work(tmp_path, capsys):
-    """Issue 31 (6): an unusable --out (an existing file, an unwritable path) was found only
+    """Regression: an unusable --out (an existing file, an unwritable path) was found only
     after the whole evaluation, as a traceback; existing reports were overwritten
     silently; --out "" wrote into the working directory. Each is now one line, exit 2,
     before any work (the baselines below would take minutes)."""

@@ -1,4 +1,4 @@
-"""Heating on the deformed surface (issue 16 §2): ``ThermalModel.march(deformation=...)``,
+"""Heating on the deformed surface: ``ThermalModel.march(deformation=...)``,
 :func:`hsv_gym.thermal.heating.deformed_surface_flow` and
 :func:`hsv_gym.thermal.deformed.thermal_deformation`, on the coarse ``test`` config."""
 

@@ -80,7 +80,7 @@ def test_site_builds_strict_with_generated_and_executed_pages(site):
 
 
 def test_site_renders_offline_and_tables_have_headers(site):
-    """Issue 30: the equations showed as raw TeX offline (MathJax came from a CDN), and
+    """Regression: the equations showed as raw TeX offline (MathJax came from a CDN), and
     some tables rendered an empty header row. No page may load a script or stylesheet
     from the network; every page with math loads the vendored MathJax, which is in the
     site; no table header is all empty."""
@@ -143,7 +143,7 @@ def test_site_renders_offline_and_tables_have_headers(site):
 
 
 def test_cache_format_page_names_the_current_files():
-    """Issue 31 (10): the cache-format page showed old file names (_v5, ecsw-1)."""
+    """Regression: the cache-format page showed old file names (_v5, ecsw-1)."""
     from hsv_gym.cache import CACHE_FORMAT
     from hsv_gym.hyperreduction import FLUX_VERSION, VERSION
     from hsv_gym.rom.bundle import FORMAT_VERSION

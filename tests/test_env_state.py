@@ -255,7 +255,7 @@ def test_longer_reference_schedule_grows_the_env_arena():
 
 def _failing_sim_reset(core):
     """A simulator reset that writes garbage into the member's rows, then fails (as the
-    Newton equilibrium does at a buckled flight: issue 31 item 3)."""
+    Newton equilibrium does at a buckled flight)."""
     from hsv_gym.dynamics.simulation import SimulationError
 
     def reset(fcs, *, idx, **kw):
@@ -269,7 +269,7 @@ def _failing_sim_reset(core):
 
 @pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
 def test_a_failed_reset_leaves_the_env_as_it_was(env_id, monkeypatch):
-    """Issue 31 (3): a reset that raised left a half-reset env that still stepped (t =
+    """Regression: a reset that raised left a half-reset env that still stepped (t =
     0.01 s, M_y ≈ -8.9e6 N·m). Now the env, its generator included, is exactly as before
     the call: the next steps equal those of an env that never saw the failed reset."""
     env = make(env_id, flight_sampling="fixed", thermal_reset_cache=False)

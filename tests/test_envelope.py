@@ -1,4 +1,4 @@
-"""Envelope audit and buckling map (issue 17 §2): the classification logic on the test
+"""Envelope audit and buckling map: the classification logic on the test
 config (fast) and the paper-config envelope targets (slow)."""
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ def design_bundle(design_cfg):
 
 def test_lhs_only_design_misses_the_cold_start_envelope(test_bundle, test_cfg):
     """The test preset's ROM (4 LHS snapshot runs over T0 up to 1,500 K, as the paper
-    preset before issue 17) leaves cold-start flights of its envelope outside the kriging
+    preset had before its envelope design) leaves cold-start flights of its envelope outside the kriging
     box; it carries no buckling map."""
     F = envelope_grid(test_cfg.envelope, (2, 2, 2))
     c = classify_states(test_bundle, preheated_states(test_bundle, F), flights=F)
@@ -319,7 +319,7 @@ def test_env_refuses_and_redraws_map_buckled_flights(mapped_bundle):
 # --------------------------------------------------------------------------- slow
 @pytest.mark.slow
 def test_paper_envelope_targets():
-    """Issue 17 §2 on the paper config (a few minutes): every flight of the 4 × 3 × 5
+    """The envelope targets on the paper config (a few minutes): every flight of the 4 × 3 × 5
     Table 3 grid whose full-order surface is not buckled is inside the validated region,
     the ROM's lowest three heated frequencies there within 3 % of full order, and no
     full-order-buckled flight is served."""

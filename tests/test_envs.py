@@ -356,7 +356,7 @@ def test_rgb_array_render(env_id):
 
 
 def test_render_labels_do_not_overlap(env_id):
-    """Issue 30: the colourbar label sat over the M_y and δ axis labels, and "M_y" showed
+    """Regression: the colourbar label sat over the M_y and δ axis labels, and "M_y" showed
     a literal underscore. Every text of the frame (axis labels, tick labels, colourbar
     label, legend, title) must lie inside the frame and clear of the texts of the other
     panels; the symbols are mathtext, not raw names."""
@@ -463,7 +463,7 @@ def test_flight_without_static_equilibrium_is_redrawn_or_named(monkeypatch):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_start_guards_hold_at_every_preheat(env_id):
-    """Issue 31 (2): the guards held only at the config's own pre-heat; at 800-1500 s a
+    """Regression: the guards held only at the config's own pre-heat; at 800-1500 s a
     start the ROM shows as buckled, or above the skin's temperature limit, was accepted
     and the episode died at its first step. Over a (flight, pre-heat) grid spanning the
     envelope corners and the pre-heats the training and held-out sets use, every explicit

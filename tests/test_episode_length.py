@@ -1,4 +1,4 @@
-"""Issue 18 (1): the episode length is the env's own (no registered TimeLimit trap)."""
+"""The episode length is the env's own (no registered TimeLimit trap)."""
 
 from __future__ import annotations
 

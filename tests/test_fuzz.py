@@ -484,7 +484,7 @@ def test_regression_bad_kwargs_are_named(kwargs, match):
      r"spar_chord_fractions = \(nan,\) must be strictly increasing"),  # was accepted
     (lambda d: d.update(name="../../etc/x"), r"name = '\.\./\.\./etc/x'"),  # cache path
     (lambda d: d["time"].update(dt_ae=1e-300), r"time\.dt_ae = 1e-300"),
-    # issue 31 (7): passed loading, then failed after the ROM build naming no field
+    # once passed loading, then failed after the ROM build naming no field
     (lambda d: d["time"].update(preheat=400.3),
      r"time = .*preheat = 400\.3 must be an integer multiple of preheat_dt = 1 s"),
 ])
@@ -515,7 +515,7 @@ def _alias_bomb(levels: int = 9, width: int = 9) -> str:
 
 
 @pytest.mark.parametrize("text, match", [
-    # issue 31 probes (7): each hung, exhausted memory or passed silently before
+    # robustness probes: each hung, exhausted memory or passed silently before
     (_alias_bomb(), r"expands to [\d,]+ nodes with its aliases, more than the 100,000"),
     ("a: &x [1, *x]\n", r"alias \*x refers to a node that contains it \(a cycle\)"),
     ("a: &x {b: *x}\n", r"alias \*x refers to a node that contains it"),

@@ -140,7 +140,7 @@ def test_build_report_cached(test_bundle, monkeypatch):
 
 
 def test_sample_builds_report_progress(test_bundle, capsys):
-    """Issue 30: the hyper-reduced panel sample and the DEIM flux sample printed no
+    """Regression: the hyper-reduced panel sample and the DEIM flux sample printed no
     progress for minutes on the paper config. With ``progress`` each build step has a
     bar (stderr) that counts its runs; without, nothing is printed."""
     from hsv_gym.thermal.deim import flux_snapshots

@@ -1,7 +1,7 @@
-"""Interface loads of the reduced models (issue 17 §1): force summation.
+"""Interface loads of the reduced models: force summation.
 
 * at static equilibrium the interface load F^{W/B} balances the aerodynamic resultant
-  (E3 and E2) — the tolerance the issue asks is 1 %, force summation gives round-off;
+  (E3 and E2) — the required tolerance is 1 %, force summation gives round-off;
 * the fuselage's free oscillation with the reduced control surface matches the one with
   the full-order surface (the P2 black box of Table 6, not produced by the ROM) — the
   ROM passes the surface's inertia to the fuselage correctly;
@@ -65,7 +65,7 @@ def test_rom_carries_the_rigid_mass_and_hinge_inertia(loads, test_bundle):
 def test_free_fuselage_oscillation_rom_matches_full_order(test_bundle):
     """A light fuselage (M_f = the surface mass, K_f for 10 Hz uncoupled): the coupled
     frequency is set by the inertia the surface passes through the interface. The E3
-    ROM must give the full-order frequency within 0.5 % (issue 17); a rigid surface would
+    ROM must give the full-order frequency within 0.5 %; a rigid surface would
     give 10/√2 = 7.07 Hz, the flexible one a little less."""
     from hsv_gym.studies.vib import free_oscillation_hz
 

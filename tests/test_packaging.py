@@ -1,4 +1,4 @@
-"""Issue 18 (4): the package boundary.
+"""The package boundary.
 
 * ``hsv_gym_agents`` (the ``agents/`` folder) does not import ``hsv_gym.cli`` (which
   imports it: a cycle); JSON conversion comes from ``hsv_gym.jsonutil``;
@@ -147,7 +147,7 @@ def test_agents_folder_alone_points_to_hsv_gym_agents():
     assert "hsv_gym_agents" in r.stderr and "ImportError" in r.stderr
 
 
-# ---------------------------------------------------------------------------- locks (issue 30)
+# --------------------------------------------------------------------------------------- locks
 def _lock(name: str) -> dict[str, tuple[str, set[str], int]]:
     """requirements/<name>.lock as {normalised name: (version, extras, number of hashes)}."""
     import re

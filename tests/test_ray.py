@@ -1,4 +1,4 @@
-"""Ray backend (issue 20): sweeps identical to the sequential loop, artifacts reaching
+"""Ray backend: sweeps identical to the sequential loop, artifacts reaching
 workers without a shared cache, the RLlib example, policy formats in ``hsv-gym evaluate``.
 
 All tests share one local Ray instance of 2 CPUs (``ray_local`` in conftest.py) whose
@@ -183,10 +183,10 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
     assert (out / "checkpoint" / "rllib_checkpoint.json").is_file()
     # the example evaluated the exported torch policy through the harness (absolute
     # path); hsv-gym evaluate takes the RLlib checkpoint as well, and plays it the same,
-    # given as the relative path the docs show (issue 30: RLlib's loader raised "URI has
+    # given as the relative path the docs show (RLlib's loader once raised "URI has
     # empty scheme" on one)
     monkeypatch.chdir(tmp_path)
-    # an RLlib checkpoint is a pickle: refused without --trust-pickle (issue 31)
+    # an RLlib checkpoint is a pickle: refused without --trust-pickle
     rc = main(["evaluate", "--env", COUPLED, "--config", "test", "--model",
                os.path.join("rl", "checkpoint"), "--baseline", "open_loop", "--episodes",
                "2", "--no-replay", "--out", "eval_refused"])
@@ -209,7 +209,7 @@ def test_rllib_example_and_policy_formats(ray_local, test_cfg, test_bundle, tmp_
 @pytest.mark.parametrize("form", ["register", "module_id"])
 def test_plain_rllib_user_code_with_a_remote_env_runner(ray_local, test_cfg, test_bundle,
                                                         form):
-    """Issue 30: `PPOConfig().environment("hsv_gym/SurfacePitch-v3")` after `import
+    """Regression: `PPOConfig().environment("hsv_gym/SurfacePitch-v3")` after `import
     hsv_gym` failed in RLlib's env runners, which never import the package. The two
     documented forms (docs/scaling-out.md, hsv_gym.rllib): `hsv_gym.rllib.register()` in
     the driver, or the module-qualified id; one PPO iteration each, sampled by a remote

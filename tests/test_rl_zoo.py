@@ -1,4 +1,4 @@
-"""Issue 18 (3): one hyperparameter YAML per algorithm that RL Zoo and hsv-gym train load.
+"""One hyperparameter YAML per algorithm that RL Zoo and hsv-gym train load.
 
 RL Zoo (``rl_zoo3``, installed by the dev extra) is run for real: ``python -m
 rl_zoo3.train`` on a copy of the shipped PPO entry with a small budget on the test config.

@@ -94,7 +94,7 @@ def test_fingerprint_sees_one_flipped_entry_but_not_round_off(test_bundle):
 
 
 def test_a_rebuild_in_the_same_process_is_bitwise_identical():
-    """Issue 31 (4): every rebuild differed (1e-11 to 5e-7 relative), because ARPACK drew
+    """Regression: every rebuild differed (1e-11 to 5e-7 relative), because ARPACK drew
     its starting vector from a generator whose state advances with each call in the
     process (measured here before the fix: 20 of the test ROM's 63 arrays differed, by up
     to 2e-7). Every eigen-solve of the build now starts from the fixed

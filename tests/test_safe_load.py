@@ -1,4 +1,4 @@
-"""Issue 31 (1): no code runs from a policy file a user is handed.
+"""No code runs from a policy file a user is handed.
 
 Each input kind of ``hsv-gym evaluate --model`` gets a file that writes a marker when it
 is unpickled: an SB3 zip with a pickled ``data`` entry, a ``vecnormalize.pkl``, an RLlib

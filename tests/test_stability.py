@@ -96,7 +96,7 @@ def test_paper_hot_corner_stable_in_rom_and_full_order():
     calibrated structure (5 ribs, 2,194 kg) is neither at α 2° (it buckles at α_net 4°,
     M 8, 25 km: the envs' buckling map, test_envelope): the ROM's aeroelastic
     eigenvalues are stable and the full-order heated K* is positive definite, its lowest
-    mode within 10 % of the ROM's (inside the kriging box since issue 17 §2)."""
+    mode within 10 % of the ROM's (inside the kriging box since the ROM's envelope design)."""
     from hsv_gym.config import load_config
     from hsv_gym.rom.bundle import load_or_build
     from hsv_gym.structure.survey import compute_modes

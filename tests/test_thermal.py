@@ -255,7 +255,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux")
 @pytest.mark.parametrize("sig", ["SIGKILL", "SIGTERM"])
 def test_a_killed_build_leaves_no_worker_alive(sig):
-    """Issue 31 (5): a ROM build stopped by SIGTERM or SIGKILL during the thermal snapshots
+    """Regression: a ROM build stopped by SIGTERM or SIGKILL during the thermal snapshots
     left its two worker processes alive (~176 MB each, one pair still alive after 28
     minutes). The workers now die with the building process."""
     import os

@@ -141,7 +141,7 @@ def test_num_threads_is_validated():
     ([0, True], r"seed\[1\] = True"),
 ])
 def test_bad_reset_seeds_are_named(seed, match):
-    """Issue 31 (10)."""
+    """Bad reset seeds are refused with a message naming the value."""
     venv = gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2,
                         vectorization_mode="vector_entry_point", config="test", preheat_s=20.0)
     with pytest.raises(ValueError, match=match):
@@ -150,14 +150,14 @@ def test_bad_reset_seeds_are_named(seed, match):
 
 
 def test_copy_must_be_a_bool():
-    """Issue 31 (10): copy="no" was read as true."""
+    """Regression: copy="no" was read as true."""
     with pytest.raises(ValueError, match=r"copy = 'no' must be True or False"):
         gym.make_vec("hsv_gym/SurfacePitch-v3", num_envs=2, copy="no",
                      vectorization_mode="vector_entry_point", config="test", preheat_s=20.0)
 
 
 def test_num_envs_beyond_the_memory_is_refused_with_the_estimate(monkeypatch):
-    """Issue 31 (8): the documented maximum num_envs (2^20) needs ~15 GB and failed deep
+    """Regression: the documented maximum num_envs (2^20) needs ~15 GB and failed deep
     inside with numpy's MemoryError. A vector env of >= MEMORY_CHECK_FROM members checks
     its estimate against the available memory first. The estimate is checked against
     tracemalloc's count of a real core."""
