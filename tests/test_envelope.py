@@ -121,8 +121,8 @@ def design_bundle(design_cfg):
 
 def test_lhs_only_design_misses_the_cold_start_envelope(test_bundle, test_cfg):
     """The test preset's ROM (4 LHS snapshot runs over T0 up to 1,500 K, as the paper
-    preset had before its envelope design) leaves cold-start flights of its envelope outside the kriging
-    box; it carries no buckling map."""
+    preset had before its envelope design) leaves cold-start flights of its envelope
+    outside the kriging box; it carries no buckling map."""
     F = envelope_grid(test_cfg.envelope, (2, 2, 2))
     c = classify_states(test_bundle, preheated_states(test_bundle, F), flights=F)
     assert not c["inside_box"].all()
