@@ -11,7 +11,7 @@ Three stages (each appends JSON lines to ``<out>/<stage>.jsonl``):
    coarse-to-fine mesh bias f_fine / f_coarse measured at the start point and applied to
    every coarse evaluation (space mapping), re-measured at the optimum;
 3. ``verify``: the best refined layouts on the fine mesh and its next refinement (the
-   mesh-convergence check of the issue), with the full score.
+   mesh-convergence check), with the full score.
 
 Usage::
 

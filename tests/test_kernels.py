@@ -1,5 +1,5 @@
 """The compiled step (hsv_gym.dynamics.kernels / step) against independent references:
-the round-1 numpy transcription of the coupled step (tests/numpy_oracle.py), the numpy
+the original numpy transcription of the coupled step (tests/numpy_oracle.py), the numpy
 piston-theory maps, the reference Eckert heating and the numpy kriging predictor; and
 its batch / thread-count independence (bitwise)."""
 

@@ -72,7 +72,7 @@ def _zoo_algo_kwargs(algo: str, entry: dict) -> dict:
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 @pytest.mark.parametrize("env_id", [SURFACE, COUPLED])
 def test_shipped_yaml_is_what_rl_zoo_accepts(algo, env_id):
-    """The issue's failure: rl_zoo3 passed hsv_gym-only keys (action_mode) to
+    """The original failure: rl_zoo3 passed hsv_gym-only keys (action_mode) to
     PPO.__init__. Every key left after RL Zoo's preprocessing binds to the algorithm's
     signature, and env_wrapper resolves to the residual-action wrapper."""
     from stable_baselines3 import PPO, SAC

@@ -92,7 +92,7 @@ def test_result_fields_and_bad_input(test_bundle):
 @pytest.mark.slow
 def test_paper_hot_corner_stable_in_rom_and_full_order():
     """The hot, high-q∞ corner of Table 3 at α 2° (M 8 and M 7 at 25 km, 400 s pre-heat).
-    On the round-2 structure it was thermally buckled and statically divergent; the
+    On the earlier 20×12 structure it was thermally buckled and statically divergent; the
     calibrated structure (5 ribs, 2,194 kg) is neither at α 2° (it buckles at α_net 4°,
     M 8, 25 km: the envs' buckling map, test_envelope): the ROM's aeroelastic
     eigenvalues are stable and the full-order heated K* is positive definite, its lowest

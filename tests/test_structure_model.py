@@ -161,7 +161,7 @@ def test_mass_equals_hand_sum(preset):
 def test_mesh_convergence_paper_geometry():
     """Heated (Table 7 state) frequencies of the paper preset and of its next refinement
     (1.5× the elements in each direction and through the webs). Measured on the 40×24×2
-    preset vs 60×36×3: modes 1-7 move ≤ 1.8 %, modes 8-10 2.3-2.7 % (the issue's 2 %
+    preset vs 60×36×3: modes 1-7 move ≤ 1.8 %, modes 8-10 2.3-2.7 % (the 2 %
     target is missed for 8-10; a 60×36 preset would make the ROM build ~3× longer).
     pytest -s prints the table."""
     from hsv_gym.structure.survey import compute_modes

@@ -104,7 +104,7 @@ def score(frequencies_hz: np.ndarray, torsion_fraction: np.ndarray) -> dict[str,
 
 def objective(s: dict[str, Any]) -> float:
     """One number for an optimiser: RMS log error, plus penalties for modes 1–4 outside
-    ±10 % and for mode 2 not the most torsional of modes 1–3 (targets of the issue)."""
+    ±10 % and for mode 2 not the most torsional of modes 1–3 (the calibration targets)."""
     over = max(0.0, s["max_rel_1_4"] - 0.10)
     return float(s["rms_log"] + 2.0 * over + 0.5 * max(0.0, -s["torsion_margin"]))
 
