@@ -5,7 +5,8 @@
 pages use the test config), so the suite — and CI, through ``bash scripts/test.sh`` —
 fails on a broken link, a missing API reference or an executed page that raises. The
 other tests are cheap: the reST → Markdown converter of the docstrings, the names of the
-tests the physics pages cite, the units of the config fields, the README's links.
+tests the physics pages cite, the units of the config fields, the README's links, and
+that the code names no issue or review-round numbers (a user cannot look them up).
 """
 
 from __future__ import annotations
@@ -266,3 +267,48 @@ def test_readme_links_resolve_and_point_to_the_site():
         assert (ROOT / link).exists(), link
     # the two commands of the Quick start (the README's test command is what CI runs)
     assert "bash scripts/demo.sh" in readme and "bash scripts/test.sh" in readme
+
+
+#: a reference to the project's internal tracker or review rounds, which a user of the
+#: package cannot look up: "issue 17", "Issue 31 (8)", "issues #3", "PR 12", "round 4",
+#: "round-1 kernel". DAgger's "round 0" (the teacher's round, ``rounds[0]`` of
+#: hsv_gym_agents.imitation) is a term of the method, so a round number starts at 1;
+#: "the GitHub issue tracker" or "3 timing rounds" name no number and pass.
+TRACKER_REF = re.compile(r"\b(?:issues?\s+#?\d+|(?-i:PR)\s+#?\d+|pull request\s+#?\d+"
+                         r"|rounds?[- ][1-9]\d*\b)", re.IGNORECASE)
+#: the code the check reads: (folder, file patterns); agents/results/ holds reports
+CODE_FILES = (("hsv_gym", ("*.py",)), ("agents", ("*.py", "*.yml")),
+              ("benchmarks", ("*.py", "*.sh", "*.yml")), ("scripts", ("*.py", "*.sh", "*.yml")),
+              ("examples", ("*.py", "*.sh", "*.yml")))
+
+
+def test_tracker_reference_pattern():
+    for text in ("(issue 17 §2)", "Issue 31 (8): a manifest", "see issues #3", "PR 12",
+                 "round 4's ROM", "Round 10", "the round-1 kernel", "rounds 2-4",
+                 "(issue\n    17)"):
+        assert TRACKER_REF.search(text), text
+    for text in ("the GitHub issue tracker", "round 0 must be the teacher's", "rounds[0]",
+                 "3 rounds of each", "interleaved rounds", "round(x, 2)", "round-off",
+                 "Pr 0.72"):
+        assert not TRACKER_REF.search(text), text
+
+
+def test_code_names_no_issue_or_round_numbers():
+    """Comments, docstrings and messages state the fact or the reason itself, not the
+    number of the issue or review round it came from (the reader of the package has no
+    access to either)."""
+    here = Path(__file__).resolve()
+    hits, n_files = [], 0
+    for folder, patterns in CODE_FILES:
+        for pattern in patterns:
+            for path in sorted((ROOT / folder).rglob(pattern)):
+                if path.resolve() == here or "results" in path.relative_to(ROOT).parts:
+                    continue
+                n_files += 1
+                text = path.read_text(encoding="utf-8")
+                for m in TRACKER_REF.finditer(text):  # a match may wrap a line
+                    line = text.count("\n", 0, m.start()) + 1
+                    hits.append(f"{path.relative_to(ROOT)}:{line}: {m.group(0)!r}")
+    assert n_files > 100
+    assert not hits, ("say what happened or why instead of naming an issue or round:\n"
+                      + "\n".join(hits))
