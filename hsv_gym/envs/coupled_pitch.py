@@ -164,7 +164,7 @@ class CoupledPitchEnv(PitchEnv):
     | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
 
     ## Version History
-    * v0: initial release. Second round: the whole control step runs in one compiled call
+    * v0: initial release. Updated within v0: the whole control step runs in one compiled call
       (same physics to round-off), and the pressure loads use the hyper-reduced panel
       sample by default (``aero_panels="hyperreduced"``: M_y within 0.2 % NRMSE of all
       panels on the Sec. VI.B/VI.C scenarios on the paper config; ``"all"`` restores the

@@ -110,7 +110,7 @@ class SurfacePitchEnv(PitchEnv):
     ``fuselage_frequency_hz`` have no effect on the rigid mount.
 
     ## Version History
-    * v0: initial release. Second round: one compiled call per step, hyper-reduced
+    * v0: initial release. Updated within v0: one compiled call per step, hyper-reduced
       pressure loads and the DEIM pre-heat flux by default, as ``CoupledPitch-v0``.
     * v1: the paper config's structure is the layout calibrated to Table 7 (hexagonal
       section, 4 spars, 5 ribs, span 2.91 m, hinge at 0.56 c_r, 40 × 24 mesh; mode 2 the
