@@ -37,25 +37,15 @@ def e3_step_us(bundle, steps: int, chunk: int) -> float:
 
 
 def e1_step_us(bundle, steps: int) -> float:
-    from hsv_gym.dynamics.control_surface import FullOrderCS
-    from hsv_gym.dynamics.coupling import secant_couple
-    from hsv_gym.dynamics.fuselage import PointMassFuselage
-    from hsv_gym.validation import _full_order_setup, heated_state
+    from hsv_gym.dynamics.reference import full_order_setup, march_full_order
+    from hsv_gym.validation import heated_state
 
     a = heated_state(bundle, duration=50.0)
-    sm, st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
     fz = bundle.cfg.fuselage
-    dt = bundle.cfg.time.dt_ae
-    cs = FullOrderCS(Mb, Kb, sm.G, UG, dt)
-    cs.initialise(xT, np.zeros(2), sm.G.T @ FHr)
-    fus = PointMassFuselage(fz.mass, fz.stiffness, fz.gravity, dt)
-    t0 = time.perf_counter()
-    for k in range(steps):
-        cs.set_next_loads(FHu, sm.G.T @ FHr, 0.0)
-        r = secant_couple(fus, cs, (k + 1) * dt, tol=1e-9, max_iter=10)
-        cs.accept()
-        fus.accept(r.x_r, fus.applied_load(0.0))
-    return 1e6 * (time.perf_counter() - t0) / steps
+    run = march_full_order(full_order_setup(bundle, a), steps, bundle.cfg.time.dt_ae,
+                           fuselage_mass=fz.mass, fuselage_stiffness=fz.stiffness,
+                           gravity=fz.gravity, tol=1e-9, max_iter=10)
+    return 1e6 * run.loop_s / steps
 
 
 def main() -> None:

@@ -57,6 +57,18 @@ import numpy as np
 from scipy.optimize import nnls
 
 from hsv_gym.dynamics.operators import PanelSample
+from hsv_gym.paper_cases import (
+    VIB_ALPHA,
+    VIB_ALTITUDE,
+    VIB_D_ALPHA,
+    VIB_MACH,
+    VIB_T_I,
+    VIC_ALPHA,
+    VIC_ALTITUDE,
+    VIC_MACH,
+    VIC_STEP,
+    VIC_TAU_UP,
+)
 
 __all__ = [
     "VERSION",
@@ -627,18 +639,16 @@ class Scenario:
 def validation_scenarios(bundle) -> tuple[Scenario, ...]:
     """Sec. VI.C.1 (2 s), Sec. VI.B with Δt_α = 0.03 s and 0.1 s (1.2 s) — the guard —
     and two random-command runs (1 s) at other flight conditions, rigid and spring."""
-    from hsv_gym.studies import vib, vic
-
     omega = float(bundle.cfg.actuator.omega)
     env = bundle.cfg.envelope
     (m0, m1), (h0, h1), (a0, a1) = env.mach, env.altitude, env.alpha_net
     return (
-        Scenario("VI.C.1", vic.MACH, vic.ALTITUDE, vic.ALPHA, "rigid",
-                 ((0.0, 0.0), (vic.TAU_UP, omega * vic.STEP)), duration=2.0, guard=True),
-        Scenario("VI.B dt_alpha=0.03", vib.MACH, vib.ALTITUDE, vib.ALPHA, "spring",
-                 pulse=(vib.T_I, 0.03, vib.D_ALPHA), duration=1.2, guard=True),
-        Scenario("VI.B dt_alpha=0.1", vib.MACH, vib.ALTITUDE, vib.ALPHA, "spring",
-                 pulse=(vib.T_I, 0.1, vib.D_ALPHA), duration=1.2, guard=True),
+        Scenario("VI.C.1", VIC_MACH, VIC_ALTITUDE, VIC_ALPHA, "rigid",
+                 ((0.0, 0.0), (VIC_TAU_UP, omega * VIC_STEP)), duration=2.0, guard=True),
+        Scenario("VI.B dt_alpha=0.03", VIB_MACH, VIB_ALTITUDE, VIB_ALPHA, "spring",
+                 pulse=(VIB_T_I, 0.03, VIB_D_ALPHA), duration=1.2, guard=True),
+        Scenario("VI.B dt_alpha=0.1", VIB_MACH, VIB_ALTITUDE, VIB_ALPHA, "spring",
+                 pulse=(VIB_T_I, 0.1, VIB_D_ALPHA), duration=1.2, guard=True),
         Scenario("random rigid", m0 + 0.2 * (m1 - m0), h0 + 0.15 * (h1 - h0),
                  a0 + 0.25 * (a1 - a0), "rigid", "random:90210", duration=1.0),
         Scenario("random spring", m0 + 0.8 * (m1 - m0), h0 + 0.85 * (h1 - h0),

@@ -42,17 +42,18 @@ import scipy.sparse.linalg as spla
 from hsv_gym.aero.panels import panel_set
 from hsv_gym.aero.piston import LinearizedPiston, PistonFlow
 from hsv_gym.atmosphere import freestream
-from hsv_gym.dynamics.control_surface import FullOrderCS
-from hsv_gym.dynamics.coupling import secant_couple
-from hsv_gym.dynamics.fuselage import PointMassFuselage
-from hsv_gym.dynamics.monolithic import MonolithicSystem
 from hsv_gym.dynamics.operators import PanelSample
-from hsv_gym.dynamics.simulation import FlightCondition, Simulation
+from hsv_gym.dynamics.reference import full_order_setup, march_full_order
+from hsv_gym.dynamics.reference.control_surface import FullOrderCS
+from hsv_gym.dynamics.reference.monolithic import MonolithicSystem
+from hsv_gym.dynamics.simulation import FlightCondition, Simulation, SimulationError
+from hsv_gym.hyperreduction import load_or_build as load_hr
+from hsv_gym.paper_cases import VIB_ALPHA, VIB_ALTITUDE, VIB_MACH
 from hsv_gym.paper_data import TABLE4
 from hsv_gym.rom.bundle import RomBundle
 
 __all__ = ["validate_coupling", "rom_accuracy_study", "validate_loads", "LOAD_CHECK_FLIGHTS",
-           "heated_state", "dominant_frequency",
+           "heated_state", "dominant_frequency", "free_oscillation_hz",
            "TABLE4"]
 
 
@@ -79,18 +80,6 @@ def dominant_frequency(x: np.ndarray, dt: float) -> float:
     else:
         shift = 0.0
     return float((k + shift) / (n * dt))
-
-
-def _full_order_setup(bundle: RomBundle, a):
-    sm = bundle.structure
-    st = sm.thermal_state(bundle.thermal.layer_temperatures(a))
-    Mb = sm.partition(sm.M)
-    Kb = sm.partition(st.Kstar)
-    lu = spla.splu(Kb["uu"].tocsc())
-    UG = sm.constraint_modes(st.Kstar, lu)
-    FHu, FHr = st.FH[sm.u_dofs], st.FH[sm.r_dofs]
-    xT = lu.solve(FHu)
-    return sm, st, Mb, Kb, UG, FHu, FHr, xT
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,7 +116,8 @@ def full_order_static(bundle: RomBundle, a: np.ndarray, mach: float, altitude: f
     """Full-order static aeroelastic equilibrium K*_uu x = F^H_u + F_A,u(x) at the thermal
     state of POD coordinates ``a`` (fixed point on the piston-theory loads; raises
     FloatingPointError when it does not converge: no stable equilibrium)."""
-    sm, _st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
+    fo = full_order_setup(bundle, a)
+    sm, Mb, Kb, UG, FHu, FHr, xT = fo.structure, fo.Mb, fo.Kb, fo.UG, fo.FHu, fo.FHr, fo.xT
     fs = freestream(mach, altitude)
     flow = PistonFlow(p_inf=fs.p, rho_inf=fs.rho, a_inf=fs.a, U=fs.U, gamma=fs.gamma,
                       alpha=alpha_net)
@@ -163,7 +153,8 @@ def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
     n = int(round(duration / dt))
     fz = cfg.fuselage
     a = heated_state(bundle)
-    sm, st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
+    fo = full_order_setup(bundle, a)
+    sm, Mb, Kb, FHu, FHr, xT = fo.structure, fo.Mb, fo.Kb, fo.FHu, fo.FHr, fo.xT
     probes = sm.mesh.probes
     pos = {int(d): i for i, d in enumerate(sm.u_dofs)}
     pidx = np.array([pos[node * 6 + 2] for node in probes.values()])
@@ -178,22 +169,11 @@ def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
 
     # P2: partitioned, full order (black boxes + Table 2 secant)
     t0 = time.perf_counter()
-    cs = FullOrderCS(Mb, Kb, sm.G, UG, dt)
-    g0 = sm.G.T @ FHr
-    cs.initialise(xT.copy(), np.zeros(2), g0)
-    fus = PointMassFuselage(fz.mass, fz.stiffness, fz.gravity, dt)
-    rows = [np.concatenate([[0.0], xT[pidx]])]
-    max_upd = 0
-    for k in range(n):
-        cs.set_next_loads(FHu, g0, 0.0)
-        res = secant_couple(fus, cs, (k + 1) * dt, tol=cfg.coupling.tol,
-                            max_iter=cfg.coupling.max_iter)
-        cs.accept()
-        fus.accept(res.x_r, fus.applied_load((k + 1) * dt))
-        max_upd = max(max_upd, res.n_updates)
-        xu = UG[pidx] @ cs.state.q_n + cs.state.d_n[pidx]
-        rows.append(np.concatenate([res.x_r, xu]))
-    p2 = np.array(rows)
+    m2 = march_full_order(fo, n, dt, fuselage_mass=fz.mass, fuselage_stiffness=fz.stiffness,
+                          gravity=fz.gravity, tol=cfg.coupling.tol,
+                          max_iter=cfg.coupling.max_iter, probes=pidx)
+    p2 = np.column_stack([m2.x_r, m2.probes])
+    max_upd = m2.max_secant_updates
     w2 = time.perf_counter() - t0
 
     # P3: production ROM (E3) through the Simulation
@@ -257,7 +237,6 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
 
     # E2 / E3: reduced, prescribed attachment motion, thermal state held; E3_HR: E3 with
     # the envs' hyper-reduced pressure loads (hsv_gym.hyperreduction), when it passed
-    from hsv_gym.hyperreduction import load_or_build as load_hr
 
     hr = load_hr(bundle)
     hr_sample = hr.sample if hr.accepted else None
@@ -380,6 +359,33 @@ LOAD_CHECK_FLIGHTS: tuple[tuple[float, float, float], ...] = (
     (5.0, 45000.0, 0.0), (8.0, 45000.0, math.radians(4.0)), (6.5, 40000.0, 0.0))
 
 
+def free_oscillation_hz(bundle, a: np.ndarray, M_f: float, n_steps: int = 1024) -> dict:
+    """Fuselage frequency of the free coupled oscillation (no aero, thermal state held,
+    released from the unstretched spring as in Sec. VI.A, at the Sec. VI.B flight
+    condition) with the full-order control surface (the P2 path of
+    :func:`validate_coupling`) and with the E3 ROM: isolates how much CS inertia each
+    model passes to the fuselage [Hz]."""
+    cfg = bundle.cfg
+    dt = cfg.time.dt_ae
+    K_f = M_f * (2 * math.pi * 10.0) ** 2
+    fo = march_full_order(full_order_setup(bundle, a), n_steps, dt, fuselage_mass=M_f,
+                          fuselage_stiffness=K_f, gravity=cfg.fuselage.gravity,
+                          tol=cfg.coupling.tol, max_iter=cfg.coupling.max_iter)
+    z_fo = fo.x_r[:, 0]
+    sim = Simulation(bundle, n=1, cs_model="rom", fuselage="spring", aero=False,
+                     freeze_thermal=True)
+    sim.reset(FlightCondition(VIB_MACH, VIB_ALTITUDE, VIB_ALPHA), thermal_state=a[None, :],
+              fuselage_mass=M_f, fuselage_stiffness=K_f)
+    sim.state.z[:] = 0.0
+    sim.state.z_prev[:] = 0.0
+    z_rom = [0.0]
+    for _ in range(n_steps):
+        sim.step(0.0)
+        z_rom.append(float(sim.state.z[0]))
+    return {"full_order": dominant_frequency(z_fo, dt),
+            "rom": dominant_frequency(np.array(z_rom), dt)}
+
+
 def validate_loads(bundle: RomBundle,
                    flights: tuple[tuple[float, float, float], ...] = LOAD_CHECK_FLIGHTS,
                    *, exact: bool = True, free_oscillation: bool = True,
@@ -394,7 +400,7 @@ def validate_loads(bundle: RomBundle,
     modes (A_qq) against the full-order rigid-body values Rᵀ M R, and, with
     ``free_oscillation``, the Sec. VI.B fuselage frequency (M_f g = CS lift, K_f for
     10 Hz, no aero, released from the unstretched spring) with the full-order and the E3
-    control surface (:func:`hsv_gym.studies.vib.free_oscillation_hz`). With
+    control surface (:func:`free_oscillation_hz`). With
     ``full_order``, the first flight's loads are also compared with the full-order
     model's (Eq. 25 at its own static equilibrium, :func:`full_order_static`; pressure
     loads only, the reduced ones without their skin-friction part): ``full_order``
@@ -402,9 +408,6 @@ def validate_loads(bundle: RomBundle,
     reduced static deformation, not of the load recovery. Flights whose equilibrium
     does not exist (thermally buckled) are listed under ``skipped``.
     """
-    from hsv_gym.dynamics.simulation import SimulationError
-    from hsv_gym.studies.vib import free_oscillation_hz
-
     cfg = bundle.cfg
     per_flight: list[dict] = []
     skipped: list[dict] = []

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from hsv_gym.dynamics.actuator import Actuator, actuator_step_response
-from hsv_gym.dynamics.coupling import CouplingError, secant_couple
-from hsv_gym.dynamics.fuselage import PointMassFuselage
-from hsv_gym.dynamics.integrator import startup_history, three_level_coefficients
+from hsv_gym.dynamics.reference.coupling import CouplingError, secant_couple
+from hsv_gym.dynamics.reference.fuselage import PointMassFuselage
+from hsv_gym.dynamics.reference.integrator import startup_history, three_level_coefficients
 
 
 def march_sdof(m, k, dt, n, x0=1.0):

@@ -67,7 +67,7 @@ def test_free_fuselage_oscillation_rom_matches_full_order(test_bundle):
     frequency is set by the inertia the surface passes through the interface. The E3
     ROM must give the full-order frequency within 0.5 %; a rigid surface would
     give 10/√2 = 7.07 Hz, the flexible one a little less."""
-    from hsv_gym.studies.vib import free_oscillation_hz
+    from hsv_gym.validation import free_oscillation_hz
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MaterialRangeWarning)

@@ -9,8 +9,8 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
-from hsv_gym.dynamics.control_surface import FullOrderCS
-from hsv_gym.dynamics.integrator import three_level_coefficients
+from hsv_gym.dynamics.reference.control_surface import FullOrderCS
+from hsv_gym.dynamics.reference.integrator import three_level_coefficients
 from hsv_gym.rom.bundle import RomBundle, artifact_path, load_or_build
 from hsv_gym.rom.structural import build_ritz_basis, pooled_vibration_basis, reduce_operators
 from hsv_gym.structure.model import build_structure

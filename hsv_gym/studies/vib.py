@@ -25,6 +25,7 @@ import numpy as np
 
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation
+from hsv_gym.paper_cases import VIB_ALPHA, VIB_ALTITUDE, VIB_D_ALPHA, VIB_MACH, VIB_T_I
 from hsv_gym.paper_data import CS_FUSELAGE_MASS_RATIO
 from hsv_gym.studies.common import (
     TABLE7_HZ,
@@ -44,12 +45,12 @@ from hsv_gym.studies.common import (
     rom_quasistatic_mass,
     window_indices,
 )
-from hsv_gym.validation import heated_state
+from hsv_gym.validation import free_oscillation_hz, heated_state
 
 __all__ = ["run_vib", "PAPER"]
 
-MACH, ALTITUDE, ALPHA = 6.5, 35000.0, math.radians(2.0)
-T_I, D_ALPHA = 0.01, math.radians(8.0)
+MACH, ALTITUDE, ALPHA = VIB_MACH, VIB_ALTITUDE, VIB_ALPHA
+T_I, D_ALPHA = VIB_T_I, VIB_D_ALPHA
 MODELS: dict[str, Literal["rom", "static"]] = {"dynamic": "rom", "static": "static"}
 
 #: Numbers stated in Sec. VI.B.
@@ -97,46 +98,6 @@ def _simulate(bundle, a, dt_alphas, n_steps, fuselage_mass, fc) -> dict:
             rec["info"] = info
             runs[(dta, label)] = rec
     return runs
-
-
-def free_oscillation_hz(bundle, a: np.ndarray, M_f: float, n_steps: int = 1024) -> dict:
-    """Fuselage frequency of the free coupled oscillation (no aero, thermal state held,
-    released from the unstretched spring as in Sec. VI.A) with the full-order control
-    surface (the P2 path of :func:`hsv_gym.validation.validate_coupling`) and with the
-    E3 ROM: isolates how much CS inertia each model passes to the fuselage [Hz]."""
-    from hsv_gym.dynamics.control_surface import FullOrderCS
-    from hsv_gym.dynamics.coupling import secant_couple
-    from hsv_gym.dynamics.fuselage import PointMassFuselage
-    from hsv_gym.validation import _full_order_setup, dominant_frequency
-
-    cfg = bundle.cfg
-    dt = cfg.time.dt_ae
-    K_f = M_f * (2 * math.pi * 10.0) ** 2
-    sm, _st, Mb, Kb, UG, FHu, FHr, xT = _full_order_setup(bundle, a)
-    cs = FullOrderCS(Mb, Kb, sm.G, UG, dt)
-    g0 = sm.G.T @ FHr
-    cs.initialise(xT.copy(), np.zeros(2), g0)
-    fus = PointMassFuselage(M_f, K_f, cfg.fuselage.gravity, dt)
-    z_fo = [0.0]
-    for k in range(n_steps):
-        cs.set_next_loads(FHu, g0, 0.0)
-        res = secant_couple(fus, cs, (k + 1) * dt, tol=cfg.coupling.tol,
-                            max_iter=cfg.coupling.max_iter)
-        cs.accept()
-        fus.accept(res.x_r, fus.applied_load((k + 1) * dt))
-        z_fo.append(float(np.ravel(res.x_r)[0]))
-    sim = Simulation(bundle, n=1, cs_model="rom", fuselage="spring", aero=False,
-                     freeze_thermal=True)
-    sim.reset(FlightCondition(MACH, ALTITUDE, ALPHA), thermal_state=a[None, :],
-              fuselage_mass=M_f, fuselage_stiffness=K_f)
-    sim.state.z[:] = 0.0
-    sim.state.z_prev[:] = 0.0
-    z_rom = [0.0]
-    for _ in range(n_steps):
-        sim.step(0.0)
-        z_rom.append(float(sim.state.z[0]))
-    return {"full_order": dominant_frequency(np.array(z_fo), dt),
-            "rom": dominant_frequency(np.array(z_rom), dt)}
 
 
 def _fine(p: dict | None) -> float | None:

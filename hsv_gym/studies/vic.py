@@ -21,6 +21,14 @@ from typing import Any, Literal
 import numpy as np
 
 from hsv_gym.dynamics.simulation import FlightCondition, Simulation
+from hsv_gym.paper_cases import (
+    VIC_ALPHA,
+    VIC_ALTITUDE,
+    VIC_MACH,
+    VIC_STEP,
+    VIC_TAU_DOWN,
+    VIC_TAU_UP,
+)
 from hsv_gym.studies.common import (
     amplitude_spectrum,
     band_energy_fraction,
@@ -40,9 +48,9 @@ from hsv_gym.validation import heated_state
 
 __all__ = ["run_vic1", "run_vic2", "run_vic", "PAPER"]
 
-MACH, ALTITUDE, ALPHA = 6.5, 35000.0, math.radians(0.1)
-STEP = math.radians(3.9)
-TAU_UP, TAU_DOWN = 0.01, 0.4
+MACH, ALTITUDE, ALPHA = VIC_MACH, VIC_ALTITUDE, VIC_ALPHA
+STEP = VIC_STEP
+TAU_UP, TAU_DOWN = VIC_TAU_UP, VIC_TAU_DOWN
 MODELS: dict[str, Literal["rom", "static"]] = {"dynamic": "rom", "static": "static"}
 NODES = ("node37", "node475")
 

@@ -7,8 +7,15 @@ F_r^W (Eq. 24), marched with the same three-level scheme:
 
     I1 x⁽ⁿ⁺¹⁾ = I2 + I3 x⁽ⁿ⁾ + I4 x⁽ⁿ⁻¹⁾,   I2 = ⟨F_r⟩ + F_r^W.
 
-``RigidMount`` has no degrees of freedom (Sec. VI.C). A richer fuselage (rigid pitch
-plus free-free bending modes) only has to implement :class:`Fuselage`.
+``RigidMount`` has no degrees of freedom (Sec. VI.C).
+
+:class:`Fuselage` is the driving-system protocol of the *full-order reference* path only
+(E1, P1/P2: :mod:`hsv_gym.dynamics.reference`, the validation and the studies): a new
+fuselage that implements it runs in :func:`~hsv_gym.dynamics.reference.march_full_order`,
+not in the simulator or the envs. The production step has its own, compiled, fuselage
+drive: the fuselage modes (``FUSELAGE_MODES``) of :mod:`hsv_gym.dynamics.operators` and
+the coupling branch of :mod:`hsv_gym.dynamics.kernels` (``secant_fuselage``); a richer
+fuselage for the envs (rigid pitch plus free-free bending modes) is a new mode there.
 
 Interface coordinates: each fuselage exposes ``n_interface`` coordinates ``x_r`` that the
 control surface's rigid map turns into restrained-DOF motion; for the point mass this is
@@ -22,7 +29,7 @@ from typing import Protocol
 
 import numpy as np
 
-from hsv_gym.dynamics.integrator import ThreeLevelCoefficients, three_level_coefficients
+from hsv_gym.dynamics.reference.integrator import ThreeLevelCoefficients, three_level_coefficients
 
 __all__ = ["Fuselage", "PointMassFuselage", "RigidMount", "FuselageState"]
 

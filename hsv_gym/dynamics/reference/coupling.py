@@ -22,7 +22,7 @@ from typing import Protocol
 
 import numpy as np
 
-from hsv_gym.dynamics.fuselage import Fuselage
+from hsv_gym.dynamics.reference.fuselage import Fuselage
 
 __all__ = ["DrivenSystem", "CouplingResult", "CouplingError", "secant_couple"]
 

@@ -3,8 +3,8 @@
 :class:`FullOrderCS` marches Eq. (12) in the physical elastic displacements x_u^E with
 the three-level scheme (Eqs. 18-23), sparse, factored once, and returns the interface
 load of Eq. (24) on the driver coordinates q = (z, δ) of the rigid map x_r = G q. The
-reduced (E2/E3/P3) and static (Eqs. 34-35) models live, batched, in
-:mod:`hsv_gym.dynamics.simulation`.
+reduced (E2/E3/P3) and static (Eqs. 34-35) models live, batched, in the production
+step (:mod:`hsv_gym.dynamics.kernels`, driven through :mod:`hsv_gym.dynamics.simulation`).
 
 The external generalised loads for the new level (f_u⁽ⁿ⁺¹⁾ and the load on the
 restrained DOFs projected on q, ``g⁽ⁿ⁺¹⁾ = Gᵀ F_r,ext``) are set with
