@@ -3,7 +3,7 @@
 Three stages (each appends JSON lines to ``<out>/<stage>.jsonl``):
 
 1. ``screen``: a scrambled Sobol sample of the layout family
-   (:class:`hsv_gym.structure.calibration.Layout`: span, number and chordwise extent of
+   (:class:`hsv_gym.calibration.Layout`: span, number and chordwise extent of
    the spars, number of ribs, attachment semi-axes, hinge line, section shape) on the
    coarse mesh, heated by the config's pre-heat;
 2. ``refine``: for the best screened layouts (one per distinct discrete choice), a
@@ -34,8 +34,8 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
+from hsv_gym.calibration import Layout, evaluate, objective, score
 from hsv_gym.config import load_config
-from hsv_gym.structure.calibration import Layout, evaluate, objective, score
 
 SECTIONS = ("double_wedge", "hexagonal", "biconvex")
 COARSE = (20, 12, 2)

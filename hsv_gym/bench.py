@@ -200,7 +200,7 @@ def _dist_version(name: str) -> str | None:
 
 def versions() -> dict[str, str | None]:
     """Versions of the stack (installed distribution metadata; None = not installed)."""
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
 
     out = {label: _dist_version(dist) for dist, label in _DISTS.items()}
     out["hsv_gym"] = __version__

@@ -181,7 +181,7 @@ def save_artifact(path: str | Path, arrays: Mapping[str, Any],
 
     Returns ``path``. The data file is written before the manifest.
     """
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
 
     path = Path(path)
     if path.suffix != ".npz":

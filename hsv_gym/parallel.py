@@ -327,7 +327,7 @@ _INSTALLED: dict[str, dict[str, list[str]]] = {}
 def worker_info() -> dict[str, Any]:
     """Where this code runs: host, pid, cache root and what :func:`map_trials` installed
     into it in this process (digest → ``{"written", "present"}``)."""
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
     from hsv_gym.cache import cache_dir
 
     return {"host": socket.gethostname(), "pid": os.getpid(), "cache_dir": str(cache_dir()),
@@ -353,7 +353,7 @@ def install_shipped(ref: Any, digest: str | None) -> None:
 def _run_remote(fn: Callable[..., Any], has_shared: bool, shared: Any, trial: Any,
                 cache_ref: list[Any], digest: str | None, driver_version: str) -> Any:
     """Body of one Ray task (see :func:`map_trials`)."""
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
 
     if __version__ != driver_version:
         raise RuntimeError(f"hsv_gym {__version__} on worker {socket.gethostname()} but "
@@ -400,7 +400,7 @@ def map_trials(fn: Callable[..., Any], trials: Sequence[Any], *, shared: Any = _
         return out
     if not total:
         return []
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
 
     ray = require_ray()
     with ray_session(address, num_cpus, runtime_env):

@@ -172,6 +172,7 @@ def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
     m2 = march_full_order(fo, n, dt, fuselage_mass=fz.mass, fuselage_stiffness=fz.stiffness,
                           gravity=fz.gravity, tol=cfg.coupling.tol,
                           max_iter=cfg.coupling.max_iter, probes=pidx)
+    assert m2.probes is not None  # probes were asked for
     p2 = np.column_stack([m2.x_r, m2.probes])
     max_upd = m2.max_secant_updates
     w2 = time.perf_counter() - t0

@@ -2,7 +2,8 @@
 # Set up the development environment (idempotent) and run the test suite.
 #
 #   bash scripts/test.sh            # fast suite (pyproject addopts: -m 'not slow'), mypy,
-#                                   # then the Ray tests in their own environment
+#                                   # the layer contract (lint-imports), then the Ray
+#                                   # tests in their own environment
 #   bash scripts/test.sh -m slow -s # extra pytest arguments go to the main pytest run
 #
 # Environments, each installed from a hashed lock (requirements/*.lock, refreshed by
@@ -137,9 +138,9 @@ hsv_gym_pytest() {
     return "$rc"
 }
 
-# hsv_gym_test dev|latest PYTEST_ARGS...: the main suite and mypy in that environment, then
-# (unless HSV_GYM_SKIP_RAY=1) tests/test_ray.py in the matching Ray environment (ray,
-# latest-ray).
+# hsv_gym_test dev|latest PYTEST_ARGS...: the main suite, mypy and lint-imports in that
+# environment, then (unless HSV_GYM_SKIP_RAY=1) tests/test_ray.py in the matching Ray
+# environment (ray, latest-ray).
 hsv_gym_test() {
     local kind="$1"; shift
     local cache
@@ -155,6 +156,13 @@ hsv_gym_test() {
     if [[ "$mypy_rc" != 0 ]]; then
         echo "scripts/test.sh: error: mypy found type errors (exit code $mypy_rc)" >&2
         [[ "$rc" != 0 ]] || rc="$mypy_rc"
+    fi
+    # the layer contract ([tool.importlinter] in pyproject.toml; docs/development/index.md)
+    local lint_rc=0
+    lint-imports --no-cache || lint_rc=$?
+    if [[ "$lint_rc" != 0 ]]; then
+        echo "scripts/test.sh: error: lint-imports found a broken layer contract (exit code $lint_rc)" >&2
+        [[ "$rc" != 0 ]] || rc="$lint_rc"
     fi
     if [[ -z "${HSV_GYM_SKIP_RAY:-}" ]]; then
         deactivate

@@ -1,12 +1,12 @@
-"""The structural calibration helpers (hsv_gym.structure.calibration)."""
+"""The structural calibration helpers (hsv_gym.calibration)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from hsv_gym.calibration import TABLE7, Layout, evaluate, layout_config, objective, score
 from hsv_gym.config import load_config
-from hsv_gym.structure.calibration import TABLE7, Layout, evaluate, layout_config, objective, score
 from hsv_gym.structure.mesh import build_mesh
 
 

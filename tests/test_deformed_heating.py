@@ -9,8 +9,8 @@ import pytest
 
 from hsv_gym.atmosphere import freestream
 from hsv_gym.config import load_config
+from hsv_gym.modes import compute_modes, heated_layers
 from hsv_gym.structure.model import DOF_PER_NODE, build_structure
-from hsv_gym.structure.survey import compute_modes, heated_layers
 from hsv_gym.thermal.deformed import nodal_translations, thermal_deformation
 from hsv_gym.thermal.heating import deformed_surface_flow
 from hsv_gym.thermal.model import build_thermal_model

@@ -98,8 +98,8 @@ def test_paper_hot_corner_stable_in_rom_and_full_order():
     eigenvalues are stable and the full-order heated K* is positive definite, its lowest
     mode within 10 % of the ROM's (inside the kriging box since the ROM's envelope design)."""
     from hsv_gym.config import load_config
+    from hsv_gym.modes import compute_modes
     from hsv_gym.rom.bundle import load_or_build
-    from hsv_gym.structure.survey import compute_modes
 
     cfg = load_config("paper")
     b = load_or_build(cfg)

@@ -164,7 +164,7 @@ def test_mesh_convergence_paper_geometry():
     preset vs 60×36×3: modes 1-7 move ≤ 1.8 %, modes 8-10 2.3-2.7 % (the 2 %
     target is missed for 8-10; a 60×36 preset would make the ROM build ~3× longer).
     pytest -s prints the table."""
-    from hsv_gym.structure.survey import compute_modes
+    from hsv_gym.modes import compute_modes
 
     base = load_config("paper")
     ms = base.mesh

@@ -120,7 +120,7 @@ def command_names(parser: argparse.ArgumentParser | None = None) -> list[str]:
 
 def build_parser(names: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The top-level parser with every available subcommand registered."""
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
 
     parser = argparse.ArgumentParser(
         prog=PROG,

@@ -63,7 +63,7 @@ def _presets() -> list[dict[str, Any]]:
 
 def collect_info() -> dict[str, Any]:
     """Everything ``hsv-gym info`` reports, as a JSON-ready dict."""
-    from hsv_gym import __version__
+    from hsv_gym._version import __version__
     from hsv_gym.cache import CACHE_ENV_VAR, cache_dir, list_artifacts
     from hsv_gym.config import CONFIG_DIR
 

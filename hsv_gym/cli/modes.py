@@ -27,8 +27,8 @@ import argparse
 from typing import Any
 
 from hsv_gym.cli import CliError, add_command, add_config_option, add_json_option, print_json
+from hsv_gym.modes import compute_modes
 from hsv_gym.paper_data import TABLE7_HZ
-from hsv_gym.structure.survey import compute_modes
 
 
 def register(subparsers: Any) -> None:

@@ -63,7 +63,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 from scipy.stats import qmc
 
-from hsv_gym import __version__
+from hsv_gym._version import __version__
 from hsv_gym.aero.reduced import BatchedPiston, build_batched_piston
 from hsv_gym.cache import cache_dir, cached_build, stderr_line
 from hsv_gym.config import HsvConfig, config_hash, load_config

@@ -4,6 +4,9 @@
 K*(T) = K(T) + K_G(T) at the requested thermal state (stress-free, uniform, or the
 paper's pre-heated state of Table 7, :func:`heated_layers`) and solves for the first modes
 of the unrestrained partition (attachment and root y clamped, Sec. IV.B).
+
+Above both the structure and the thermal layers (it pre-heats with the full-order
+thermal model), hence a module of its own rather than part of :mod:`hsv_gym.structure`.
 """
 
 from __future__ import annotations
@@ -14,6 +17,10 @@ from typing import Any
 import numpy as np
 
 from hsv_gym.paper_data import TABLE7_HZ
+from hsv_gym.structure.mesh import build_mesh
+from hsv_gym.structure.model import DOF_PER_NODE, build_structure, uniform_layers
+from hsv_gym.thermal.deformed import thermal_deformation
+from hsv_gym.thermal.model import build_thermal_model
 
 __all__ = ["heated_layers", "compute_modes"]
 
@@ -38,8 +45,6 @@ def heated_layers(cfg: Any, mesh: Any, preheat_s: float | None = None,
     use for it (built if omitted). An analysis option; the default (rigid surface) is
     what the ROM and the envs use.
     """
-    from hsv_gym.thermal.model import build_thermal_model
-
     duration = cfg.time.preheat if preheat_s is None else float(preheat_s)
     if duration <= 0:
         raise ValueError(f"preheat_s = {duration} must be > 0 s")
@@ -54,9 +59,6 @@ def heated_layers(cfg: Any, mesh: Any, preheat_s: float | None = None,
     th = build_thermal_model(cfg, mesh=mesh)
     kw: dict[str, Any] = {}
     if deformed_heating:
-        from hsv_gym.structure.model import build_structure
-        from hsv_gym.thermal.deformed import thermal_deformation
-
         structure = build_structure(cfg, mesh=mesh) if structure is None else structure
         kw = {"deformation": thermal_deformation(structure, th),
               "deform_every": DEFORM_EVERY_S if deform_every is None else float(deform_every)}
@@ -96,9 +98,6 @@ def compute_modes(cfg: Any, n: int = 10, temperature_k: float | None = None,
     the thermally bowed shape, which adds the static bowing at the paper's probe nodes to
     the state, ``temperature_state["deformed_heating"]["probe_w_m"]``).
     Raises FloatingPointError when K* is not positive definite (buckled state)."""
-    from hsv_gym.structure.mesh import build_mesh
-    from hsv_gym.structure.model import DOF_PER_NODE, build_structure, uniform_layers
-
     if n < 1:
         raise ValueError(f"n = {n} must be >= 1")
     if temperature_k is not None and not (np.isfinite(temperature_k) and temperature_k > 0):

@@ -26,8 +26,8 @@ from typing import Any, Literal
 import numpy as np
 
 from hsv_gym.config import HsvConfig
+from hsv_gym.modes import compute_modes
 from hsv_gym.paper_data import TABLE7_HZ
-from hsv_gym.structure.survey import compute_modes
 
 __all__ = ["Layout", "layout_config", "score", "objective", "evaluate", "TABLE7"]
 
