@@ -21,7 +21,8 @@ __all__ = ["njit", "guard_cache", "COMPILED_SOURCES"]
 _ROOT = Path(__file__).resolve().parent
 #: every source file whose code or constants end up in a cached kernel (package-relative)
 COMPILED_SOURCES = ("_jit.py", "flow_kernels.py", "dynamics/layout.py",
-                    "dynamics/kernels.py", "dynamics/step.py", "thermal/pod.py")
+                    "dynamics/kernels.py", "dynamics/step.py", "thermal/pod.py",
+                    "envs/mdp.py", "envs/kernel.py")
 _checked = False
 
 

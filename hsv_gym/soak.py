@@ -25,7 +25,7 @@ covers all of them. The report (:class:`SoakReport`, JSON-ready through
   SAME_STEP ``final_obs`` included); ``nonfinite_info`` — the same for the float info
   fields; ``out_of_bounds`` — observation rows outside the observation space;
 * ``terminations`` — count by ``info["termination_reason"]`` (see
-  :data:`hsv_gym.dynamics.step.REASON_NAMES`), ``truncations``;
+  :data:`hsv_gym.envs.mdp.TERMINATION_REASONS`), ``truncations``;
 * ``rss_growth_mb`` — resident memory at the end minus after the warm-up (the first
   ``warmup_fraction`` of the steps), from ``/proc/self/status`` (``VmRSS``), with
   ``rss_samples`` along the run; ``wall_s`` and ``steps_per_s``.

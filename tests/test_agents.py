@@ -278,7 +278,7 @@ def test_train_env_on_train_v2_plays_several_preheats(test_bundle):
     venv.reset()
     for _ in range(12):
         venv.step(np.zeros((2, 1), np.float32))
-    pre = {k[-1] for k in venv.venv.unwrapped._core._thermal_cache}
+    pre = {k[-1] for k in venv.venv.unwrapped._core.cache.thermal_keys()}
     assert len(pre) >= 3 and pre <= {2.0, 4.0, 6.0, 8.0, 10.0}
     venv.close()
     for mod in (cli_train, cli_benchmark):

@@ -14,6 +14,7 @@ import pytest
 from hsv_gym.dynamics import layout as L
 from hsv_gym.envs import ENV_IDS
 from hsv_gym.envs.env_state import STATE_FORMAT_VERSION, PitchState, StateMismatchError
+from hsv_gym.envs.mdp import ENV_FIELDS
 from hsv_gym.envs.scenarios import ReferenceSchedule
 
 #: short episodes (15 steps) with every source of randomness on: sampled flights and
@@ -118,7 +119,7 @@ def test_state_fields_come_from_the_layout_tables():
     assert isinstance(s, PitchState) and s.format_version == STATE_FORMAT_VERSION
     assert tuple(s.sim) == tuple(n for n, _ in L.STATE_FIELDS)
     assert tuple(s.sim_int) == tuple(n for n, _ in L.STATE_INT_FIELDS)
-    assert tuple(s.env) == tuple(n for n, _ in L.ENV_FIELDS)
+    assert tuple(s.env) == tuple(n for n, _ in ENV_FIELDS)
     st = env.simulation.state
     np.testing.assert_array_equal(s.sim["act"], st.act[0])
     assert s.sim_int["step"] == st.step[0] and s.elapsed_steps == 1
@@ -136,7 +137,7 @@ def test_every_per_member_attribute_of_the_core_is_declared():
     n = 7  # a batch size that no other dimension of the test config has
     venv = make_vec(SURFACE, n)
     core = venv.unwrapped._core
-    declared = set(core.MEMBER_ROWS) | set(core.MEMBER_ITEMS) | set(core.SCRATCH) | {"_E"}
+    declared = set(core.MEMBER_ROWS) | set(core.MEMBER_ITEMS) | set(core.SCRATCH) | {"env_arena"}
     per_member = {k for k, v in vars(core).items()
                   if (isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n)
                   or (isinstance(v, list) and len(v) == n)}
@@ -248,7 +249,7 @@ def test_longer_reference_schedule_grows_the_env_arena():
     s = a.get_state()
     ref = rollout(a, actions(12, seed=4))
     b = make(SURFACE, reference=long_ref)  # fresh: capacity 4 until its first reset
-    assert b._core._env_layout.shapes["ref_t"][0] < s.env["ref_t"].shape[0]
+    assert b._core.env_layout.shapes["ref_t"][0] < s.env["ref_t"].shape[0]
     b.set_state(s)
     assert_rows_equal(rollout(b, actions(12, seed=4)), ref)
 

@@ -147,7 +147,7 @@ def test_thermal_cache_is_exact(env_id):
         o2, i2 = e2.reset(seed=1)
         np.testing.assert_array_equal(o1, o2)
         assert i1 == i2
-    assert len(e1.unwrapped._core._thermal_cache) == 1
+    assert len(e1.unwrapped._core.cache.thermal_keys()) == 1
 
 
 def test_cached_start_state_gives_bitwise_the_same_episode(env_id):
@@ -156,7 +156,7 @@ def test_cached_start_state_gives_bitwise_the_same_episode(env_id):
     flight = {"mach": 6.0, "altitude_km": 33.0, "alpha_deg": 1.0}
     cached, plain = make(env_id), make(env_id, thermal_reset_cache=False)
     first = rollout_with(cached, flight)
-    assert len(cached.unwrapped._core._state_cache) == 1
+    assert len(cached.unwrapped._core.cache.start_keys()) == 1
     for env in (cached, plain):  # cached: a cache hit; plain: a full reset
         for (oa, ra, ia), (ob, rb, ib) in zip(first, rollout_with(env, flight)):
             np.testing.assert_array_equal(oa, ob)
@@ -189,12 +189,12 @@ def test_preheat_reset_option_is_the_kwarg_per_episode(env_id):
         for (oa, ra, ia), (ob, rb, ib) in zip(ref, got):
             np.testing.assert_array_equal(oa, ob)
             assert ra == rb and ia == ib
-    keys = {k[-1] for k in mixed.unwrapped._core._thermal_cache}
+    keys = {k[-1] for k in mixed.unwrapped._core.cache.thermal_keys()}
     assert keys == {40.0}
     cold = rollout_with(mixed, flight)  # no option: the kwarg's 20 s again
     for (oa, *_), (ob, *_) in zip(cold, rollout_with(make(env_id), flight)):
         np.testing.assert_array_equal(oa, ob)
-    assert {k[-1] for k in mixed.unwrapped._core._thermal_cache} == {20.0, 40.0}
+    assert {k[-1] for k in mixed.unwrapped._core.cache.thermal_keys()} == {20.0, 40.0}
     assert not np.array_equal(cold[1][0], ref[1][0])  # a hotter surface, another state
     assert mixed.unwrapped.prime_thermal_cache([{"mach": 7.0}], preheat_s=40.0) == 1
     vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
@@ -497,7 +497,7 @@ def test_start_guards_hold_at_every_preheat(env_id):
             sampled.reset(seed=seed, options={"preheat_s": preheat})
             c = sampled.unwrapped._core
             assert np.linalg.eigvalsh(c.sim.state.k[0])[0] > 0
-            assert c._start_refusal(0) is None
+            assert c.start_refusal(0) is None
 
 
 def test_start_guards_refuse_and_redraw(monkeypatch):
@@ -529,7 +529,7 @@ def test_uniform_validated_sampling_redraws_outside_the_validated_region(monkeyp
         seen["n"] += 1
         return seen["n"] >= 3  # the first two draws are "outside"
 
-    monkeypatch.setattr(pitch_base.PitchCore, "_validated", fake_validated)
+    monkeypatch.setattr(pitch_base.PitchCore, "validated", fake_validated)
     env = make("hsv_gym/SurfacePitch-v3", flight_sampling="uniform_validated")
     obs, info = env.reset(seed=0)
     assert seen["n"] == 3 and np.all(np.isfinite(obs))
@@ -541,5 +541,5 @@ def test_validated_region_check_on_the_test_rom(env_id):
     env = make(env_id)
     _, info = env.reset(seed=2)
     core = env.unwrapped._core
-    assert core._validated(0) == (not bool(info["rom_extrapolating"])
+    assert core.validated(0) == (not bool(info["rom_extrapolating"])
                                   and bool(np.linalg.eigvalsh(core.sim.state.k[0])[0] > 0))

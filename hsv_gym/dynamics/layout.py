@@ -25,7 +25,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 __all__ = ["Layout", "STATE_FIELDS", "STATE_INT_FIELDS", "OPS_FIELDS", "OPS_INT_FIELDS",
-           "ENV_FIELDS", "DIM_NAMES"]
+           "DIM_NAMES", "SUBSTEP_STATS"]
 
 Shape = tuple[str | int, ...]
 
@@ -113,39 +113,15 @@ OPS_INT_FIELDS: tuple[tuple[str, Shape], ...] = (
 )
 J_DIMS, J_FINV, J_FPART, J_FFRONT, J_KRIDX, J_MAXB = range(len(OPS_INT_FIELDS))
 
-#: env-layer per-member state (reference schedule, episode bookkeeping)
-ENV_FIELDS: tuple[tuple[str, Shape], ...] = (
-    ("ref_t", ("Kr",)), ("ref_v", ("Kr1",)), ("z_eq", ()), ("prev_action", ()),
-    ("delta_target", ()), ("acc_moment", ()), ("acc_tracking", ()),
-)
-E_REFT, E_REFV, E_ZEQ, E_PREV, E_TARGET, E_ACCM, E_ACCT = range(len(ENV_FIELDS))
-
-
-#: env parameters (one 1-D float array; the observation bounds follow at EP_LOW)
-EP_NAMES = ("moment_ref", "force_ref", "delta_max", "omega", "w_moment", "w_tracking",
-            "w_effort", "w_termination", "moment_limit", "tip_limit", "act_delta_limit",
-            "act_rate_limit", "T_skin_max", "T_shield_max", "mach_lo", "mach_hi", "alt_lo",
-            "alt_hi", "an_lo", "an_hi", "episode_duration", "control_dt", "d_ref",
-            "ddot_ref", "z_ref", "zdot_ref", "obs_dim")
-(P_MREF, P_FREF, P_DMAX, P_OMEGA, P_WM, P_WT, P_WE, P_WTERM, P_MLIM, P_TIPLIM, P_ADLIM,
- P_ARLIM, P_TSKIN, P_TSHIELD, P_MACH_LO, P_MACH_HI, P_ALT_LO, P_ALT_HI, P_AN_LO, P_AN_HI,
- P_DURATION, P_CDT, P_DREF, P_DDREF, P_ZREF, P_ZDREF, P_OBSDIM) = range(len(EP_NAMES))
-EP_LOW = len(EP_NAMES)
-
-#: per-member outputs of a control step (reward terms, flags, the numbers ``info`` shows)
-OUT_NAMES = ("reward", "reward_moment", "reward_tracking", "reward_effort",
-             "reward_termination", "terminated", "truncated", "diverged", "reason",
-             "time_s", "delta_rad", "delta_rate_rad_s", "delta_ref_rad", "delta_target_rad",
-             "moment_y_nm", "moment_qs_nm", "force_z_n", "fuselage_z_m",
-             "fuselage_zdot_m_s", "tip_elastic_z_m", "skin_max_k", "shield_max_k",
-             "temperature_max_k", "mach", "altitude_m", "alpha_rad", "alpha_net_rad",
-             "alpha_net_in_envelope", "secant_updates", "rom_extrapolating")
-(O_REWARD, O_RM, O_RT, O_RE, O_RTERM, O_TERM, O_TRUNC, O_DIV, O_REASON, O_TIME, O_DELTA,
- O_DRATE, O_DREF, O_DTARGET, O_MY, O_MQS, O_FZ, O_FUSZ, O_FUSZD, O_TIP, O_SKIN, O_SHIELD,
- O_TMAX, O_MACH, O_ALT, O_ALPHA, O_AN, O_AN_IN, O_SECANT, O_EXTRAP) = range(len(OUT_NAMES))
+#: statistics :func:`hsv_gym.dynamics.step.run_member` sums over the substeps of a call
+#: when asked (the envs form their substep-mean reward terms from them)
+SUBSTEP_STATS = ("moment_oscillation_sq", "tracking_error_sq")
+ST_MOMENT, ST_TRACKING = range(len(SUBSTEP_STATS))
+N_SUBSTEP_STATS = len(SUBSTEP_STATS)
 
 #: segments of the one int64 offsets array the kernels get (field j of a layout starts at
-#: offs[SEG + j] and ends at offs[SEG + j + 1])
+#: offs[SEG + j] and ends at offs[SEG + j + 1]); SEG_E: a caller's extra layout (the
+#: envs' arena, :data:`hsv_gym.envs.mdp.ENV_FIELDS`)
 SEG_W = 0
 SEG_WI = SEG_W + len(OPS_FIELDS) + 1
 SEG_S = SEG_WI + len(OPS_INT_FIELDS) + 1

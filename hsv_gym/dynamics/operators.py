@@ -75,9 +75,10 @@ class Operators:
         return self.w_layout.view(self.W, name)
 
     def offsets(self, env_layout: L.Layout | None = None) -> np.ndarray:
-        """The one offsets array the kernels take (segments SEG_W … SEG_E)."""
+        """The one offsets array the kernels take (segments SEG_W … SEG_E; SEG_E: the
+        caller's extra layout ``env_layout``, empty without one)."""
         env = (env_layout.offsets if env_layout is not None
-               else np.zeros(len(L.ENV_FIELDS) + 1, dtype=np.int64))
+               else np.zeros(1, dtype=np.int64))
         return np.concatenate([self.w_layout.offsets, self.wi_layout.offsets,
                                self.state_layout.offsets, self.state_int_layout.offsets,
                                env]).astype(np.int64)

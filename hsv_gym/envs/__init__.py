@@ -1,13 +1,17 @@
 """Gymnasium registration of the hsv_gym envs.
 
-``register_envs()`` registers (idempotently) every id of :data:`_ENVS`:
+``register_envs()`` registers (idempotently) every id of the variant table
+(:data:`hsv_gym.envs.variants.VARIANTS`):
 
 * ``hsv_gym/CoupledPitch-v3`` — control surface + mass-spring fuselage (Sec. VI.B);
 * ``hsv_gym/SurfacePitch-v3`` — control surface on a rigid mount (Sec. VI.C);
 
 with lazy ``"module:Class"`` entry points and a native batched ``vector_entry_point``
 (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``). A new
-id is one more row of :data:`_ENVS`.
+id is one more row of :data:`~hsv_gym.envs.variants.VARIANTS` (the recipe is in
+:mod:`hsv_gym.envs.variants`); code names the ids by :data:`COUPLED_PITCH_ID` /
+:data:`SURFACE_PITCH_ID` and tells envs apart by ``env.unwrapped.variant`` /
+``env.unwrapped.family``.
 
 Episode length: the ids are registered *without* ``max_episode_steps`` (so
 ``gymnasium.make`` adds no ``TimeLimit``): the env truncates by itself at t =
@@ -28,16 +32,18 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["register_envs", "ENV_IDS", "DEFAULT_EPISODE_STEPS"]
+from hsv_gym.envs.variants import (
+    COUPLED_PITCH_ID,
+    ENV_IDS,
+    SURFACE_PITCH_ID,
+    VARIANT_BY_ID,
+    VARIANTS,
+    EnvVariant,
+    variant,
+)
 
-#: env id → (entry point, vector entry point); one row per registered id
-_ENVS: dict[str, tuple[str, str]] = {
-    "hsv_gym/CoupledPitch-v3": ("hsv_gym.envs.coupled_pitch:CoupledPitchEnv",
-                                "hsv_gym.envs.vector:CoupledPitchVectorEnv"),
-    "hsv_gym/SurfacePitch-v3": ("hsv_gym.envs.surface_pitch:SurfacePitchEnv",
-                                "hsv_gym.envs.vector:SurfacePitchVectorEnv"),
-}
-ENV_IDS = tuple(_ENVS)
+__all__ = ["register_envs", "ENV_IDS", "DEFAULT_EPISODE_STEPS", "COUPLED_PITCH_ID",
+           "SURFACE_PITCH_ID", "VARIANTS", "VARIANT_BY_ID", "EnvVariant", "variant"]
 
 #: steps of a default episode (2 s at the default control period 10 × Δt_AE = 10 ms);
 #: informative only: the env's own ``settings.episode_steps`` is the length
@@ -47,10 +53,11 @@ DEFAULT_EPISODE_STEPS = 200
 def register_envs() -> None:
     """Register the hsv_gym env ids with Gymnasium (no-op for ids already registered).
     No ``max_episode_steps``: the env truncates at its own ``episode_duration_s``."""
-    for env_id, (entry, vector_entry) in _ENVS.items():
-        if env_id in registry:
+    for row in VARIANTS:
+        if row.id in registry:
             continue
-        register(id=env_id, entry_point=entry, vector_entry_point=vector_entry)
+        register(id=row.id, entry_point=row.entry_point,
+                 vector_entry_point=row.vector_entry_point)
 
 
 register_envs()

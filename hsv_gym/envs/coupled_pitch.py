@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from hsv_gym.envs.pitch_base import PitchEnv
+from hsv_gym.envs.variants import COUPLED_PITCH_ID, VARIANT_BY_ID, EnvVariant
 
 __all__ = ["CoupledPitchEnv"]
 
@@ -46,24 +47,11 @@ class CoupledPitchEnv(PitchEnv):
     Δt_AE = 1 ms (default 10 → 100 Hz). Out-of-range actions are clipped to [-1, 1].
 
     ## Observation Space
-    ``Box(float32)`` of size 16 + 2m (m = number of structural modes of the ROM; 15 on the
-    paper config → 46, 9 on the test config → 34). Every element is scaled to O(1) and
+    ``Box(float32)`` of size 16 + 2m (m = number of Ritz coordinates of the ROM: 16 on the
+    paper config → 48, 9 on the test config → 34). Every element is scaled to O(1) and
     clipped into the bounds; ``env.unwrapped.observation_structure`` maps names to slices.
 
-    | Name (slice)  | Element(s)                                            | Scale                         | Bounds      | Unit of the physical value |
-    |---------------|-------------------------------------------------------|-------------------------------|-------------|----------------------------|
-    | `force_z`     | interface force :math:`F_z^{W/B}`                     | / ``force_ref_n`` (5e4)       | ±10         | N                          |
-    | `moment_y`    | pitching moment :math:`M_y^{W/B}` (+ nose-up)         | / ``moment_ref_nm`` (1e5)     | ±10         | N·m                        |
-    | `moment_qs`   | quasi-static moment :math:`M_y^{qs}` (CS static)      | / ``moment_ref_nm``           | ±10         | N·m                        |
-    | `modal_d`     | m modal coordinates d (mass-orthonormal Ritz basis)   | / 0.5 (``D_REF``)             | ±10         | √kg·m                      |
-    | `modal_ddot`  | m modal rates ḋ                                       | / 10 (``DDOT_REF``)           | ±10         | √kg·m/s                    |
-    | `fuselage`    | fuselage z − z_eq(start), ż                           | / 0.05 m, / 0.5 m/s           | ±10         | m, m/s                     |
-    | `actuator`    | δ, δ̇                                                 | / δ_max, / (ω_δ δ_max)        | ±1.5        | rad, rad/s                 |
-    | `reference`   | δ_ref(t), δ_ref(t + control period) (preview)        | / δ_max                       | ±1.5        | rad                        |
-    | `last_action` | previous action a_{k−1}                               | –                             | ±1          | –                          |
-    | `flight`      | M, h, α normalised to the Table 3 envelope           | 2(x − lo)/(hi − lo) − 1       | ±1.5        | –, m, rad                  |
-    | `thermal`     | max skin T / 873 K, max heat-shield T / 1500 K        | / material T_max              | [0, 2]      | K                          |
-    | `time`        | t / ``episode_duration_s``                            | –                             | [0, 2]      | s                          |
+    @observation_table@
 
     ``obs_noise_std`` adds N(0, σ²) noise (drawn from ``np_random``) to every scaled element
     before clipping.
@@ -76,12 +64,12 @@ class CoupledPitchEnv(PitchEnv):
             - w_t \frac{1}{k}\sum_{j}\Big(\frac{\delta_j-\delta_{ref}(t_j)}{\delta_{max}}\Big)^2
             - w_e\,(a_k - a_{k-1})^2 - P\,[\text{terminated}]
 
-    with :math:`w_m` = ``moment_weight`` (1.0), :math:`w_t` = ``tracking_weight`` (1.0),
-    :math:`w_e` = ``effort_weight`` (0.1), :math:`M_{ref}` = ``moment_ref_nm`` (1e5 N·m),
-    :math:`P` = ``termination_penalty`` (100) and :math:`a_{-1} = 0`. The terms are returned
-    in ``info`` as ``reward_moment``, ``reward_tracking``, ``reward_effort`` and
-    ``reward_termination`` (they sum to the reward). On numerical divergence the reward is
-    :math:`-P` alone.
+    with :math:`M_{ref}` = ``moment_ref_nm`` (1e5 N·m) and :math:`a_{-1} = 0`; the terms
+    (they sum to the reward; the numpy reference is :func:`hsv_gym.envs.rewards.reward_terms`):
+
+    @reward_table@
+
+    On numerical divergence the reward is :math:`-P` alone.
 
     Reference returns (paper config at v3, default kwargs, one 2 s episode, seed 0, fixed
     flight condition): zero action −4.21 (all moment
@@ -117,15 +105,7 @@ class CoupledPitchEnv(PitchEnv):
     ### Termination
     ``info["termination_reason"]`` says which (``None`` while running):
 
-    1. ``"numerical_divergence"``: the simulator raised :class:`SimulationError` (non-finite
-       state, coupling failure). The last finite observation is returned, reward = −P.
-    2. ``"thermal_limit"``: max skin temperature > 873 K (TIMETAL 834) or max heat-shield
-       temperature > 1500 K (René 41) (material ``T_max``).
-    3. ``"structural_limit"``: :math:`|M_y^{W/B}|` > ``moment_limit_nm`` (1e6 N·m, ≈ 10×
-       the open-loop step peak) or the elastic z displacement of a tip probe node (37, 247,
-       475) > ``tip_displacement_limit_m`` (0.5 m).
-    4. ``"actuator_limit"``: |δ| or |δ̇| reaches the actuator limits of the config
-       (10°, 200°/s; unreachable with δ_max ≤ 10°, kept as a guard).
+    @termination_table@
 
     ### Truncation
     When t reaches ``episode_duration_s`` (default 2 s = 200 steps of 10 ms). The id
@@ -138,30 +118,7 @@ class CoupledPitchEnv(PitchEnv):
     ## Arguments
     ``gymnasium.make("hsv_gym/CoupledPitch-v3", **kwargs)``:
 
-    | Parameter | Type | Default | Description |
-    |-----------|------|---------|-------------|
-    | `config` | str, path or HsvConfig | `"paper"` | config preset (``"paper"``, ``"test"``) or YAML path |
-    | `cs_model` | `"rom"`, `"static"` | `"rom"` | dynamic (E3) or quasi-static control surface |
-    | `fuselage` | `"spring"`, `"rigid"` | `"spring"` | fuselage model |
-    | `fuselage_mass` | float kg, `"paper_ratio"`, `"balance"` | `"paper_ratio"` | M_f (paper_ratio: m_CS / 0.235; balance: weight = start lift) |
-    | `fuselage_frequency_hz` | float or None | `10.0` | K_f = M_f (2πf)²; None → config K_f |
-    | `control_period` | int | `10` | Δt_AE steps per action |
-    | `episode_duration_s` | float | `2.0` | episode length [s] |
-    | `flight_sampling` | `"fixed"`, `"uniform"`, `"uniform_validated"` | `"fixed"` | flight condition per episode (`uniform_validated`: uniform in Table 3, redrawn until the pre-heated state is inside the kriging box with k* positive definite: on the paper config every Table 3 flight outside the full-order-buckled corner, `hsv-gym rom envelope`) |
-    | `mach`, `altitude_km`, `alpha_deg` | float | 6.5, 35, 2.0 | fixed flight condition |
-    | `preheat_s` | float or None | config (400 s) | pre-heat duration |
-    | `reference` | str, dict, ReferenceSchedule | `"zero"` | δ_ref schedule |
-    | `disturbance` | None, str, dict, AlphaPulse | `"paper_short"` | α_net pulse |
-    | `moment_weight`, `tracking_weight`, `effort_weight` | float | 1, 1, 0.1 | reward weights |
-    | `termination_penalty` | float | `100` | P |
-    | `moment_ref_nm`, `force_ref_n` | float | 1e5, 5e4 | observation/reward scales |
-    | `obs_noise_std` | float | `0` | observation noise (scaled units) |
-    | `delta_limit_deg` | float | `4.0` | δ_max |
-    | `moment_limit_nm`, `tip_displacement_limit_m` | float | 1e6, 0.5 | structural limits |
-    | `thermal_reset_cache` | bool | `True` | cache pre-heated thermal states and equilibrated start states |
-    | `aero_panels` | `"hyperreduced"`, `"all"` | `"hyperreduced"` | piston-theory pressure loads from the ECSW panel sample of the ROM (built once and cached; used only if its marched M_y error passed the 0.5 % guard, else all panels with a warning) or from every panel |
-    | `thermal_flux` | `"deim"`, `"full"` | `"deim"` | pre-heat of the POD thermal ROM with the surface flux evaluated at the DEIM panels of the ROM (120 of 1,872 on the paper config; built once and cached; used only if its held-out temperature error passed the 1 % guard) or on every panel |
-    | `render_mode` | None, `"rgb_array"`, `"human"` | None | rendering |
+    @arguments_table@
 
     ## Version History
     * v0: initial release. Updated within v0: the whole control step runs in one compiled call
@@ -201,7 +158,4 @@ class CoupledPitchEnv(PitchEnv):
       redrawn (sampled). At the default flight the reference returns move by < 0.2 %.
     """
 
-    _variant: ClassVar[dict[str, Any]] = {
-        "fuselage": "spring", "fuselage_mass": "paper_ratio", "mach": 6.5, "altitude_km": 35.0,
-        "alpha_deg": 2.0,
-        "reference": "zero", "disturbance": "paper_short"}
+    variant: ClassVar[EnvVariant] = VARIANT_BY_ID[COUPLED_PITCH_ID]

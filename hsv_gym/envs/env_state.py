@@ -10,7 +10,7 @@ member i of the native vector env) does next, copied out of the batched
   entry per field of :data:`hsv_gym.dynamics.layout.STATE_FIELDS` /
   :data:`~hsv_gym.dynamics.layout.STATE_INT_FIELDS`: the names come from the layout
   tables, so a field added there is captured without touching this module;
-* ``env``: every field of the env arena (:data:`~hsv_gym.dynamics.layout.ENV_FIELDS`:
+* ``env``: every field of the env arena (:data:`~hsv_gym.envs.mdp.ENV_FIELDS`:
   reference schedule, start equilibrium, previous action, reward accumulators);
 * ``member``: the core's other per-member rows (:attr:`PitchCore.MEMBER_ROWS`: the output
   row the ``info`` dict is read from, the raw and the returned observation, the start
@@ -45,20 +45,22 @@ import numpy as np
 
 from hsv_gym.config import config_hash
 from hsv_gym.dynamics import layout as L
+from hsv_gym.envs import mdp as M
+from hsv_gym.envs.core import operators_fingerprint
 
 if TYPE_CHECKING:
-    from hsv_gym.envs.pitch_base import PitchCore
+    from hsv_gym.envs.core import PitchCore
 
 __all__ = ["PitchState", "StateMismatchError", "STATE_FORMAT_VERSION", "capture", "restore",
-           "rom_identity", "rom_fingerprint", "operators_fingerprint", "fingerprint_distance",
-           "FINGERPRINT_TOL",
-           "settings_fingerprint"]
+           "operators_fingerprint", "fingerprint_distance", "FINGERPRINT_TOL"]
 
 #: bumped whenever the meaning of a stored field changes (a state of another format is
 #: refused, never reinterpreted). 2: the force-summation interface loads —
 #: ``r_n``/``r_nm1`` hold past aerodynamic resultants, ``Fwz`` added; ``g_n``, ``gtau``,
 #: ``dT``, ``wqs``, ``cqs`` gone
-STATE_FORMAT_VERSION = 2
+#: 3: the env arena's reward sums are one ``stats`` field and the member rows are named
+#: ``out``/``raw`` (the MDP table of hsv_gym.envs.mdp)
+STATE_FORMAT_VERSION = 3
 
 #: env-arena fields whose length is the schedule capacity (padding: +inf / last level)
 _CAPACITY_PAD = {"ref_t": "inf", "ref_v": "last"}
@@ -95,7 +97,7 @@ class PitchState:
     @property
     def time_s(self) -> float:
         """Episode time of the state [s] (the output row's ``time_s``)."""
-        return float(self.member["_O"][L.O_TIME])
+        return float(self.member["out"][M.O_TIME])
 
     def same_as(self, other: PitchState) -> bool:
         """Bitwise equality of every array and every metadata item."""
@@ -135,67 +137,10 @@ def _class_name(cls: type) -> str:
     return f"{cls.__module__}.{cls.__qualname__}"
 
 
-def rom_identity(core: PitchCore) -> str:
-    """SHA-256 (16 hex chars) of the packed immutable operators the compiled step reads
-    (ROM, panel sample, fuselage and CS model all end up there): equal identities mean
-    the same dynamics bitwise. Computed once per core."""
-    rid = getattr(core, "_rom_id", None)
-    if rid is None:
-        o = core.sim.operators
-        h = hashlib.sha256()
-        for a in (o.W, o.WI):
-            h.update(str(a.shape).encode())
-            h.update(np.ascontiguousarray(a).tobytes())
-        rid = h.hexdigest()[:16]
-        core._rom_id = rid
-    return rid
-
-
-#: contiguous chunks of the operator arena W summarised by :func:`rom_fingerprint`
-FINGERPRINT_CHUNKS = 64
 #: largest :func:`fingerprint_distance` of two builds of the same ROM (measured between
 #: the 1- and 2-thread builds of the test ROM: 6.4e-8; kriging weights, the worst-conditioned
 #: operator, differ by 5e-7 of their largest entry)
 FINGERPRINT_TOL = 1e-5
-
-
-def rom_fingerprint(core: PitchCore) -> dict[str, Any]:
-    """A round-off-tolerant identity of the operators the compiled step reads, for
-    artifacts that outlive a ROM build (shipped policies): ``layout`` — SHA-256 of the
-    integer arena WI (dimensions and offsets, exact) and W's length; ``chunks`` — the
-    entries of W compressed to a_i = asinh(W_i / τ) (τ = 1e-12 max|W|: the sign and the
-    logarithm of the magnitude, so a stiffness of 1e7 and a mode-shape entry of 0.1 weigh
-    alike and relative round-off stays round-off), cut into :data:`FINGERPRINT_CHUNKS`
-    contiguous chunks, each projected on a fixed pseudo-random vector r and divided by
-    its Σ|r_i a_i|; values in [-1, 1].
-
-    :func:`rom_identity` (bitwise) changes with any round-off, e.g. a ROM rebuilt with
-    another BLAS thread count; this one changes by ~1e-8 then and by O(0.1) when an
-    operator really differs (another basis sign, panel sample or model). Computed once
-    per core."""
-    fp = getattr(core, "_rom_fp", None)
-    if fp is None:
-        o = core.sim.operators
-        fp = core._rom_fp = operators_fingerprint(o.W, o.WI)
-    return fp
-
-
-def operators_fingerprint(W: np.ndarray, WI: np.ndarray) -> dict[str, Any]:
-    """:func:`rom_fingerprint` of the packed operator arenas ``W`` (float) and ``WI``
-    (integer)."""
-    wi = np.ascontiguousarray(WI)
-    h = hashlib.sha256(str((wi.shape, np.asarray(W).shape)).encode() + wi.tobytes())
-    w = np.nan_to_num(np.asarray(W, dtype=float).ravel(), posinf=0.0, neginf=0.0)
-    tau = 1e-12 * float(np.max(np.abs(w))) if w.size else 1.0
-    w = np.arcsinh(w / (tau if tau > 0 else 1.0))
-    r = np.random.default_rng(0).standard_normal(w.size)
-    chunks = []
-    for part_w, part_r in zip(np.array_split(w, FINGERPRINT_CHUNKS),
-                              np.array_split(r, FINGERPRINT_CHUNKS), strict=True):
-        rw = part_r * part_w
-        den = float(np.abs(rw).sum())
-        chunks.append(float(rw.sum() / den) if den > 0 else 0.0)
-    return {"layout": h.hexdigest()[:16], "chunks": chunks}
 
 
 def fingerprint_distance(a: Mapping[str, Any], b: Mapping[str, Any]) -> float:
@@ -204,14 +149,6 @@ def fingerprint_distance(a: Mapping[str, Any], b: Mapping[str, Any]) -> float:
     if a.get("layout") != b.get("layout") or len(a["chunks"]) != len(b["chunks"]):
         return float("inf")
     return float(np.max(np.abs(np.asarray(a["chunks"]) - np.asarray(b["chunks"]))))
-
-
-def settings_fingerprint(core: PitchCore) -> tuple[tuple[str, str], ...]:
-    """The env settings other than the configuration (covered by its hash), as
-    ``(name, repr)`` pairs (every field of :class:`~hsv_gym.envs.pitch_base.PitchSettings`)."""
-    s = core.s
-    return tuple((f.name, repr(getattr(s, f.name))) for f in dataclasses.fields(s)
-                 if f.name != "cfg")
 
 
 def _arena_fields(layout: L.Layout, arena: np.ndarray, i: int) -> dict[str, np.ndarray]:
@@ -223,12 +160,13 @@ def _env_fields(core: PitchCore, i: int) -> dict[str, np.ndarray]:
     """The env-arena fields of member i, the schedule fields cut to the member's own
     schedule (K switch times, K + 1 levels; ``Kr``/``Kr1`` of the layout table), so a
     state does not depend on the capacity the env's arena has grown to."""
-    lay = core._env_layout
-    k = max(int(np.isfinite(lay.view(core._E[i], "ref_t")).sum()), 1)
-    own = L.Layout(L.ENV_FIELDS, {"Kr": k, "Kr1": k + 1})
+    lay = core.env_layout
+    assert lay is not None
+    k = max(int(np.isfinite(lay.view(core.env_arena[i], "ref_t")).sum()), 1)
+    own = L.Layout(M.ENV_FIELDS, {"Kr": k, "Kr1": k + 1, "ns": L.N_SUBSTEP_STATS})
     out = {}
     for name in lay.names:
-        v = lay.view(core._E[i], name)
+        v = lay.view(core.env_arena[i], name)
         shape = own.shapes[name]
         out[name] = _frozen(v[tuple(slice(0, n) for n in shape)] if shape else v)
     return out
@@ -246,7 +184,7 @@ def capture(core: PitchCore, i: int, *, env_class: type, env_id: str | None,
     return PitchState(
         format_version=STATE_FORMAT_VERSION, env_class=_class_name(env_class), env_id=env_id,
         config_name=str(getattr(cfg, "name", "")), config_hash=config_hash(cfg),
-        rom_id=rom_identity(core), settings=settings_fingerprint(core),
+        rom_id=core.rom_identity(), settings=core.settings_fingerprint(),
         sim=_arena_fields(st.layout, st.X, i), sim_int=_arena_fields(st.int_layout, st.XI, i),
         env=_env_fields(core, i), member=member, scenario=scenario,
         rng_bit_generator=None if rng is None else type(rng.bit_generator).__name__,
@@ -278,10 +216,10 @@ def check_compatible(core: PitchCore, state: Any, env_class: type) -> None:
     if state.config_hash != h:
         diffs.append(f"config {state.config_name!r} hash {state.config_hash} (state) vs "
                      f"{getattr(cfg, 'name', '')!r} hash {h} (this env)")
-    rid = rom_identity(core)
+    rid = core.rom_identity()
     if state.rom_id != rid:
         diffs.append(f"ROM operators {state.rom_id} (state) vs {rid} (this env)")
-    mine, theirs = dict(settings_fingerprint(core)), dict(state.settings)
+    mine, theirs = dict(core.settings_fingerprint()), dict(state.settings)
     for k in sorted(set(mine) | set(theirs)):
         if mine.get(k) != theirs.get(k):
             diffs.append(f"setting {k} = {theirs.get(k, '<absent>')} (state) vs "
@@ -292,7 +230,8 @@ def check_compatible(core: PitchCore, state: Any, env_class: type) -> None:
     st = core.sim.state
     _check_fields("simulator field", st.layout, state.sim)
     _check_fields("simulator int field", st.int_layout, state.sim_int)
-    _check_fields("env field", core._env_layout, state.env, variable=set(_CAPACITY_PAD))
+    assert core.env_layout is not None
+    _check_fields("env field", core.env_layout, state.env, variable=set(_CAPACITY_PAD))
     for k in core.MEMBER_ROWS:
         want = getattr(core, k).shape[1:]
         got = state.member.get(k)
@@ -336,32 +275,15 @@ def restore(core: PitchCore, i: int, state: PitchState, env_class: type
         row = arena[i]
         for n in layout.names:
             layout.view(row, n)[...] = values[n]
-    _restore_env_row(core, i, state.env)
+    core.write_env_row(i, state.env)
     for k in core.MEMBER_ROWS:
         getattr(core, k)[i] = state.member[k]
     for k in core.MEMBER_ITEMS:
         getattr(core, k)[i] = state.scenario[k]
     if i == 0 and core.trace is not None:  # the render trace restarts here
         core.trace.clear()
-        core._record_trace()
+        core.record_trace()
     return rng
-
-
-def _restore_env_row(core: PitchCore, i: int, values: Mapping[str, np.ndarray]) -> None:
-    """Env-arena row i from ``values``; a schedule longer than this env's capacity grows
-    the arena, a shorter one is padded as the env pads (+inf times, last level)."""
-    need = values["ref_t"].shape[0]
-    if need > core._env_layout.shapes["ref_t"][0]:
-        core._alloc_env(need)
-    lay = core._env_layout
-    row = core._E[i]
-    for n in lay.names:
-        dst, src = lay.view(row, n), values[n]
-        if n in _CAPACITY_PAD and dst.shape != src.shape:
-            dst[...] = np.inf if _CAPACITY_PAD[n] == "inf" else src[-1]
-            dst[:src.shape[0]] = src
-        else:
-            dst[...] = src
 
 
 def make_rng(state: PitchState) -> np.random.Generator | None:

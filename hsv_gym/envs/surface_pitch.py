@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from hsv_gym.envs.pitch_base import PitchEnv
+from hsv_gym.envs.variants import SURFACE_PITCH_ID, VARIANT_BY_ID, EnvVariant
 
 __all__ = ["SurfacePitchEnv"]
 
@@ -40,20 +41,7 @@ class SurfacePitchEnv(PitchEnv):
     transfer between the two envs. The `fuselage` block (z − z_eq, ż) is identically zero
     on the rigid mount; it is kept (rather than omitted) for that reason.
 
-    | Name (slice)  | Element(s)                                            | Scale                         | Bounds      | Unit of the physical value |
-    |---------------|-------------------------------------------------------|-------------------------------|-------------|----------------------------|
-    | `force_z`     | interface force :math:`F_z^{W/B}`                     | / ``force_ref_n`` (5e4)       | ±10         | N                          |
-    | `moment_y`    | pitching moment :math:`M_y^{W/B}` (+ nose-up)         | / ``moment_ref_nm`` (1e5)     | ±10         | N·m                        |
-    | `moment_qs`   | quasi-static moment :math:`M_y^{qs}` (CS static)      | / ``moment_ref_nm``           | ±10         | N·m                        |
-    | `modal_d`     | m modal coordinates d (mass-orthonormal Ritz basis)   | / 0.5                         | ±10         | √kg·m                      |
-    | `modal_ddot`  | m modal rates ḋ                                       | / 10                          | ±10         | √kg·m/s                    |
-    | `fuselage`    | z − z_eq, ż (zero on the rigid mount)                 | / 0.05 m, / 0.5 m/s           | ±10         | m, m/s                     |
-    | `actuator`    | δ, δ̇                                                 | / δ_max, / (ω_δ δ_max)        | ±1.5        | rad, rad/s                 |
-    | `reference`   | δ_ref(t), δ_ref(t + control period) (preview)        | / δ_max                       | ±1.5        | rad                        |
-    | `last_action` | previous action                                       | –                             | ±1          | –                          |
-    | `flight`      | M, h, α normalised to the Table 3 envelope           | 2(x − lo)/(hi − lo) − 1       | ±1.5        | –, m, rad                  |
-    | `thermal`     | max skin T / 873 K, max heat-shield T / 1500 K        | / material T_max              | [0, 2]      | K                          |
-    | `time`        | t / ``episode_duration_s``                            | –                             | [0, 2]      | s                          |
+    @observation_table@
 
     ## Rewards
     .. math::
@@ -105,9 +93,10 @@ class SurfacePitchEnv(PitchEnv):
 
     ## Arguments
     As ``CoupledPitch-v3`` (see :class:`~hsv_gym.envs.coupled_pitch.CoupledPitchEnv`),
-    with these defaults: ``fuselage="rigid"``, ``mach=6.5``, ``altitude_km=35``,
-    ``alpha_deg=0.1``, ``reference="step"``, ``disturbance=None``. ``fuselage_mass`` and
-    ``fuselage_frequency_hz`` have no effect on the rigid mount.
+    with this variant's defaults; ``fuselage_mass`` and ``fuselage_frequency_hz`` have no
+    effect on the rigid mount:
+
+    @arguments_table@
 
     ## Version History
     * v0: initial release. Updated within v0: one compiled call per step, hyper-reduced
@@ -125,6 +114,4 @@ class SurfacePitchEnv(PitchEnv):
       entries on the paper config, v2: 46), as ``CoupledPitch-v3``.
     """
 
-    _variant: ClassVar[dict[str, Any]] = {
-        "fuselage": "rigid", "mach": 6.5, "altitude_km": 35.0, "alpha_deg": 0.1,
-        "reference": "step", "disturbance": None}
+    variant: ClassVar[EnvVariant] = VARIANT_BY_ID[SURFACE_PITCH_ID]

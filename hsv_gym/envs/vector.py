@@ -55,20 +55,18 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from hsv_gym.dynamics import layout as L
+from hsv_gym.envs import mdp as M
+from hsv_gym.envs.core import PitchCore
 from hsv_gym.envs.coupled_pitch import CoupledPitchEnv
 from hsv_gym.envs.env_state import PitchState
 from hsv_gym.envs.env_state import capture as capture_state
 from hsv_gym.envs.env_state import restore as restore_state
-from hsv_gym.envs.pitch_base import (
-    RESET_OPTION_KEYS,
-    PitchCore,
-    PitchEnv,
-    action_values,
-    resolve_settings,
-)
+from hsv_gym.envs.episodes import RESET_OPTION_KEYS
+from hsv_gym.envs.kwargs import kwarg_defaults, resolve_settings
+from hsv_gym.envs.pitch_base import PitchEnv, action_values
 from hsv_gym.envs.spec import EpisodeLengthSpec
 from hsv_gym.envs.surface_pitch import SurfacePitchEnv
+from hsv_gym.envs.variants import vector_class
 
 MAX_NUM_ENVS = 1 << 20  # members of one vector env (memory: ~14 kB each)
 #: a vector env of more members first checks its memory estimate against the memory
@@ -147,13 +145,8 @@ class PitchVectorEnv(VectorEnv):
                              "or 'rgb_array' (member 0)")
         if not isinstance(copy, bool | np.bool_):
             raise ValueError(f"copy = {copy!r} must be True or False")
-        defaults = {k: p.default for k, p in _init_params(self.env_class).items()}
-        defaults.pop("render_mode")
-        unknown = set(kwargs) - set(defaults)
-        if unknown:
-            raise TypeError(f"unknown env kwarg(s) {sorted(unknown)}; allowed: "
-                            f"{sorted(defaults)}")
-        self.settings = resolve_settings(self.env_class._variant, **{**defaults, **kwargs})
+        self.settings = resolve_settings(self.env_class.variant.defaults,
+                                         **{**kwarg_defaults(), **kwargs})
         self.num_envs = int(num_envs)
         if self.num_envs >= MEMORY_CHECK_FROM:
             check_memory(self.num_envs, self.settings)
@@ -200,6 +193,28 @@ class PitchVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ API
     @property
+    def variant(self):
+        """The members' row of :data:`hsv_gym.envs.variants.VARIANTS`."""
+        return self.env_class.variant
+
+    @property
+    def family(self) -> str:
+        """The members' family (:data:`hsv_gym.envs.variants.FAMILIES`)."""
+        return self.env_class.variant.family
+
+    def rom_identity(self) -> str:
+        """See :meth:`hsv_gym.envs.pitch_base.PitchEnv.rom_identity`."""
+        return self._core.rom_identity()
+
+    def rom_fingerprint(self) -> dict[str, Any]:
+        """See :meth:`hsv_gym.envs.pitch_base.PitchEnv.rom_fingerprint`."""
+        return self._core.rom_fingerprint()
+
+    def settings_fingerprint(self) -> tuple[tuple[str, str], ...]:
+        """See :meth:`hsv_gym.envs.pitch_base.PitchEnv.settings_fingerprint`."""
+        return self._core.settings_fingerprint()
+
+    @property
     def simulation(self):
         """The batched :class:`~hsv_gym.dynamics.simulation.Simulation` (n = num_envs)."""
         return self._core.sim
@@ -234,8 +249,8 @@ class PitchVectorEnv(VectorEnv):
         self._rngs[i] = rng if rng is not None else seeding.np_random()[0]
         self._elapsed[i] = state.elapsed_steps
         self._autoreset[i] = state.needs_reset
-        self._rewards[i] = state.member["_O"][L.O_REWARD]
-        self._terminations[i] = state.member["_O"][L.O_TERM] != 0.0
+        self._rewards[i] = state.member["out"][M.O_REWARD]
+        self._terminations[i] = state.member["out"][M.O_TERM] != 0.0
         self._truncations[i] = state.needs_reset and not self._terminations[i]
 
     def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
@@ -311,7 +326,7 @@ class PitchVectorEnv(VectorEnv):
             a = np.where(active, a, 0.0)  # ignored; any finite value
             res = core.step(a, active, self._rngs)  # the reset members are not stepped
         else:
-            res = core.step(a, core._all, self._rngs)
+            res = core.step(a, core.all_members, self._rngs)
         self._elapsed[active] += 1
         trunc = (res.truncated if self._step_limit is None
                  else res.truncated | (self._elapsed >= self._step_limit))
@@ -427,21 +442,6 @@ def _use_threads(n: int) -> None:
         numba.set_num_threads(n)
 
 
-def _init_params(cls: type) -> dict:
-    import inspect
-
-    params = dict(inspect.signature(cls.__init__).parameters)
-    params.pop("self")
-    return params
-
-
-class CoupledPitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/CoupledPitch-v3``."""
-
-    env_class = CoupledPitchEnv
-
-
-class SurfacePitchVectorEnv(PitchVectorEnv):
-    """Native vector env of ``hsv_gym/SurfacePitch-v3``."""
-
-    env_class = SurfacePitchEnv
+#: the native vector envs of the registered classes (one generic class, parametrised)
+CoupledPitchVectorEnv = vector_class(CoupledPitchEnv)
+SurfacePitchVectorEnv = vector_class(SurfacePitchEnv)
