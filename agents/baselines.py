@@ -131,18 +131,23 @@ from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Protocol
 
 import numpy as np
+
+from .scenarios import TRAINING_DISTRIBUTIONS, TrainingDistribution
 
 __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "POLE_KINDS",
            "FLEXIBLE_KINDS", "MIN_POLE_ANGLE", "check_baseline", "zv_impulses", "zvd_impulses",
            "convolve_impulses",
            "residual_vibration", "discrete_shaper", "notch_biquad", "LinearModel",
            "identify_linear_model", "OpenLoopStep", "InputShaperController",
-           "NotchCommand", "LQRController", "BASELINES", "make_baseline", "BASELINE_KINDS",
+           "NotchCommand", "LQRController", "BaselineController", "BaselineSpec",
+           "BASELINE_SPECS", "BASELINE_BY_NAME", "BASELINE_DESIGN_KINDS", "BASELINES",
+           "make_baseline", "BASELINE_KINDS",
            "lqr_gain", "lqr_design", "stage_weights", "observed_state", "lqr_action",
            "GridDesign", "design_on_grid",
            "design_flights", "DESIGN_GRIDS", "FixedShaper", "ScheduledLQR", "ClairvoyantLQR",
@@ -615,8 +620,12 @@ def lqr_action(obs: np.ndarray, x_dev: np.ndarray, structure, K: np.ndarray,
 
 
 # ---------------------------------------------------------------------------- controllers
-class _BaseController(abc.ABC):
-    """Shared plumbing: observation slices, action shape, env binding."""
+class BaselineController(abc.ABC):
+    """Base of the baseline controllers: the SB3 ``predict`` interface, observation
+    slices, action shape, env binding (module doc, "A new controller"). Subclasses
+    implement :meth:`_act` (one unbatched observation → action in [-1, 1]) and, as
+    needed, the hooks :meth:`_design` (per-episode design on :attr:`model` when
+    :attr:`needs_model`), :meth:`_reset_memory` and :meth:`unsupported_reason`."""
 
     name = "base"
     needs_model = False
@@ -695,7 +704,7 @@ class _BaseController(abc.ABC):
         return {"name": self.name}
 
 
-class OpenLoopStep(_BaseController):
+class OpenLoopStep(BaselineController):
     """The paper's open-loop command: the target follows the reference schedule."""
 
     name = "open_loop"
@@ -704,7 +713,7 @@ class OpenLoopStep(_BaseController):
         return self._ref(obs)
 
 
-class _FilteredReference(_BaseController):
+class _FilteredReference(BaselineController):
     """Reference r_k → FIR/IIR filter → action (history starts at the initial δ)."""
 
     needs_model = True
@@ -788,7 +797,7 @@ class NotchCommand(_FilteredReference):
                 "mode": None if self.mode is None else self.mode.as_dict()}
 
 
-class LQRController(_BaseController):
+class LQRController(BaselineController):
     """Discrete LQR on the identified control-period model; stage cost = the env's
     reward weights by default (``moment_weight``, ``tracking_weight``, ``effort_weight``
     read from the env at ``reset(env)``), optionally scaled. With ``preview``
@@ -1076,19 +1085,10 @@ class GridDesign:
         return out
 
 
-def _family_of(env) -> str:
-    u = env.unwrapped
-    return "surface" if u.settings.fuselage == "rigid" else "coupled"
-
-
-def _training_distribution(env, training: str = "train_v1", preheat_s: float | None = None):
-    from hsv_gym.envs import ENV_IDS
-
-    from .scenarios import TrainingDistribution
-
-    family = _family_of(env).capitalize() + "Pitch"
-    return TrainingDistribution(next(i for i in ENV_IDS if f"/{family}-" in i), training,
-                                preheat_s=preheat_s)
+def _training_distribution(env, training: str = "train_v1", preheat_s: float | None = None
+                           ) -> TrainingDistribution:
+    """The training distribution of ``env``'s variant (its family's)."""
+    return TrainingDistribution(env.unwrapped.variant.id, training, preheat_s=preheat_s)
 
 
 def design_preheats(env, training: str = "train_v1", preheat_s: float | None = None
@@ -1178,13 +1178,12 @@ def design_on_grid(env, grid: str = "train", *, preheat_s: float | None = None,
 
     from hsv_gym.cache import cache_dir, cached_build
     from hsv_gym.config import config_hash
-    from hsv_gym.envs.env_state import rom_identity, settings_fingerprint
 
     u = env.unwrapped
     flights = design_flights(env, grid)
-    fp = [kv for kv in settings_fingerprint(u._core) if kv[0] != "preheat_s"]
+    fp = [kv for kv in u.settings_fingerprint() if kv[0] != "preheat_s"]
     key = {"version": GRID_DESIGN_VERSION, "config_hash": config_hash(u.settings.cfg),
-           "rom_id": rom_identity(u._core), "settings": [list(kv) for kv in fp],
+           "rom_id": u.rom_identity(), "settings": [list(kv) for kv in fp],
            "env_class": type(u).__name__, "preheat_s": preheat_s, "flights": flights}
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     if digest in _GRID_DESIGNS:
@@ -1221,8 +1220,6 @@ class _GridDesignMixin:
 
     def _grid_init(self, grid: str, design_preheat_s: float | None,
                    training: str = "train_v1") -> None:
-        from .scenarios import TRAINING_DISTRIBUTIONS
-
         if grid not in DESIGN_GRIDS:
             raise ValueError(f"design grid {grid!r} is unknown; available: "
                              f"{list(DESIGN_GRIDS)}")
@@ -1287,7 +1284,7 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
                 "modes": [m for _, m in self.poles]}
 
 
-class ScheduledLQR(_GridDesignMixin, _BaseController):
+class ScheduledLQR(_GridDesignMixin, BaselineController):
     """Gain-scheduled LQR designed once on the training grid: at each grid flight the
     LQR of :class:`LQRController` on the model identified there (training pre-heat); in
     an episode the gain and steady-state map of the grid flight nearest to the observed
@@ -1358,34 +1355,67 @@ class ScheduledLQR(_GridDesignMixin, _BaseController):
         return d
 
 
-#: name → factory of a fresh controller
-BASELINES = {
-    "open_loop": OpenLoopStep,
-    "zv": lambda: InputShaperController(order=1),
-    "zvd": lambda: InputShaperController(order=2),
-    "zvd2": lambda: InputShaperController(order=2, n_modes=2),
-    "notch": NotchCommand,
-    "lqr": LQRController,
-    "zv_fixed": lambda: FixedShaper(order=1),
-    "zvd_fixed": lambda: FixedShaper(order=2),
-    "zvd2_fixed": lambda: FixedShaper(order=2, n_modes=2),
-    "lqr_sched": ScheduledLQR,
-    "lqr_preview": lambda: LQRController(preview=True),
-    "lqr_sched_preview": lambda: ScheduledLQR(preview=True),
-    "lqr_clairvoyant": ClairvoyantLQR,
-}
+#: how a baseline is designed (:attr:`BaselineSpec.kind`)
+BASELINE_DESIGN_KINDS = ("open_loop", "oracle", "fixed", "clairvoyant")
 
-#: how each baseline is designed: ``"oracle"`` — per episode, on the linear model
-#: identified at the episode's exact flight condition and thermal state (knowledge a
-#: deployed controller does not have); ``"fixed"`` — once, on the training grid, using in
-#: an episode only what the observation shows; ``"open_loop"`` — no design;
-#: ``"clairvoyant"`` — an oracle that also knows the episode's future reference and
-#: disturbance (:class:`ClairvoyantLQR`): a headroom reference, not a baseline to beat
-BASELINE_KINDS = {"open_loop": "open_loop", "zv": "oracle", "zvd": "oracle", "zvd2": "oracle",
-                  "notch": "oracle", "lqr": "oracle", "zv_fixed": "fixed",
-                  "zvd_fixed": "fixed", "zvd2_fixed": "fixed", "lqr_sched": "fixed",
-                  "lqr_preview": "oracle", "lqr_sched_preview": "fixed",
-                  "lqr_clairvoyant": "clairvoyant"}
+
+@dataclass(frozen=True)
+class BaselineSpec:
+    """One registered baseline: its name, a factory of a fresh controller and how it is
+    designed (``kind``): ``"oracle"`` — per episode, on the linear model identified at
+    the episode's exact flight condition and thermal state (knowledge a deployed
+    controller does not have); ``"fixed"`` — once, on the training grid, using in an
+    episode only what the observation shows (its controller is a :class:`_GridDesignMixin`);
+    ``"open_loop"`` — no design; ``"clairvoyant"`` — an oracle that also knows the
+    episode's future reference and disturbance (:class:`ClairvoyantLQR`): a headroom
+    reference, not a baseline to beat."""
+
+    name: str
+    factory: Callable[[], BaselineController]
+    kind: str
+    #: one line for tables
+    summary: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in BASELINE_DESIGN_KINDS:
+            raise ValueError(f"baseline {self.name!r}: kind = {self.kind!r}; allowed: "
+                             f"{list(BASELINE_DESIGN_KINDS)}")
+
+
+#: every baseline, in the order of the reports (``hsv-gym evaluate --baseline all``)
+BASELINE_SPECS: tuple[BaselineSpec, ...] = (
+    BaselineSpec("open_loop", OpenLoopStep, "open_loop", "the paper's open-loop command"),
+    BaselineSpec("zv", lambda: InputShaperController(order=1), "oracle",
+                 "ZV shaper on the dominant M_y mode"),
+    BaselineSpec("zvd", lambda: InputShaperController(order=2), "oracle",
+                 "ZVD shaper on the dominant M_y mode"),
+    BaselineSpec("zvd2", lambda: InputShaperController(order=2, n_modes=2), "oracle",
+                 "ZVD shaper on the two dominant M_y modes"),
+    BaselineSpec("notch", NotchCommand, "oracle", "notch at the dominant M_y mode"),
+    BaselineSpec("lqr", LQRController, "oracle", "LQR on the identified linear model"),
+    BaselineSpec("zv_fixed", lambda: FixedShaper(order=1), "fixed",
+                 "ZV shaper designed once on the training grid"),
+    BaselineSpec("zvd_fixed", lambda: FixedShaper(order=2), "fixed",
+                 "ZVD shaper designed once on the training grid"),
+    BaselineSpec("zvd2_fixed", lambda: FixedShaper(order=2, n_modes=2), "fixed",
+                 "two-mode ZVD shaper designed once on the training grid"),
+    BaselineSpec("lqr_sched", ScheduledLQR, "fixed",
+                 "LQR gain-scheduled over the training grid"),
+    BaselineSpec("lqr_preview", lambda: LQRController(preview=True), "oracle",
+                 "LQR with the one-step reference preview"),
+    BaselineSpec("lqr_sched_preview", lambda: ScheduledLQR(preview=True), "fixed",
+                 "gain-scheduled LQR with the one-step reference preview"),
+    BaselineSpec("lqr_clairvoyant", ClairvoyantLQR, "clairvoyant",
+                 "the optimal plan knowing the episode's future (headroom reference)"),
+)
+#: name → row of :data:`BASELINE_SPECS`
+BASELINE_BY_NAME: Mapping[str, BaselineSpec] = MappingProxyType(
+    {b.name: b for b in BASELINE_SPECS})
+#: name → factory of a fresh controller (derived from :data:`BASELINE_SPECS`)
+BASELINES: Mapping[str, Callable[[], BaselineController]] = MappingProxyType(
+    {b.name: b.factory for b in BASELINE_SPECS})
+#: name → design kind (derived from :data:`BASELINE_SPECS`; see :class:`BaselineSpec`)
+BASELINE_KINDS: Mapping[str, str] = MappingProxyType({b.name: b.kind for b in BASELINE_SPECS})
 
 
 def check_baseline(name: str, env) -> None:
@@ -1396,17 +1426,17 @@ def check_baseline(name: str, env) -> None:
 
 def make_baseline(name: str, *, design_grid: str = "train",
                   design_preheat_s: float | None = None,
-                  training: str = "train_v1") -> _BaseController:
-    """A fresh baseline controller by name (see :data:`BASELINES`). The *fixed* ones
-    (:data:`BASELINE_KINDS`) are designed on ``design_grid`` (:data:`DESIGN_GRIDS`) at
-    the pre-heats of training distribution ``training`` (:func:`design_preheats`; on
-    ``train_v1`` the training pre-heat ``design_preheat_s``, None: the config's) at their
-    first reset."""
-    try:
-        c = BASELINES[name]()
-    except KeyError:
-        raise ValueError(f"baseline {name!r} is unknown; available: {sorted(BASELINES)}") \
-            from None
+                  training: str = "train_v1") -> BaselineController:
+    """A fresh baseline controller by name (a row of :data:`BASELINE_SPECS`). The *fixed*
+    ones (:attr:`BaselineSpec.kind`) are designed on ``design_grid``
+    (:data:`DESIGN_GRIDS`) at the pre-heats of training distribution ``training``
+    (:func:`design_preheats`; on ``train_v1`` the training pre-heat ``design_preheat_s``,
+    None: the config's) at their first reset."""
+    spec = BASELINE_BY_NAME.get(name)
+    if spec is None:
+        raise ValueError(f"baseline {name!r} is unknown; available: "
+                         f"{sorted(BASELINE_BY_NAME)}")
+    c = spec.factory()
     if isinstance(c, _GridDesignMixin):
         c._grid_init(design_grid, design_preheat_s, training)
     return c

@@ -81,12 +81,17 @@ import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from hsv_gym.envs.variants import COUPLED_PITCH_ID, SURFACE_PITCH_ID
+
 from .baselines import BASELINES
 from .imitation import DEFAULT_ROUNDS
+
+if TYPE_CHECKING:
+    from hsv_gym.envs.pitch_base import PitchEnv
 
 __all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESETS",
            "get_preset", "physics_identity", "make_trials", "spec_hash", "run_trial",
@@ -168,7 +173,9 @@ LEARNERS: dict[str, Learner] = {l.name: l for l in (
 
 # ---------------------------------------------------------------------------- presets
 _ALL_BASELINES = tuple(BASELINES)  # every registered baseline, in the registry's order
-_ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
+#: the two envs of the released presets, by their id constants (written out rather than
+#: every row of hsv_gym.envs.ENV_IDS: a new variant does not change a released preset)
+_ENV_IDS = (COUPLED_PITCH_ID, SURFACE_PITCH_ID)
 #: tiny PPO for the smoke preset (test config, 30-step episodes)
 _SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1,
               "policy_kwargs": "dict(log_std_init=-1.5, net_arch=dict(pi=[16], vf=[16]))"}
@@ -250,7 +257,7 @@ class BenchmarkPreset:
 
 PRESETS: dict[str, BenchmarkPreset] = {p.name: p for p in (
     # CI: test config, 30-step episodes, 2 seeds of a tiny PPO, two held-out scenarios
-    BenchmarkPreset("smoke", "test", ("hsv_gym/CoupledPitch-v3",), ("ppo", "dagger_lqr_ppo"),
+    BenchmarkPreset("smoke", "test", (COUPLED_PITCH_ID,), ("ppo", "dagger_lqr_ppo"),
                     2, {"ppo": 256, "dagger_lqr_ppo": 256},
                     baselines=("open_loop", "zvd", "lqr", "zvd_fixed", "lqr_sched",
                                "lqr_preview", "lqr_sched_preview", "lqr_clairvoyant"),
@@ -306,19 +313,17 @@ def physics_identity(config: Any, env_id: str, env_kwargs: Mapping[str, Any] | N
                      ) -> dict[str, Any]:
     """``{"config", "config_hash", "rom_id", "rom_fingerprint"}`` of ``env_id`` on
     ``config``: the configuration hash, the bitwise identity of the ROM operators the
-    compiled step reads (:func:`hsv_gym.envs.env_state.rom_identity`) and their
-    round-off-tolerant fingerprint (:func:`~hsv_gym.envs.env_state.rom_fingerprint`, what
-    a shipped policy is checked against); loads, or builds, the ROM once."""
-    from hsv_gym.envs.env_state import rom_fingerprint, rom_identity
-
+    compiled step reads (``env.unwrapped.rom_identity()``) and their round-off-tolerant
+    fingerprint (``env.unwrapped.rom_fingerprint()``, what a shipped policy is checked
+    against); loads, or builds, the ROM once."""
     from .train import config_label, make_env, resolve_config
 
     cfg = resolve_config(config)
     env = make_env(env_id, config=cfg, **dict(env_kwargs or {}))
     try:
-        core: Any = getattr(env.unwrapped, "_core")  # noqa: B009 - the env's compiled core
-        return {**config_label(cfg), "rom_id": rom_identity(core),
-                "rom_fingerprint": rom_fingerprint(core)}
+        u = cast("PitchEnv", env.unwrapped)
+        return {**config_label(cfg), "rom_id": u.rom_identity(),
+                "rom_fingerprint": u.rom_fingerprint()}
     finally:
         env.close()
 

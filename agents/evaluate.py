@@ -44,14 +44,14 @@ open-loop baseline on the same scenarios, the mean ratio of ``rms_moment_norm`` 
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .policy_io import SB3Policy, load_policy
 
 __all__ = ["SB3Policy", "load_policy", "EpisodeResult", "run_episode",
            "evaluate_controllers", "aggregate", "t_interval", "METRIC_KEYS"]
@@ -59,196 +59,6 @@ __all__ = ["SB3Policy", "load_policy", "EpisodeResult", "run_episode",
 METRIC_KEYS = ("rms_moment_norm", "peak_moment_norm", "rms_moment_nm", "peak_moment_nm",
                "tracking_rmse_deg", "settling_time_s", "cmd_rate_rms_deg_s",
                "delta_rate_max_deg_s", "effort_rms_deg", "max_temperature_k", "return")
-
-
-# ---------------------------------------------------------------------------- policies
-class SB3Policy:
-    """A trained SB3 model plus its frozen VecNormalize observation statistics
-    (``training=False``, ``norm_reward=False``) behind the controller interface.
-
-    The policy keeps what the training VecEnv stack kept between steps, so that the
-    harness (which passes only ``episode_start``) plays it exactly as it was trained:
-    ``n_stack`` > 1 — the last ``n_stack`` normalised observations, zero-filled at an
-    episode start (SB3's ``VecFrameStack``, the RL Zoo key ``frame_stack``); a recurrent
-    model (RecurrentPPO) — its LSTM state, used whenever ``predict`` is called with
-    ``state=None`` and cleared at an episode start. Both are per-controller memory of a
-    single env (or of a fixed batch), reset by :meth:`reset` and by ``episode_start``.
-    """
-
-    def __init__(self, model, vecnormalize=None, name: str = "policy",
-                 action_transform=None, n_stack: int = 1) -> None:
-        self.model = model
-        self.action_transform = action_transform
-        self.vecnormalize = vecnormalize
-        self.name = name
-        self.n_stack = int(n_stack)
-        if self.n_stack < 1:
-            raise ValueError(f"n_stack = {n_stack} must be >= 1")
-        self._stack: np.ndarray | None = None
-        self._state: Any = None
-        #: what the env must be (a shipped policy's physics, :mod:`hsv_gym_agents.pretrained`)
-        self.requires: Any = None
-        self._checked: set[int] = set()
-        if vecnormalize is not None:
-            vecnormalize.training = False
-            vecnormalize.norm_reward = False
-
-    @property
-    def recurrent(self) -> bool:
-        return hasattr(self.model.policy, "lstm_actor")
-
-    def check_env(self, env) -> None:
-        """Refuse an env this policy must not be played on (a shipped policy on other
-        physics: :class:`~hsv_gym_agents.pretrained.PretrainedMismatch`); the evaluation
-        harness calls it before any episode."""
-        if self.requires is not None and id(env.unwrapped) not in self._checked:
-            self.requires.check_env(env)
-            self._checked.add(id(env.unwrapped))
-
-    def reset(self, env=None) -> None:
-        """Clear the frame stack and the recurrent state; bind a residual transform."""
-        self._stack = None
-        self._state = None
-        if env is not None:
-            self.check_env(env)
-            if hasattr(self.action_transform, "bind"):
-                self.action_transform.bind(env)
-
-    def _stacked(self, batch: np.ndarray, start: np.ndarray) -> np.ndarray:
-        if self.n_stack == 1:
-            return batch
-        n, d = batch.shape
-        if self._stack is None or self._stack.shape[0] != n:
-            self._stack = np.zeros((n, d * self.n_stack), dtype=batch.dtype)
-            start = np.ones(n, dtype=bool)
-        self._stack = np.roll(self._stack, -d, axis=1)
-        self._stack[start] = 0.0
-        self._stack[:, -d:] = batch
-        return self._stack.copy()
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
-        start = (np.zeros(batch.shape[0], dtype=bool) if episode_start is None
-                 else np.broadcast_to(np.asarray(episode_start, dtype=bool).ravel(),
-                                      (batch.shape[0],)).copy())
-        if self.vecnormalize is not None:
-            batch = self.vecnormalize.normalize_obs(batch)
-        batch = self._stacked(batch, start)
-        own_state = state is None and self.recurrent
-        act, new_state = self.model.predict(batch, state=self._state if own_state else state,
-                                            episode_start=start, deterministic=deterministic)
-        if own_state:
-            self._state, new_state = new_state, None
-        if self.action_transform is not None:  # residual policies: act on the raw obs
-            act = self.action_transform(obs[None] if single else obs, act)
-        return (act[0] if single else act), new_state
-
-    def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "algo": type(self.model).__name__,
-                "frame_stack": self.n_stack}
-
-
-def _model_class(p: Path, run: Mapping[str, Any] | None):
-    """The SB3 class to load ``p`` with: run.json's ``algo``, else tried in turn."""
-    from .train import ALGOS, _algo_class
-
-    if run and run.get("algo") in ALGOS:
-        return [_algo_class(run["algo"])]
-    out = []
-    for a in ALGOS:
-        try:
-            out.append(_algo_class(a))
-        except ImportError:  # sb3-contrib absent: only its algorithms are skipped
-            continue
-    return out
-
-
-def load_policy(path: str | os.PathLike, name: str | None = None, *,
-                trust_pickle: bool = False) -> SB3Policy:
-    """Load ``model.zip`` (PPO, SAC, RecurrentPPO or TQC: run.json's ``algo``, else
-    read from the archive) and, if present, ``vecnormalize.pkl`` beside it (frozen).
-    ``path`` may be the run directory; ``pretrained:<name>`` loads a policy shipped with
-    the package (:func:`hsv_gym_agents.pretrained.load_pretrained`: it refuses an env of
-    other physics). Nothing in the files is run: both load through
-    :mod:`hsv_gym_agents.safe_load` (``trust_pickle``: SB3's and pickle's own loaders),
-    and a folder with a ``meta.json`` listing file hashes (a shipped policy) is checked
-    against them first."""
-    import json
-
-    from .safe_load import UnsafePolicyFile, load_sb3_model, load_vecnormalize
-
-    if str(path).startswith("pretrained:"):
-        from .pretrained import load_pretrained
-
-        return load_pretrained(str(path), label=name, trust_pickle=trust_pickle)
-    p = Path(path)
-    if p.is_dir():
-        p = p / "model.zip"
-    if not p.is_file():
-        raise FileNotFoundError(f"model file {p} not found (expected a model.zip from "
-                                "`hsv-gym train`)")
-    if (p.parent / "meta.json").is_file():
-        from .pretrained import verify_files
-
-        verify_files(p.parent)
-    run = None
-    for cand in (p.parent / "run.json", p.parent.parent / "run.json"):
-        if cand.is_file():
-            run = json.loads(cand.read_text())
-            break
-    model = None
-    errors: list[str] = []
-    unsafe: list[str] = []
-    for cls in _model_class(p, run):
-        try:
-            model = load_sb3_model(p, cls, trust_pickle=trust_pickle)
-            break
-        except UnsafePolicyFile as err:
-            unsafe.append(f"{cls.__name__}: {err}")
-        except (ValueError, KeyError, TypeError, AssertionError) as err:
-            errors.append(f"{cls.__name__}: {err}")
-    if model is None:
-        if unsafe and not errors:  # refused by the safe loader for every class tried
-            raise UnsafePolicyFile("; ".join(unsafe))
-        raise ValueError(f"{p} could not be loaded as an SB3 model: "
-                         f"{'; '.join(unsafe + errors)}")
-    vn = None
-    vpath = p.parent / "vecnormalize.pkl"
-    if p.name != "model.zip":  # checkpoints: <prefix>_<n>_steps.zip + vecnormalize_<n>...
-        stem = p.stem.replace("_steps", "")
-        prefix, _, n = stem.rpartition("_")
-        cand = p.parent / f"{prefix}_vecnormalize_{n}_steps.pkl"
-        vpath = cand if cand.is_file() else p.parent.parent / "vecnormalize.pkl"
-    if vpath.is_file():
-        vn = load_vecnormalize(vpath, trust_pickle=trust_pickle)
-    tf = None
-    if run is not None and run.get("action_mode") == "residual":
-        from .train import ResidualAction
-
-        tf = _LazyResidual(float(run.get("residual_scale") or 1.0), run.get("ref_index"),
-                           ResidualAction)
-    n_stack = int((run or {}).get("frame_stack") or 1)
-    return SB3Policy(model, vn, name or f"{type(model).__name__.lower()}", tf, n_stack)
-
-
-class _LazyResidual:
-    """Residual action transform whose reference index is taken from the env at the
-    first ``reset(env)`` when run.json does not record it."""
-
-    def __init__(self, scale, ref_index, cls):
-        self.scale, self.ref_index, self.cls = scale, ref_index, cls
-        self._tf = None if ref_index is None else cls(ref_index, scale)
-
-    def bind(self, env) -> None:
-        if self._tf is None:
-            self._tf = self.cls.for_env(env.unwrapped.observation_structure, self.scale)
-
-    def __call__(self, obs, act):
-        if self._tf is None:
-            raise RuntimeError("residual policy: call reset(env) before predict")
-        return self._tf(obs, act)
 
 
 # ---------------------------------------------------------------------------- episodes

@@ -53,9 +53,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+
+from hsv_gym.envs.variants import FAMILIES, VARIANTS, variant
 
 __all__ = ["Scenario", "TrainingDistribution", "TRAINING_DISTRIBUTIONS", "SCENARIO_SETS",
            "get_scenario_set", "env_family", "scenario_options", "ENV_DEFAULT_ALPHA_DEG"]
@@ -63,19 +66,18 @@ __all__ = ["Scenario", "TrainingDistribution", "TRAINING_DISTRIBUTIONS", "SCENAR
 #: versions of :class:`TrainingDistribution`
 TRAINING_DISTRIBUTIONS = ("train_v1", "train_v2")
 
-#: default vehicle α of each env family [deg] (the env's own default)
-ENV_DEFAULT_ALPHA_DEG = {"surface": 0.1, "coupled": 2.0}
+#: default vehicle α of each env family [deg]: the ``alpha_deg`` default of the family's
+#: first row in the variant table (:data:`hsv_gym.envs.variants.VARIANTS`)
+ENV_DEFAULT_ALPHA_DEG: Mapping[str, float] = MappingProxyType(
+    {fam: float(next(v for v in VARIANTS if v.family == fam).defaults["alpha_deg"])
+     for fam in FAMILIES})
 
 
 def env_family(env_id: str) -> str:
-    """``"surface"`` or ``"coupled"`` from an env id (``hsv_gym/SurfacePitch-v3`` …)."""
-    low = env_id.lower()
-    if "surfacepitch" in low:
-        return "surface"
-    if "coupledpitch" in low:
-        return "coupled"
-    raise ValueError(f"env id {env_id!r} is not an hsv_gym pitch env; expected "
-                     "'hsv_gym/SurfacePitch-v3' or 'hsv_gym/CoupledPitch-v3'")
+    """The family (``"surface"``, ``"coupled"``) of a registered env id: its row of the
+    variant table (:func:`hsv_gym.envs.variant`); KeyError naming the registered ids for
+    any other id."""
+    return variant(env_id).family
 
 
 @dataclass(frozen=True)

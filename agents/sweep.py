@@ -155,7 +155,7 @@ class PolicyFiles:
         from .rllib import policy_format
 
         if str(path).startswith("pretrained:"):  # a policy shipped with the package
-            from .pretrained import pretrained_dir
+            from .policy_io import pretrained_dir
 
             path = pretrained_dir(str(path))
         p = Path(path)

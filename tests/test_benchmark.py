@@ -382,7 +382,9 @@ def test_cli_evaluate_refuses_a_stale_pretrained_policy(smoke, tmp_path, monkeyp
     # ... operators that differ beyond round-off are not
     moved = {**fp, "chunks": [c + (0.1 if i == 3 else 0.0) for i, c in enumerate(fp["chunks"])]}
     mp.write_text(json.dumps({**meta, "rom_id": "f" * 16, "rom_fingerprint": moved}))
-    monkeypatch.setattr(pre, "PRETRAINED_DIR", dest)
+    import hsv_gym_agents.policy_io as policy_io
+
+    monkeypatch.setattr(policy_io, "PRETRAINED_DIR", dest)  # where pretrained_dir looks
     rc = main(["evaluate", "--model", f"pretrained:{path.name}", "--env", COUPLED,
                "--config", "test", "--preheat-s", "4", "--episodes", "1", "--no-replay",
                "--out", str(tmp_path / "ev")])
