@@ -14,6 +14,19 @@ Every controller has
 
 Controllers are per-episode, single-env objects (they keep the command history).
 
+Recipe: a new controller
+------------------------
+Subclass :class:`BaselineController` (implement ``_act``; set ``needs_model = True`` and
+implement ``_design`` for a per-episode design on the identified model, or mix in
+:class:`_GridDesignMixin` for a design on the training grid) and add one
+:class:`BaselineSpec` row (name, factory, design kind) to :data:`BASELINE_SPECS`;
+:data:`BASELINES`, :data:`BASELINE_KINDS`, :func:`make_baseline`, ``hsv-gym evaluate
+--baseline`` and the benchmark presets read that table.
+``tests/test_baselines.py::test_every_baseline_spec_acts_and_resets_on_both_families``
+fails when a row's controller does not reset, act and re-reset on both env families
+(add the name to ``hsv_gym.cli.evaluate.DEFAULT_BASELINES`` too:
+``tests/test_preview.py`` checks it lists the table in order).
+
 Baselines
 ---------
 ``open_loop``  the paper's command: the action follows the reference schedule
@@ -134,11 +147,14 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from .scenarios import TRAINING_DISTRIBUTIONS, TrainingDistribution
+
+if TYPE_CHECKING:
+    from hsv_gym.envs.pitch_base import PitchEnv
 
 __all__ = ["Controller", "BaselineUnsupported", "ModeEstimate", "pole_kind", "POLE_KINDS",
            "FLEXIBLE_KINDS", "MIN_POLE_ANGLE", "check_baseline", "zv_impulses", "zvd_impulses",
@@ -633,10 +649,33 @@ class BaselineController(abc.ABC):
     needs_disturbance = False
 
     def __init__(self) -> None:
-        self.env = None
+        #: the (unwrapped) env of the last ``reset(env)``
+        self.env: PitchEnv | None = None
         self.model: LinearModel | None = None
         self.structure: dict[str, slice] | None = None
         self._first = True
+
+    def _unbound(self, what: str) -> RuntimeError:
+        return RuntimeError(f"{type(self).__name__}: call reset(env) after env.reset() so "
+                            f"the controller knows {what}")
+
+    def _env(self) -> PitchEnv:
+        """The env bound by ``reset(env)``."""
+        if self.env is None:
+            raise self._unbound("the env")
+        return self.env
+
+    def _model(self) -> LinearModel:
+        """The linear model identified at the last ``reset(env)`` (``needs_model``)."""
+        if self.model is None:
+            raise self._unbound("its linear model")
+        return self.model
+
+    def _structure(self) -> dict[str, slice]:
+        """The observation layout of the env bound by ``reset(env)``."""
+        if self.structure is None:
+            raise self._unbound("the observation layout")
+        return self.structure
 
     def unsupported_reason(self, env) -> str | None:
         """Why this controller cannot run on ``env`` (``None``: it can). Checked up
@@ -656,14 +695,14 @@ class BaselineController(abc.ABC):
     def reset(self, env=None) -> None:
         if env is not None:
             self.check_env(env)
-            self.env = env.unwrapped
-            self.structure = dict(self.env.observation_structure)
+            u = self.env = env.unwrapped
+            self.structure = dict(u.observation_structure)
             if self.needs_model:
-                self.model = identify_linear_model(self.env, disturbance=self.needs_disturbance)
+                self.model = identify_linear_model(u, disturbance=self.needs_disturbance)
                 try:
                     self._design()
                 except ValueError as err:  # a design that has no solution at this state
-                    st = self.env.simulation.state
+                    st = u.simulation.state
                     raise BaselineUnsupported(
                         f"baseline {self.name!r}: design failed at M {float(st.mach[0]):g}, "
                         f"h {float(st.altitude[0]) / 1e3:g} km: {err}") from err
@@ -677,10 +716,7 @@ class BaselineController(abc.ABC):
         """Clear filter states at an episode start; default none."""
 
     def _ref(self, obs: np.ndarray) -> float:
-        if self.structure is None:
-            raise RuntimeError(f"{type(self).__name__}: call reset(env) after env.reset() so "
-                               "the controller knows the observation layout")
-        return float(obs[self.structure["reference"]][0])
+        return float(obs[self._structure()["reference"]][0])
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=float)
@@ -729,7 +765,7 @@ class _FilteredReference(BaselineController):
         self._hist: list[float] = []
 
     def _init_value(self, obs: np.ndarray) -> float:
-        return float(obs[self.structure["actuator"]][0])
+        return float(obs[self._structure()["actuator"]][0])
 
 
 class InputShaperController(_FilteredReference):
@@ -746,7 +782,7 @@ class InputShaperController(_FilteredReference):
         self.design_modes: list[ModeEstimate] = []
 
     def _design(self) -> None:
-        self.design_modes = self.model.dominant_modes(self.n_modes, self.min_weight)
+        self.design_modes = self._model().dominant_modes(self.n_modes, self.min_weight)
         self.taps = discrete_shaper([m.pole for m in self.design_modes], self.order)
 
     def _act(self, obs):
@@ -774,8 +810,9 @@ class NotchCommand(_FilteredReference):
         self.mode: ModeEstimate | None = None
 
     def _design(self) -> None:
-        self.mode = self.model.dominant_modes(1)[0]
-        fs = 1.0 / self.model.dt
+        mdl = self._model()
+        self.mode = mdl.dominant_modes(1)[0]
+        fs = 1.0 / mdl.dt
         f0 = min(max(self.mode.alias_hz, 1e-3 * fs), 0.499 * fs)
         self.b, self.a = notch_biquad(f0, fs, self.q)
 
@@ -820,20 +857,25 @@ class LQRController(BaselineController):
         self._g: float | None = None
 
     def _design(self) -> None:
-        assert self.model is not None
-        self.K, self._ss_gain, g = lqr_design(self.model, self.env.settings, self.scales,
-                                              self.control_reg)
+        self.K, self._ss_gain, g = lqr_design(self._model(), self._env().settings,
+                                              self.scales, self.control_reg)
         self._g = g if self.preview else None
 
+    def _gain(self) -> np.ndarray:
+        if self.K is None:
+            raise self._unbound("its gain")
+        return self.K
+
     def _state(self, obs: np.ndarray) -> np.ndarray:
-        x = observed_state(obs, self.structure, self.env.settings, self.model.has_fuselage)
-        if self.model.has_fuselage:  # observation holds z − z_eq(start): add it back
-            x[-2] += self.model.x0[-2]
-        return x - self.model.x0
+        mdl = self._model()
+        x = observed_state(obs, self._structure(), self._env().settings, mdl.has_fuselage)
+        if mdl.has_fuselage:  # observation holds z − z_eq(start): add it back
+            x[-2] += mdl.x0[-2]
+        return x - mdl.x0
 
     def _act(self, obs):
-        return lqr_action(obs, self._state(obs), self.structure, self.K, self._ss_gain,
-                          self._g, self.env.settings.delta_max)
+        return lqr_action(obs, self._state(obs), self._structure(), self._gain(),
+                          self._ss_gain, self._g, self._env().settings.delta_max)
 
     def describe(self):
         return {"name": self.name, "scales": list(self.scales), "preview": self.preview,
@@ -961,15 +1003,13 @@ class ClairvoyantLQR(LQRController):
 
     def _design(self) -> None:
         super()._design()
-        env = self.env
-        assert self.model is not None
+        env, mdl = self._env(), self._model()
         N = env.settings.episode_steps
         step0 = int(env.simulation.state.step[0])
-        r, w = episode_inputs(self.model, env.episode_reference, env.episode_disturbance,
-                              N, step0)
+        r, w = episode_inputs(mdl, env.episode_reference, env.episode_disturbance, N, step0)
         # every episode starts with a_{-1} = 0 (PitchCore.reset_member): preview_plan's
         # default u_prev
-        self.plan = preview_plan(self.model, env.settings, r, w)
+        self.plan = preview_plan(mdl, env.settings, r, w)
 
     def _reset_memory(self) -> None:
         self._n = 0
@@ -980,10 +1020,10 @@ class ClairvoyantLQR(LQRController):
         n = min(self._n, p.u.shape[0] - 1)
         self._n += 1
         x = self._state(obs)
-        u_prev = float(obs[self.structure["last_action"]][0])
+        u_prev = float(obs[self._structure()["last_action"]][0])
         u_prev_plan = p.u[n - 1] if n > 0 else 0.0
         dev = np.concatenate([x - p.x[n], [u_prev - u_prev_plan]])
-        return float(p.u[n] - self.K @ dev)
+        return float(p.u[n] - self._gain() @ dev)
 
     def describe(self):
         d = super().describe()
@@ -1204,7 +1244,7 @@ def design_on_grid(env, grid: str = "train", *, preheat_s: float | None = None,
     return design
 
 
-class _GridDesignMixin:
+class _GridDesignMixin(BaselineController):
     """For controllers designed once on the training grid (no per-episode
     identification): :meth:`reset` only binds the env's observation layout and settings
     and fetches the grid designs (:func:`design_on_grid`, one per design pre-heat of the
@@ -1214,9 +1254,6 @@ class _GridDesignMixin:
 
     kind = "fixed"
     needs_model = False
-    env: Any
-    structure: dict[str, slice] | None
-    _first: bool
 
     def _grid_init(self, grid: str, design_preheat_s: float | None,
                    training: str = "train_v1") -> None:
@@ -1234,11 +1271,17 @@ class _GridDesignMixin:
         self.preheats: tuple[float | None, ...] = ()
         self.nominal_preheat: float | None = None
 
+    def _grid_design(self) -> GridDesign:
+        """The nominal grid design (fetched at the first ``reset(env)``)."""
+        if self.design is None:
+            raise self._unbound("its grid design")
+        return self.design
+
     def reset(self, env=None) -> None:
         if env is not None:
             self.check_env(env)
-            self.env = env.unwrapped
-            self.structure = dict(self.env.observation_structure)
+            u = self.env = env.unwrapped
+            self.structure = dict(u.observation_structure)
             if self.design is None:
                 self.preheats = design_preheats(env, self.training, self.design_preheat_s)
                 self.designs = [design_on_grid(env, self.grid, preheat_s=p)
@@ -1272,9 +1315,10 @@ class FixedShaper(_GridDesignMixin, InputShaperController):
         self.design_flight: list[float] = []
 
     def _design(self) -> None:
-        i = self.design.nominal_index()
-        self.design_flight = self.design.flights[i].tolist()
-        self.poles = self.design.dominant_poles(i, self.n_modes, self.min_weight)
+        design = self._grid_design()
+        i = design.nominal_index()
+        self.design_flight = design.flights[i].tolist()
+        self.poles = design.dominant_poles(i, self.n_modes, self.min_weight)
         self.taps = discrete_shaper([lam for lam, _ in self.poles], self.order)
 
     def describe(self):
@@ -1327,18 +1371,21 @@ class ScheduledLQR(_GridDesignMixin, BaselineController):
         self.index = None
 
     def _act(self, obs):
-        S = self.structure
+        S, design, settings = self._structure(), self._grid_design(), self._env().settings
         if self._first or self.index is None:
-            i = self.index = self.design.nearest(obs[S["flight"]])
+            i = self.index = design.nearest(obs[S["flight"]])
             th = np.asarray(obs[S["thermal"]], dtype=float)
             j = self.preheat_index = int(np.argmin(
                 [np.sum((d.thermal_obs[i] - th) ** 2) for d in self.designs]))
-            self.K, self._ss_gain = self.designs[j].K[i], self.designs[j].ss_gain[i]
+            K = self.K = self.designs[j].K[i]
+            self._ss_gain = self.designs[j].ss_gain[i]
             self._g = float(self.designs[j].preview_gain[i]) if self.preview else None
-            self._x0 = observed_state(obs, S, self.env.settings, self.design.has_fuselage)
-        x = observed_state(obs, S, self.env.settings, self.design.has_fuselage) - self._x0
-        return lqr_action(obs, x, S, self.K, self._ss_gain, self._g,
-                          self.env.settings.delta_max)
+            self._x0 = observed_state(obs, S, settings, design.has_fuselage)
+        else:
+            assert self.K is not None  # picked at the episode's first step
+            K = self.K
+        x = observed_state(obs, S, settings, design.has_fuselage) - self._x0
+        return lqr_action(obs, x, S, K, self._ss_gain, self._g, settings.delta_max)
 
     def describe(self):
         d = {"name": self.name, "kind": self.kind, "grid": self.grid,
@@ -1348,7 +1395,7 @@ class ScheduledLQR(_GridDesignMixin, BaselineController):
                 if len(self.preheats) > 1 else "")}
         if self.designs:
             Ks = np.concatenate([g.K for g in self.designs])
-            d["grid_flights"] = int(self.design.flights.shape[0])
+            d["grid_flights"] = int(self._grid_design().flights.shape[0])
             d["design_preheats_s"] = list(self.preheats)
             d["gain_norm_range"] = [float(np.min(np.linalg.norm(Ks, axis=1))),
                                     float(np.max(np.linalg.norm(Ks, axis=1)))]

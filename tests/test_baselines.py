@@ -260,6 +260,31 @@ def test_coupled_env_modes_are_structural_or_fuselage(coupled_env):
         assert c.describe()["name"] == name
 
 
+def test_every_baseline_spec_acts_and_resets_on_both_families(surface_env, coupled_env):
+    """Every row of BASELINE_SPECS (the recipe in the baselines module doc): its factory
+    makes a BaselineController that resets on, acts on and re-resets on an env of each
+    family (fixed designs on the coarse grid)."""
+    from hsv_gym.envs import VARIANTS
+    from hsv_gym_agents.baselines import BASELINE_SPECS, BaselineController
+
+    envs = {e.unwrapped.family: e for e in (surface_env, coupled_env)}
+    assert set(envs) == {v.family for v in VARIANTS}
+    for spec in BASELINE_SPECS:
+        for family, env in envs.items():
+            c = make_baseline(spec.name, design_grid="coarse")
+            assert isinstance(c, BaselineController), spec.name
+            assert c.describe()["name"] == spec.name
+            for _ in range(2):  # a second episode: reset(env) again
+                obs, _ = env.reset(seed=0)
+                c.reset(env)
+                for k in range(3):
+                    a, state = c.predict(obs, episode_start=np.array([k == 0]))
+                    assert a.shape == (1,) and state is None, (spec.name, family)
+                    assert np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0), (spec.name,
+                                                                                 family)
+                    obs, *_ = env.step(a)
+
+
 def test_evaluate_all_baselines_on_both_envs(tmp_path, test_bundle):
     """`hsv-gym evaluate --baseline all` writes every row on both env ids."""
     import json
