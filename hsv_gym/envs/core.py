@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -27,14 +27,19 @@ import numpy as np
 
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.simulation import AlphaPulse, FlightCondition, Simulation, SimulationError
+from hsv_gym.envs import kernel as _kernel
 from hsv_gym.envs import mdp as M
 from hsv_gym.envs.episodes import EpisodeSampler, EpisodeScenario
-from hsv_gym.envs.kernel import control_step, control_step_serial, env_observe
 from hsv_gym.envs.kwargs import PitchSettings, parse_preheat
 from hsv_gym.envs.scenarios import FlightSpec, ReferenceSchedule, parse_flight
 from hsv_gym.envs.start_cache import StartStateCache
 
 __all__ = ["PitchCore", "StepResult", "operators_fingerprint"]
+
+# the compiled kernels (numba dispatchers, called with the arena tuple of kernel_args)
+control_step: Callable[..., Any] = _kernel.control_step
+control_step_serial: Callable[..., Any] = _kernel.control_step_serial
+env_observe: Callable[..., Any] = _kernel.env_observe
 
 
 @dataclass
@@ -587,7 +592,7 @@ class PitchCore:
                self.raw, self.obs)
         if self.s.obs_noise_std > 0 and rngs is not None:
             ok = np.flatnonzero(active & (self.out[:, M.O_DIV] == 0.0))
-            self._add_noise(ok, [rngs[i] for i in ok])
+            self._add_noise(ok, [rngs[int(i)] for i in ok])
         if self.trace is not None and active[0]:
             self.record_trace()
 

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -188,7 +187,7 @@ def capture(core: PitchCore, i: int, *, env_class: type, env_id: str | None,
         sim=_arena_fields(st.layout, st.X, i), sim_int=_arena_fields(st.int_layout, st.XI, i),
         env=_env_fields(core, i), member=member, scenario=scenario,
         rng_bit_generator=None if rng is None else type(rng.bit_generator).__name__,
-        rng_state=None if rng is None else copy.deepcopy(rng.bit_generator.state),
+        rng_state=None if rng is None else dict(copy.deepcopy(rng.bit_generator.state)),
         rng_seed=None if rng_seed is None else int(rng_seed),
         elapsed_steps=int(elapsed_steps), needs_reset=bool(needs_reset))
 
@@ -245,7 +244,7 @@ def check_compatible(core: PitchCore, state: Any, env_class: type) -> None:
 
 
 def _check_fields(what: str, layout: L.Layout, values: Mapping[str, np.ndarray],
-                  variable: set[str] = frozenset()) -> None:
+                  variable: frozenset[str] | set[str] = frozenset()) -> None:
     names, have = set(layout.names), set(values)
     if names != have:
         raise StateMismatchError(

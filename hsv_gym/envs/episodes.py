@@ -78,8 +78,9 @@ class EpisodeSampler:
                       or (isinstance(ref_spec, Mapping)
                           and isinstance(ref_spec.get("type"), str)
                           and ref_spec.get("type") == "random_steps"))
-        kw = {"delta_max": s.delta_max, "envelope": env, "duration": s.episode_duration_s,
-              "where": "options['reference']" if "reference" in options else "reference"}
+        kw: dict[str, Any] = {
+            "delta_max": s.delta_max, "envelope": env, "duration": s.episode_duration_s,
+            "where": "options['reference']" if "reference" in options else "reference"}
         if random_ref:  # flight first, then levels that keep alpha_net inside Table 3
             if sampled:
                 flight = sample_flight(rng, env, 0.0, 0.0)

@@ -23,7 +23,8 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
@@ -166,8 +167,8 @@ class PitchSettings:
     """Validated env settings (every field is an env kwarg; angles in rad, SI units)."""
 
     cfg: HsvConfig
-    cs_model: str
-    fuselage: str
+    cs_model: Literal["rom", "static"]
+    fuselage: Literal["spring", "rigid"]
     fuselage_mass: float | str
     fuselage_frequency_hz: float | None
     control_period: int
@@ -258,7 +259,8 @@ def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSetting
     if not isinstance(config, HsvConfig | str | os.PathLike):
         raise ValueError(f"config = {config!r} must be a preset name ('paper', 'test'), a "
                          "YAML path or an HsvConfig")
-    cfg = config if isinstance(config, HsvConfig) else load_config(config)
+    cfg = (config if isinstance(config, HsvConfig)
+           else load_config(config if isinstance(config, str) else Path(config)))
     checked = {k.name: k.check(v[k.name]) for k in KWARGS
                if k.kind != "special" and not (k.variant and v[k.name] is None)}
     fuselage_mass = v["fuselage_mass"]

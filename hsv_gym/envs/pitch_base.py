@@ -89,7 +89,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
     the MDP and kwargs tables when the class is created.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"],
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"],
                                           "render_fps": 100}
     #: this env's row of the variant table (id, family, kwarg defaults)
     variant: ClassVar[EnvVariant]
@@ -148,7 +148,7 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
         self.observation_space = spaces.Box(self._core.low, self._core.high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.observation_structure: dict[str, slice] = dict(self._core.structure)
-        self._renderer = None
+        self._renderer: Any = None
         self._elapsed = 0  # control steps of the current episode
         self._ended = False  # the last step terminated or truncated
         if render_mode is not None:

@@ -43,6 +43,7 @@ class RewardWeights(Mapping[str, float]):
     the kwarg. Immutable."""
 
     __slots__ = ("_w",)
+    _w: dict[str, float]
 
     def __init__(self, *args: float, **by_kwarg: float) -> None:
         if args and by_kwarg:

@@ -121,7 +121,7 @@ class PitchVectorEnv(VectorEnv):
     """Batched pitch env over :class:`PitchCore` (see the module doc)."""
 
     env_class: ClassVar[type[PitchEnv]] = PitchEnv
-    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP,
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP,
                                           "render_modes": ["rgb_array"], "render_fps": 100}
     #: the make_vec spec with max_episode_steps = the members' episode length
     spec = EpisodeLengthSpec(lambda venv: venv.max_episode_steps)
@@ -187,7 +187,7 @@ class PitchVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(N)]
         self._mask = np.ones(N, dtype=bool)
         self._mask.setflags(write=False)
-        self._renderer = None
+        self._renderer: Any = None
         if render_mode is not None:
             self._core.trace = []
 
@@ -428,7 +428,7 @@ def _check_threads(n: int | None) -> int | None:
         import numba
     except ImportError:  # pragma: no cover
         return None
-    top = int(numba.config.NUMBA_NUM_THREADS)
+    top = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009 - untyped config
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= top:
         raise ValueError(f"num_threads = {n!r} must be an integer in [1, {top}] (numba's "
                          "NUMBA_NUM_THREADS)")
