@@ -28,8 +28,6 @@ its ``status`` int field; the other members are unaffected.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import prange
 
@@ -37,7 +35,6 @@ from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.kernels import (
     FM,
-    alpha_net_at,
     dot,
     factor_member,
     fm,
@@ -45,7 +42,6 @@ from hsv_gym.dynamics.kernels import (
     fv,
     heating_member,
     kriging_member,
-    maxima_member,
     refresh_member,
     substep_member,
     thermal_catch_up,
