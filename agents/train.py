@@ -43,12 +43,16 @@ import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+if TYPE_CHECKING:
+    from hsv_gym.envs.pitch_base import PitchEnv
+    from hsv_gym.envs.vector import PitchVectorEnv
 
 __all__ = ["ALGOS", "RECURRENT_ALGOS", "hyperparams_entry", "load_hyperparams",
            "ScheduleClampVecNormalize", "CriticWarmup",
@@ -298,14 +302,17 @@ class ResidualActionWrapper(gym.Wrapper):
         if not (math.isfinite(scale) and scale > 0):
             raise ValueError(f"ResidualActionWrapper scale = {scale!r} must be finite and > 0")
         super().__init__(env)
-        self.transform = ResidualAction.for_env(env.unwrapped.observation_structure, scale)
-        self._obs = None
+        structure = cast("PitchEnv", env.unwrapped).observation_structure
+        self.transform = ResidualAction.for_env(structure, scale)
+        self._obs: np.ndarray | None = None
 
     def reset(self, **kwargs):
         self._obs, info = self.env.reset(**kwargs)
         return self._obs, info
 
     def step(self, action):
+        if self._obs is None:
+            raise RuntimeError("ResidualActionWrapper: reset() before step()")
         out = self.env.step(self.transform(self._obs, action))
         self._obs = out[0]
         return out
@@ -412,6 +419,8 @@ class Sb3VectorAdapter(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions)
         if self.action_transform is not None:
+            if self._last_obs is None:
+                raise RuntimeError("Sb3VectorAdapter: reset() before step()")
             actions = self.action_transform(self._last_obs, actions)
         self._actions = actions
 
@@ -426,9 +435,9 @@ class Sb3VectorAdapter(VecEnv):
                 v, fv = info[k], final.get(k)
                 for i in range(self.num_envs):
                     infos[i][k] = fv[i] if done[i] and fv is not None else v[i]
-        for i in np.flatnonzero(done):
-            infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-            infos[i]["terminal_observation"] = info["final_obs"][i]
+        for j in np.flatnonzero(done):
+            infos[j]["TimeLimit.truncated"] = bool(trunc[j] and not term[j])
+            infos[j]["terminal_observation"] = info["final_obs"][j]
         self._last_obs = obs.copy()
         return obs, np.asarray(rew, dtype=np.float32), done, infos
 
@@ -437,7 +446,7 @@ class Sb3VectorAdapter(VecEnv):
 
     # attribute access: one shared underlying env
     def get_attr(self, attr_name, indices=None):
-        return [getattr(self.venv, attr_name)] * len(self._get_indices(indices))
+        return [getattr(self.venv, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name, value, indices=None):
         setattr(self.venv, attr_name, value)
@@ -447,7 +456,7 @@ class Sb3VectorAdapter(VecEnv):
                 for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None):
-        return [False] * len(self._get_indices(indices))
+        return [False] * len(list(self._get_indices(indices)))
 
     def get_images(self):  # pragma: no cover - rendering not used in training
         return []
@@ -574,16 +583,17 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
                          "env runs no single envs to wrap (only ResidualActionWrapper is "
                          "applied natively); use vectorization 'dummy' or 'subproc'")
     if vectorization == "native":
-        venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                            autoreset_mode="SameStep", **kw)
+        native = cast("PitchVectorEnv", gym.make_vec(
+            env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
+            autoreset_mode="SameStep", **kw))
         if dist is not None and _should_prime(prime, _episodes(prime_budget,
-                                                               venv.settings.episode_steps),
+                                                               native.settings.episode_steps),
                                               dist):
-            prime_training_starts(venv, dist, progress)
+            prime_training_starts(native, dist, progress)
         fn = None if dist is None else (lambda i, rng: dist.sample(rng))
         tf = (None if residual_scale is None
-              else ResidualAction.for_env(venv.observation_structure, residual_scale))
-        return Sb3VectorAdapter(venv, fn, seed=seed, action_transform=tf)
+              else ResidualAction.for_env(native.observation_structure, residual_scale))
+        return Sb3VectorAdapter(native, fn, seed=seed, action_transform=tf)
     if vectorization not in ("dummy", "subproc"):
         raise ValueError(f"vectorization = {vectorization!r}; allowed: native, dummy, subproc")
     from stable_baselines3.common.env_util import make_vec_env
@@ -655,7 +665,7 @@ class TqdmProgressCallback(BaseCallback):
     def __init__(self, total: int) -> None:
         super().__init__()
         self.total = int(total)
-        self.bar = None
+        self.bar: Any = None  # a tqdm bar from the training start on
 
     def _on_training_start(self) -> None:
         from tqdm import tqdm
@@ -664,7 +674,8 @@ class TqdmProgressCallback(BaseCallback):
                         mininterval=1.0)
 
     def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
+        if self.bar is not None:
+            self.bar.update(self.training_env.num_envs)
         return True
 
     def _on_training_end(self) -> None:
@@ -815,10 +826,10 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     if settings is not None and others:
         raise ValueError(f"imitation: env_wrapper {[c.__name__ for c, _ in others]} is not "
                          "supported (the student is fitted on the env's own observation)")
-    venv = VecMonitor(make_train_env(env_id, n_envs, seed=seed, config=config, env_kwargs=kw,
-                                     vectorization=vec_mode, residual_scale=res_scale,
-                                     prime_budget=total, progress=progress_bar,
-                                     wrappers=others, training=training))
+    venv: VecEnv = VecMonitor(make_train_env(
+        env_id, n_envs, seed=seed, config=config, env_kwargs=kw, vectorization=vec_mode,
+        residual_scale=res_scale, prime_budget=total, progress=progress_bar, wrappers=others,
+        training=training))
     ref_index = None
     if res_scale is not None:
         ref_index = int(venv.get_attr("observation_structure")[0]["reference"].start)
@@ -900,7 +911,7 @@ def train(algo: str, env_id: str, out_dir: str | os.PathLike, *, timesteps: int 
     vn_path = None
     if vecnorm is not None:
         vn_path = out / "vecnormalize.pkl"
-        vecnorm.save(vn_path)
+        vecnorm.save(str(vn_path))
     fps = model.num_timesteps / max(wall, 1e-9)
     run = {"algo": algo, "env_id": env_id, **cfg_label, "seed": seed,
            "timesteps": int(model.num_timesteps), "wall_s": wall, "fps": fps,
@@ -952,7 +963,8 @@ def _imitation_stage(model, vecnorm, venv, eval_env, n_eval: int, env_id: str, c
                                       deterministic=True, return_episode_rewards=True)
             return float(np.mean(rets))
 
-    transform = None if res_scale is None else ResidualAction(int(ref_index), res_scale)
+    transform = (None if res_scale is None or ref_index is None
+                 else ResidualAction(ref_index, res_scale))
     report = imitate(model.policy, vecnorm, env_factory, dist.sample, settings, seed=seed,
                      transform=transform, design_preheat_s=env_kwargs.get("preheat_s"),
                      training=training,
