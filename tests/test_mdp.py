@@ -136,6 +136,7 @@ def test_kernel_reward_equals_the_numpy_reference(env_id):
                             prev_action=prev, terminated=term,
                             diverged=info["termination_reason"] == "numerical_divergence",
                             moment_ref=s.moment_ref_nm, delta_max=s.delta_max)
+        assert tuple(want) == mdp.REWARD_KEYS  # the reference computes every term
         for k, v in want.items():
             assert info[k] == pytest.approx(v, rel=1e-9, abs=1e-14), k
         prev = a_c
