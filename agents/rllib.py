@@ -65,6 +65,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from hsv_gym.envs.variants import COUPLED_PITCH_ID
+
 __all__ = ["register_envs", "make_rllib_env", "rllib_env_config", "ScaledAction",
            "policy_format", "load_controller", "TorchPolicy", "RLlibPolicy",
            "export_torch_policy", "save_checkpoint", "TORCH_POLICY_FORMAT",
@@ -108,7 +110,7 @@ def make_rllib_env(env_config: Mapping[str, Any]) -> gym.Env:
     from .train import ResidualActionWrapper, ScenarioSampleWrapper, training_distribution
 
     cfg = dict(env_config)
-    env_id = cfg.get("env_id", "hsv_gym/CoupledPitch-v3")
+    env_id = cfg.get("env_id", COUPLED_PITCH_ID)
     if cfg.get("artifacts") is not None:
         from hsv_gym.parallel import install_shipped
 
@@ -396,7 +398,7 @@ def save_checkpoint(algo, path: str | os.PathLike, env_config: Mapping[str, Any]
     finally:
         env.close()
     p = Path(algo.save_to_path(str(Path(path).resolve())))
-    side = {"env_id": cfg.get("env_id", "hsv_gym/CoupledPitch-v3"),
+    side = {"env_id": cfg.get("env_id", COUPLED_PITCH_ID),
             "action_scale": _check_scale(cfg.get("action_scale", 1.0)),
             "residual": bool(cfg.get("residual")),
             "ref_index": ref if cfg.get("residual") else None, "algo": type(algo).__name__}
