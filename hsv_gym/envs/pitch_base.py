@@ -94,10 +94,15 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
     #: this env's row of the variant table (id, family, kwarg defaults)
     variant: ClassVar[EnvVariant]
 
+    #: the class docstring before its tables were filled in (kwargs variants reuse it)
+    doc_template: ClassVar[str] = ""
+
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if cls.__doc__:
-            cls.__doc__ = document_env(cls.__doc__, cls.__dict__.get("variant"))
+        template = cls.__dict__.get("__doc__")
+        if template:
+            cls.doc_template = template
+            cls.__doc__ = document_env(template, cls.__dict__.get("variant"))
     #: the registered spec with max_episode_steps = this env's episode length (no TimeLimit)
     spec = EpisodeLengthSpec(lambda env: env.settings.episode_steps)
 

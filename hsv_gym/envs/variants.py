@@ -154,9 +154,10 @@ def env_class(env_id: str) -> type[PitchEnv]:
         else:
             cls = type(row.class_name, (base,), {
                 "variant": row, "__module__": __name__, "__qualname__": row.class_name,
-                "__doc__": f"``{row.id}``: {row.summary} (a kwargs variant of "
-                           f":class:`{row.base.replace(':', '.')}`: "
-                           f"{dict(row.defaults)})."})
+                "__doc__": f"``{row.id}``: {row.summary}. A kwargs variant of "
+                           f":class:`{row.base.replace(':', '.')}` (defaults "
+                           f"{dict(row.defaults)}); its manual, with this variant's "
+                           f"defaults:\n\n" + base.doc_template})
         _CLASSES[row.id] = cls
     return cls
 
