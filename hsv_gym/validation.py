@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -43,7 +43,7 @@ from hsv_gym.aero.panels import panel_set
 from hsv_gym.aero.piston import LinearizedPiston, PistonFlow
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics.operators import PanelSample
-from hsv_gym.dynamics.reference import full_order_setup, march_full_order
+from hsv_gym.dynamics.reference import FullOrderSetup, full_order_setup, march_full_order
 from hsv_gym.dynamics.reference.control_surface import FullOrderCS
 from hsv_gym.dynamics.reference.monolithic import MonolithicSystem
 from hsv_gym.dynamics.simulation import FlightCondition, Simulation, SimulationError
@@ -83,19 +83,12 @@ def dominant_frequency(x: np.ndarray, dt: float) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class FullOrderStatic:
-    """Full-order model at a thermal state and its static aeroelastic equilibrium
-    (:func:`full_order_static`): partitioned M, K*(T), constraint modes U G, thermal
-    loads, the thermal deformation x_T = K*_uu⁻¹ F^H_u, the full-order piston theory
+class FullOrderStatic(FullOrderSetup):
+    """Full-order model at a thermal state (the :class:`FullOrderSetup`: partitioned M,
+    K*(T), constraint modes U G, thermal loads, x_T = K*_uu⁻¹ F^H_u) and its static
+    aeroelastic equilibrium (:func:`full_order_static`): the full-order piston theory
     ``lin`` and the equilibrium elastic displacement x_E (attachment at rest, δ = 0)."""
 
-    sm: Any
-    Mb: dict
-    Kb: dict
-    UG: np.ndarray
-    FHu: np.ndarray
-    FHr: np.ndarray
-    xT: np.ndarray
     lin: LinearizedPiston
     xE: np.ndarray
 
@@ -103,7 +96,7 @@ class FullOrderStatic:
         """(F^{W/B} by Eq. 25 plus the aerodynamic load on the attachment, the
         aerodynamic resultants Rᵀ F_A) at the equilibrium [N, N·m]; pressure loads only
         (the full-order path carries no skin friction)."""
-        sm = self.sm
+        sm = self.structure
         full = np.zeros(sm.n_dof)
         full[sm.u_dofs] = self.xE
         FA = self.lin.generalized_force(full, None)
@@ -143,7 +136,7 @@ def full_order_static(bundle: RomBundle, a: np.ndarray, mach: float, altitude: f
         raise FloatingPointError(
             "E1: the full-order static aeroelastic equilibrium did not converge in 100 "
             f"fixed-point iterations at M {mach}, h {altitude:.0f} m (no stable equilibrium)")
-    return FullOrderStatic(sm, Mb, Kb, UG, FHu, FHr, xT, lin, xE)
+    return FullOrderStatic(sm, fo.thermal, Mb, Kb, UG, FHu, FHr, xT, lin, xE)
 
 
 def validate_coupling(bundle: RomBundle, duration: float = 1.0) -> dict:
@@ -270,7 +263,7 @@ def rom_accuracy_study(bundle: RomBundle, duration: float = 1.0, mach: float = 6
 
     # E1: full order, same schedule (aero from the previous elastic state, Fig. 3)
     fo = full_order_static(bundle, a, mach, altitude, alpha_net)
-    sm, Mb, Kb, UG, FHu, xT, lin, xE = (fo.sm, fo.Mb, fo.Kb, fo.UG, fo.FHu, fo.xT, fo.lin,
+    sm, Mb, Kb, UG, FHu, xT, lin, xE = (fo.structure, fo.Mb, fo.Kb, fo.UG, fo.FHu, fo.xT, fo.lin,
                                         fo.xE)
     n_dof = sm.n_dof
     u, r = sm.u_dofs, sm.r_dofs
