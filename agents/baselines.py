@@ -1154,7 +1154,7 @@ def design_flights(env, grid: str = "train") -> list[dict[str, float]]:
 def _design_env(env, preheat_s: float | None):
     """A fresh env of ``env``'s class and kwargs with the design pre-heat."""
     u = env.unwrapped
-    kw = dict(getattr(u, "_ezpickle_kwargs", {}))
+    kw = u.init_kwargs()
     kw["preheat_s"] = preheat_s
     kw["render_mode"] = None
     return type(u)(**kw)

@@ -172,6 +172,9 @@ def test_every_variant_row_makes_steps_pickles_and_vectorises(row):
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))
     assert pickle.loads(pickle.dumps(cls)) is cls
+    twin = pickle.loads(pickle.dumps(u))
+    assert type(twin) is cls and twin.init_kwargs() == u.init_kwargs()
+    assert type(u)(**{**u.init_kwargs(), "mach": 7.0}).settings.flight.mach == 7.0
     venv = gym.make_vec(row.id, num_envs=2, vectorization_mode="vector_entry_point",
                         config="test", episode_duration_s=0.05)
     assert type(venv.unwrapped) is vector_class(cls)

@@ -12,7 +12,7 @@ What agents may use: the Gymnasium API, :meth:`get_state`/:meth:`set_state`,
 :attr:`variant`/:attr:`family`, :attr:`settings`, :attr:`observation_structure`,
 :attr:`bundle`, :attr:`simulation` (read only), :attr:`episode_reference`,
 :attr:`episode_disturbance`, :meth:`prime_thermal_cache`, :meth:`rom_identity`,
-:meth:`rom_fingerprint` and :meth:`settings_fingerprint`.
+:meth:`rom_fingerprint`, :meth:`settings_fingerprint` and :meth:`init_kwargs`.
 """
 
 from __future__ import annotations
@@ -164,6 +164,12 @@ class PitchEnv(gym.Env[np.ndarray, np.ndarray], utils.EzPickle):
     def family(self) -> str:
         """What this env's task is about (:data:`hsv_gym.envs.variants.FAMILIES`)."""
         return type(self).variant.family
+
+    def init_kwargs(self) -> dict[str, Any]:
+        """A copy of the kwargs this env was made with (every parameter of ``__init__``,
+        defaults included): ``type(env)(**{**env.init_kwargs(), "preheat_s": 800.0})``
+        makes a twin with one setting changed."""
+        return dict(self._ezpickle_kwargs)
 
     def rom_identity(self) -> str:
         """SHA-256 (16 hex) of the operators the compiled step reads: equal identities mean
