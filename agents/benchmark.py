@@ -85,6 +85,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from hsv_gym.envs.mdp import REWARD_TERMS
 from hsv_gym.envs.variants import COUPLED_PITCH_ID, SURFACE_PITCH_ID
 
 from .baselines import BASELINES
@@ -100,8 +101,10 @@ __all__ = ["PROTOCOL_VERSION", "Learner", "LEARNERS", "BenchmarkPreset", "PRESET
            "estimate_wall_s", "EPISODE_KEYS", "BACKENDS"]
 
 PROTOCOL_VERSION = 1
-#: per-episode metrics a trial keeps (see :mod:`hsv_gym_agents.evaluate`)
-EPISODE_KEYS = ("return", "return_moment", "return_tracking", "return_effort",
+#: per-episode metrics a trial keeps (see :mod:`hsv_gym_agents.evaluate`): the return and
+#: the return of every reward term of the MDP table but the termination penalty (which
+#: ``terminated`` carries), then the task metrics
+EPISODE_KEYS = ("return", *(f"return_{t.name}" for t in REWARD_TERMS if t.name != "termination"),
                 "rms_moment_norm", "peak_moment_norm", "tracking_rmse_deg", "terminated",
                 "termination_reason", "steps")
 BACKENDS = ("local", "ray")

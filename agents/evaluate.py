@@ -51,6 +51,8 @@ from typing import Any
 
 import numpy as np
 
+from hsv_gym.envs.mdp import REWARD_KEYS, REWARD_TERMS
+
 from .policy_io import SB3Policy, load_policy
 
 __all__ = ["SB3Policy", "load_policy", "EpisodeResult", "run_episode",
@@ -123,9 +125,8 @@ def run_episode(env, controller, scenario, *, m_step: float | None = None,
     if hasattr(controller, "reset"):
         controller.reset(env)
     rec: dict[str, list] = {k: [] for k in ("t", "delta", "delta_ref", "target", "action",
-                                            "dM", "M_qs", "delta_rate", "T_max",
-                                            "reward_moment", "reward_tracking", "reward",
-                                            "reward_effort", "reward_termination")}
+                                            "dM", "M_qs", "delta_rate", "T_max", "reward",
+                                            *REWARD_KEYS)}
     m_qs0 = info["moment_qs_nm"]
     T0 = info["temperature_max_k"]
     done = False
@@ -148,8 +149,7 @@ def run_episode(env, controller, scenario, *, m_step: float | None = None,
         rec["delta_rate"].append(info["delta_rate_rad_s"])
         rec["T_max"].append(info["temperature_max_k"])
         rec["reward"].append(r)
-        for key in ("reward_moment", "reward_tracking", "reward_effort",
-                    "reward_termination"):
+        for key in REWARD_KEYS:
             rec[key].append(info[key])
         term_reason = info.get("termination_reason")
     tr = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
@@ -191,9 +191,8 @@ def run_episode(env, controller, scenario, *, m_step: float | None = None,
                                                               - tr["delta_ref"]) ** 2)))),
         "max_temperature_k": float(max(T0, np.max(tr["T_max"]))),
         "return": float(np.sum(tr["reward"])),
-        "return_moment": float(np.sum(tr["reward_moment"])),
-        "return_tracking": float(np.sum(tr["reward_tracking"])),
-        "return_effort": float(np.sum(tr["reward_effort"])),
+        # the return of every reward term of the MDP table: return_moment, ...
+        **{f"return_{t.name}": float(np.sum(tr[t.key])) for t in REWARD_TERMS},
         "steps": int(tr["t"].size),
         "terminated": bool(terminated),
         "termination_reason": term_reason,
