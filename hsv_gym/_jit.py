@@ -22,7 +22,7 @@ _ROOT = Path(__file__).resolve().parent
 #: every source file whose code or constants end up in a cached kernel (package-relative)
 COMPILED_SOURCES = ("_jit.py", "flow_kernels.py", "dynamics/layout.py",
                     "dynamics/kernels.py", "dynamics/step.py", "thermal/pod.py",
-                    "envs/mdp.py", "envs/kernel.py")
+                    "envs/mdp.py", "envs/kernel.py", "dynamics/modes.py")
 _checked = False
 
 

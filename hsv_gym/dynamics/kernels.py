@@ -1,7 +1,7 @@
 """The compiled sub-kernels of the coupled step, written once.
 
 Every caller of the aerothermoelastic step goes through these functions: the envs and
-the native vector env (:func:`hsv_gym.dynamics.step.control_step`), the studies and the
+the native vector env (:func:`hsv_gym.envs.kernel.control_step`), the studies and the
 validation through :class:`~hsv_gym.dynamics.simulation.Simulation`. The reference and
 production configurations differ only in the operator buffer they pass (all panels or a
 hyper-reduced sample, kriged or exact stiffness), never in code.
@@ -20,15 +20,59 @@ Pieces (paper equations):
   on the panels of the operator set, generalised forces f and rigid resultants;
 * :func:`substep_member` — one Δt_AE: the driven control surface, Eqs. (21)-(23) (or
   the CS-static Eqs. (34)-(35)) and its interface loads F^W, F^{W/B} by force summation
-  (:mod:`hsv_gym.rom.structural`), as the response at z⁽ⁿ⁺¹⁾ = 0 plus the response per
-  unit z, coupled through :func:`secant_fuselage` — the Table 2 secant iterations on
-  the mass-spring fuselage, Eqs. (26)-(29) — or the rigid / prescribed attachment;
+  (:mod:`hsv_gym.rom.structural`), as the response at q⁽ⁿ⁺¹⁾ = 0 plus the response per
+  unit driven coordinate, coupled through the drive kernel of the fuselage mode
+  (:class:`~hsv_gym.dynamics.modes.FuselageMode`, dispatched in one place,
+  :func:`substep_nq`):
+  :func:`drive_spring` — the Table 2 secant iterations on the mass-spring fuselage,
+  Eqs. (26)-(29) — :func:`drive_rigid` or :func:`drive_prescribed`;
+* :func:`secant_interface` — the Table 2 secant in vector form for nq driven interface
+  coordinates (a Broyden quasi-Newton method, below); :func:`secant_fuselage` is its
+  nq = 1 case in scalar form;
 * :func:`thermal_catch_up` — the POD thermal ROM steps between refreshes, applied
   lazily (a ← Gʲ a + Sⱼ g);
 * :func:`refresh_member` — the Δt_AT refresh: shock-expansion edge states, Eckert
   heating and skin friction at the current wall temperature, thermal increment, kriged
   k*(T) and thermal loads, then :func:`factor_member`;
 * :func:`maxima_member` — exact running temperature maxima (anchor + candidate set).
+
+Interface coordinates. The surface is driven through the constraint coordinates
+q = (q_1 … q_nq, δ): nq coordinates the fuselage drives (``dims[D_NQ]``; heave z today,
+later a pitch rotation or elastic slopes) and the deflection δ, last. The driven
+coordinate j is conjugate to load row j of the two interface resultants (F_z, M_y), so
+its drive sees the surface's load as F⁽ⁿ⁺¹⁾(q) = F0 + A q with F0 the load at
+q⁽ⁿ⁺¹⁾ = 0 and A[i, j] = ``Fz[i, j]`` (the response per unit q_j, :func:`factor_member`).
+
+Quasi-Newton coupling (:func:`secant_interface`). The fuselage residual R(q) (Eq. 29 per
+driven coordinate) is solved by Broyden's "good" method with the nq × nq Jacobian held
+as a pair of difference matrices, B = ΔR ΔX⁻¹: the start evaluates the predictor
+2 q⁽ⁿ⁾ − q⁽ⁿ⁻¹⁾ and then perturbs one coordinate at a time (a path: column j of ΔX is
+the j-th perturbation, of ΔR its change of R), so in the linear case B is the exact
+Jacobian and the first update lands on the solution. The step is Cramer's rule,
+s = −ΔX adj(ΔR) R / det ΔR; the update with the new pair (Δx, ΔR) replaces the column
+most aligned with Δx and projects the others onto Δx⊥ (their images under the old B), so
+B Δx = ΔR and B is unchanged on Δx⊥: exactly the Broyden good update
+B ← B + (ΔR − B Δx) Δxᵀ / (Δxᵀ Δx). At nq = 1, ΔX = x1 − x0, ΔR = R1 − R0, adj = 1 and
+the step is x1 − R1 (x1 − x0) / (R1 − R0): the scalar secant, operation for operation (in
+IEEE arithmetic the two give the same bits; compiled with fast-math, LLVM reassociates
+each differently, so the production nq = 1 drive keeps the scalar form,
+:func:`secant_fuselage` = :func:`drive_spring`, whose numbers the envs have always had).
+
+Bitwise stability of the production step. Fast-math lets LLVM reassociate and contract
+across the whole inlined step, so its numbers depend on the code's shape, not only on
+its arithmetic: :func:`substep_member` therefore runs :func:`substep_nq` compiled twice,
+with nq = 1 folded to a constant (the production interface: the nq loops vanish and the
+code is the one the envs have always run) and with nq at run time; the drives are plain
+calls (numba-inlined drive bodies changed the compiled spring step in the last bit).
+Check a change here against recorded trajectories bit for bit.
+
+Adding a fuselage mode: a member of :class:`~hsv_gym.dynamics.modes.FuselageMode`, a
+``drive_<name>(…)`` kernel here returning the heave q_1⁽ⁿ⁺¹⁾ (and, if it iterates, its
+update count, −1: failed; further driven coordinates go to ``q1[1:]`` in
+:func:`substep_nq`), one branch of the dispatch in :func:`substep_nq` (a mode without a
+branch fails every step: STATUS_SECANT), the operator / state fields it reads
+(:mod:`hsv_gym.dynamics.layout`) and its checks in
+:func:`hsv_gym.dynamics.operators.build_operators` (``_interface_size``).
 """
 
 from __future__ import annotations
@@ -39,13 +83,15 @@ import numpy as np
 
 from hsv_gym._jit import guard_cache, njit
 from hsv_gym.dynamics import layout as L
+from hsv_gym.dynamics.modes import FuselageMode
 from hsv_gym.flow_kernels import edge_states, facet_states, panel_fluxes
 
 guard_cache()  # stale numba caches of the compiled set are dropped first
 
 __all__ = ["dot", "actuator_zoh", "piston_loads", "factor_member", "refresh_member",
            "heating_member", "kriging_member", "maxima_member", "invert", "substep_member",
-           "thermal_catch_up"]
+           "thermal_catch_up", "secant_fuselage", "secant_interface", "drive_spring",
+           "drive_rigid", "drive_prescribed"]
 
 #: fast-math without the no-NaN/no-Inf assumptions (non-finite values still show)
 FM = {"contract", "reassoc", "arcp", "nsz"}
@@ -350,9 +396,10 @@ def factor_member(W, WI, offs, x):
     driven surface per unit z⁽ⁿ⁺¹⁾, ∂d⁽ⁿ⁺¹⁾/∂z = H1⁻¹ C_q,z/Δt² (0 for CS static), and of
     the force-summation interface loads F^W (``Fz``) and F^{W/B} (``Fwz``) per unit
     z⁽ⁿ⁺¹⁾: −(A_·q,z + A_·d ∂d/∂z)/Δt² (0 for CS static). Returns False when k or H1
-    is singular."""
+    is singular. Per driven coordinate q_j: ``dz[j]``, ``Fz[:, j]``, ``Fwz[:, j]``."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
+    nq = dims[L.D_NQ]
     static = dims[L.D_STATIC] != 0
     sc = fv(W, offs, L.SEG_W, L.W_SCAL)
     dt = sc[L.S_DT]
@@ -368,18 +415,20 @@ def factor_member(W, WI, offs, x):
     kinv = fm(x, offs, L.SEG_S, L.F_KINV, m, m)
     if not invert(H1, H1inv) or not invert(k, kinv):
         return False
-    C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
-    A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
+    nq1 = nq + 1
+    C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, nq1)
+    A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, nq1)
     A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
-    A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, 2)
+    A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, nq1)
     A_wd = fm(W, offs, L.SEG_W, L.W_AWD, 2, m)
+    # (flat fields: dz[q m + i], Fz[c nq + q]; q_1 first, the other coordinates after it)
     dz = fv(x, offs, L.SEG_S, L.F_DZ)
     Fz = fv(x, offs, L.SEG_S, L.F_FZ)
     Fwz = fv(x, offs, L.SEG_S, L.F_FWZ)
     if static:
-        for i in range(m):
+        for i in range(nq * m):
             dz[i] = 0.0
-        for c in range(2):
+        for c in range(2 * nq):
             Fz[c] = 0.0
             Fwz[c] = 0.0
     else:
@@ -389,8 +438,18 @@ def factor_member(W, WI, offs, x):
                 acc += H1inv[i, j] * C_q[j, 0]
             dz[i] = acc / dt2
         for c in range(2):
-            Fz[c] = -(A_qq[c, 0] + dot(A_qd[c], dz, m)) / dt2
-            Fwz[c] = -(A_wq[c, 0] + dot(A_wd[c], dz, m)) / dt2
+            Fz[c * nq] = -(A_qq[c, 0] + dot(A_qd[c], dz, m)) / dt2
+            Fwz[c * nq] = -(A_wq[c, 0] + dot(A_wd[c], dz, m)) / dt2
+        for q in range(1, nq):
+            dzq = dz[q * m:(q + 1) * m]
+            for i in range(m):
+                acc = 0.0
+                for j in range(m):
+                    acc += H1inv[i, j] * C_q[j, q]
+                dzq[i] = acc / dt2
+            for c in range(2):
+                Fz[c * nq + q] = -(A_qq[c, q] + dot(A_qd[c], dzq, m)) / dt2
+                Fwz[c * nq + q] = -(A_wq[c, q] + dot(A_wd[c], dzq, m)) / dt2
     return True
 
 
@@ -431,7 +490,9 @@ def secant_fuselage(F00, Fz0, zn, znm1, Mf, Kf, gravity, dt, tol, max_iter):
     """Table 2: secant iterations on z⁽ⁿ⁺¹⁾ of the mass-spring fuselage (Eqs. 26-29,
     three-level load average, weight F_r = −M_f g) driven by the control surface, whose
     interface load is *evaluated* at trial positions (F⁽ⁿ⁺¹⁾_w(z) = F00 + Fz0 z). Returns
-    (z, updates); updates = −1 when |R| stayed above ``tol`` for ``max_iter`` updates."""
+    (z, updates); updates = −1 when |R| stayed above ``tol`` for ``max_iter`` updates.
+    The nq = 1 case of :func:`secant_interface` in scalar form (the same operations; see
+    the module doc for why the production drive keeps this form)."""
     dt2 = dt * dt
     I1 = Mf / dt2 + Kf / 3.0
     I3 = 2.0 * Mf / dt2 - Kf / 3.0
@@ -457,15 +518,239 @@ def secant_fuselage(F00, Fz0, zn, znm1, Mf, Kf, gravity, dt, tol, max_iter):
     return x1, n_upd
 
 
+# ------------------------------------------------------------------------ interface coupling
+@njit(cache=True, fastmath=FM)
+def det_small(M, n, work):
+    """det M of an (n, n) matrix by Gaussian elimination with partial pivoting (``M`` is
+    not changed, ``work`` (n, n) is scratch); the 1 × 1 determinant is M[0, 0] itself."""
+    for i in range(n):
+        for j in range(n):
+            work[i, j] = M[i, j]
+    sign = 1.0
+    for c in range(n):
+        piv = c
+        best = abs(work[c, c])
+        for i in range(c + 1, n):
+            if abs(work[i, c]) > best:
+                best = abs(work[i, c])
+                piv = i
+        if best == 0.0:
+            return 0.0
+        if piv != c:
+            sign = -sign
+            for j in range(n):
+                t = work[c, j]
+                work[c, j] = work[piv, j]
+                work[piv, j] = t
+        for i in range(c + 1, n):
+            f = work[i, c] / work[c, c]
+            for j in range(c, n):
+                work[i, j] -= f * work[c, j]
+    d = work[0, 0]
+    for c in range(1, n):
+        d *= work[c, c]
+    return d if sign > 0.0 else -d
+
+
+@njit(cache=True, fastmath=FM)
+def cramer_numerators(M, b, n, num, tmp, work):
+    """num_j = det(M with column j replaced by b), i.e. num = adj(M) b (Cramer's rule:
+    M⁻¹ b = num / det M); ``tmp``, ``work`` (n, n) scratch. At n = 1, num = b."""
+    for j in range(n):
+        for i in range(n):
+            for k in range(n):
+                tmp[i, k] = M[i, k]
+            tmp[i, j] = b[i]
+        num[j] = det_small(tmp, n, work)
+
+
+@njit(cache=True, fastmath=FM)
+def interface_residual(x, F0, A, qn, qnm1, I1, I3, I4, Fext, nq, R):
+    """Eq. (29) per driven coordinate i (diagonal fuselage mass and spring, coupled
+    through the surface): R_i = I1_i x_i − (F_ext,i + F_i(x)) − I3_i q_i⁽ⁿ⁾ − I4_i q_i⁽ⁿ⁻¹⁾
+    with the surface's load F(x) = F0 + A x."""
+    for i in range(nq):
+        ri = I1[i] * x[i] - (Fext[i] + (F0[i] + A[i, i] * x[i])) - I3[i] * qn[i] - I4[i] * qnm1[i]
+        for j in range(nq):
+            if j != i:
+                ri -= A[i, j] * x[j]
+        R[i] = ri
+
+
+@njit(cache=True, fastmath=FM)
+def residual_norm(R, nq):
+    """max_i |R_i| (NaN when any entry is NaN)."""
+    r = abs(R[0])
+    for i in range(1, nq):
+        a = abs(R[i])
+        if not (a <= r):
+            r = a
+    return r
+
+
+@njit(cache=True, fastmath=FM)
+def broyden_update(DX, DR, dx, dR, nq, c, By, tmp, work):
+    """Broyden's good update B ← B + (ΔR − B Δx) Δxᵀ / (Δxᵀ Δx) of B = DR DX⁻¹ in the
+    difference pair: the column j* with the largest |c_j|, c = DX⁻¹ Δx, becomes (Δx, ΔR);
+    every other column u is projected onto Δx⊥, u ← u − Δx (Δx·u)/(Δx·Δx), with its image
+    B u ← B u − (B Δx)(Δx·u)/(Δx·Δx), so the new B maps Δx to ΔR and equals the old one on
+    Δx⊥. (At nq = 1 the pair is just replaced.) A degenerate step leaves B unchanged."""
+    jstar = 0
+    if nq > 1:
+        dd = 0.0
+        for i in range(nq):
+            dd += dx[i] * dx[i]
+        det = det_small(DX, nq, work)
+        if not (dd > 0.0) or det == 0.0 or not math.isfinite(det):
+            return
+        cramer_numerators(DX, dx, nq, c, tmp, work)
+        for j in range(nq):
+            c[j] /= det
+        for j in range(1, nq):
+            if abs(c[j]) > abs(c[jstar]):
+                jstar = j
+        for i in range(nq):
+            acc = 0.0
+            for j in range(nq):
+                acc += DR[i, j] * c[j]
+            By[i] = acc
+        for j in range(nq):
+            if j == jstar:
+                continue
+            p = 0.0
+            for i in range(nq):
+                p += dx[i] * DX[i, j]
+            p /= dd
+            for i in range(nq):
+                DX[i, j] -= p * dx[i]
+                DR[i, j] -= p * By[i]
+    for i in range(nq):
+        DX[i, jstar] = dx[i]
+        DR[i, jstar] = dR[i]
+
+
+def secant_work_size(nq: int) -> int:
+    """Length of the ``wk`` scratch :func:`secant_interface` takes."""
+    return 8 * nq + 4 * nq * nq
+
+
+@njit(cache=True, fastmath=FM)
+def secant_interface(F0, A, qn, qnm1, Mf, Kf, Fext, scale, dt, tol, max_iter, nq, x1, wk):
+    """Table 2 in vector form: quasi-Newton (Broyden good) iterations on the nq driven
+    interface coordinates q⁽ⁿ⁺¹⁾ of a mass-spring fuselage (diagonal masses ``Mf`` and
+    springs ``Kf`` (nq,), external loads ``Fext``, Eqs. 26-29 per coordinate) driven by the
+    surface, whose load is evaluated at trial positions, F(q) = F0 + A q (A (≥ nq, nq)).
+    The method is the module doc's: a start by one-coordinate perturbations along a path
+    (exact Jacobian in the linear case: one update), Cramer steps, Broyden good updates;
+    at nq = 1 it is :func:`secant_fuselage` operation for operation. Writes q⁽ⁿ⁺¹⁾ into
+    ``x1`` (nq) and returns the number of updates, −1 when max|R|/``scale`` stayed above
+    ``tol`` for ``max_iter`` updates. ``wk``: :func:`secant_work_size` scratch."""
+    dt2 = dt * dt
+    n2 = nq * nq
+    I1 = wk[0:nq]
+    I3 = wk[nq:2 * nq]
+    I4 = wk[2 * nq:3 * nq]
+    R0 = wk[3 * nq:4 * nq]
+    R1 = wk[4 * nq:5 * nq]
+    num = wk[5 * nq:6 * nq]
+    c = wk[6 * nq:7 * nq]
+    y = wk[7 * nq:8 * nq]
+    o = 8 * nq
+    DX = wk[o:o + n2].reshape((nq, nq))
+    DR = wk[o + n2:o + 2 * n2].reshape((nq, nq))
+    T = wk[o + 2 * n2:o + 3 * n2].reshape((nq, nq))
+    Wd = wk[o + 3 * n2:o + 4 * n2].reshape((nq, nq))
+    for i in range(nq):
+        I1[i] = Mf[i] / dt2 + Kf[i] / 3.0
+        I3[i] = 2.0 * Mf[i] / dt2 - Kf[i] / 3.0
+        I4[i] = -Mf[i] / dt2 - Kf[i] / 3.0
+    for i in range(nq):
+        x1[i] = 2.0 * qn[i] - qnm1[i]
+    interface_residual(x1, F0, A, qn, qnm1, I1, I3, I4, Fext, nq, R1)
+    for i in range(nq):
+        for j in range(nq):
+            DX[i, j] = 0.0
+    # the start: perturb one coordinate at a time (x0 = predictor … x1 = last point)
+    for j in range(nq):
+        xo = x1[j]
+        x1[j] = xo + 1e-6 * (1.0 + abs(xo))
+        for i in range(nq):
+            R0[i] = R1[i]
+        interface_residual(x1, F0, A, qn, qnm1, I1, I3, I4, Fext, nq, R1)
+        DX[j, j] = x1[j] - xo
+        for i in range(nq):
+            DR[i, j] = R1[i] - R0[i]
+    n_upd = 0
+    while not (residual_norm(R1, nq) / scale <= tol):
+        if n_upd >= max_iter:
+            return -1
+        # s = −ΔX adj(ΔR) R1 / det ΔR (nq = 1: −(x1 − x0) R1 / (R1 − R0))
+        cramer_numerators(DR, R1, nq, num, T, Wd)
+        det = det_small(DR, nq, Wd)
+        denom = det if det != 0.0 else 1.0
+        for i in range(nq):
+            R0[i] = R1[i]
+            y[i] = x1[i]
+        for i in range(nq):
+            acc = DX[i, 0] * num[0]
+            for j in range(1, nq):
+                acc += DX[i, j] * num[j]
+            x1[i] = y[i] - acc / denom
+        interface_residual(x1, F0, A, qn, qnm1, I1, I3, I4, Fext, nq, R1)
+        for i in range(nq):
+            num[i] = x1[i] - y[i]
+            c[i] = R1[i] - R0[i]
+        broyden_update(DX, DR, num, c, nq, y, R0, T, Wd)
+        n_upd += 1
+    return n_upd
+
+
+# The drives (one per FuselageMode, dispatched in substep_nq): each returns the heave
+# q_1⁽ⁿ⁺¹⁾ (the spring drive also its update count, −1: not converged); the other driven
+# coordinates q_2 … q_nq (none in production) are held at 0 by the dispatch. (The drives
+# are plain calls, not numba-inlined bodies: that keeps the compiled nq = 1 step, and so
+# its fast-math numbers, what it was before nq existed.)
+drive_spring = secant_fuselage
+
+
+@njit(cache=True, fastmath=FM)
+def drive_rigid():
+    """FuselageMode.RIGID: the fixed mount, q⁽ⁿ⁺¹⁾ = 0 (no iterations)."""
+    return 0.0
+
+
+@njit(cache=True, fastmath=FM)
+def drive_prescribed(z_pres):
+    """FuselageMode.PRESCRIBED: the enforced attachment motion, heave z⁽ⁿ⁺¹⁾ = ``z_pres``."""
+    return z_pres
+
+
 @njit(cache=True, fastmath=FM)
 def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
+    """One Δt_AE of one member (:func:`substep_nq`), compiled once for the heave-only
+    interface with nq = 1 folded to a constant (the production case: its code, and so its
+    fast-math numbers, are what they were before nq existed) and once for any other nq.
+    Returns a STATUS_* code."""
+    nq = WI[offs[L.SEG_WI + L.J_DIMS] + L.D_NQ]
+    if nq == 1:
+        return substep_nq(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr, 1)
+    return substep_nq(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr, nq)
+
+
+@njit(cache=True, fastmath=FM, inline="always")
+def substep_nq(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr, nq):
     """One Δt_AE of one member (Fig. 3): actuator → α_net → thermal ROM (every Δt_HT)
     → piston-theory loads at the new rigid kinematics and the previous elastic state →
-    driven surface (Eqs. 21-24 or 34-35) → coupling (secant on the spring fuselage, or
-    the rigid / prescribed attachment ``z_pres``) → new level, F^W, F^{W/B}, M_y^{qs}.
-    ``scr`` is (8, max(m, 2)) scratch. Returns a STATUS_* code."""
+    driven surface (Eqs. 21-24 or 34-35) at q⁽ⁿ⁺¹⁾ = 0 → the drive of the fuselage mode
+    (the one dispatch on :class:`~hsv_gym.dynamics.modes.FuselageMode`: spring secant,
+    rigid, or the prescribed attachment ``z_pres``) → new level, F^W, F^{W/B}, M_y^{qs}.
+    The constraint coordinates are q = (q_1 … q_nq, δ) (nq = ``dims[D_NQ]`` ≤ 2, the
+    driven coordinate j conjugate to load row j); the terms of coordinates 2 … nq are
+    added after those of q_1 and δ, so the nq = 1 arithmetic is what it always was.
+    ``scr`` is (8, max(m, 2)) scratch (row 6: q_2 … q_nq⁽ⁿ⁺¹⁾). Returns a STATUS_* code."""
     dims = fv(WI, offs, L.SEG_WI, L.J_DIMS)
     m = dims[L.D_M]
+    nq1 = nq + 1
     sc = fv(W, offs, L.SEG_W, L.W_SCAL)
     dt = sc[L.S_DT]
     dt2 = dt * dt
@@ -520,16 +805,18 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
         rb0 = F00 = W00 = res0
         rb1 = F01 = W01 = res1
     else:
-        C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, 2)
-        A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, 2)
+        C_q = fm(W, offs, L.SEG_W, L.W_CQ, m, nq1)
+        A_qq = fm(W, offs, L.SEG_W, L.W_AQQ, 2, nq1)
         A_qd = fm(W, offs, L.SEG_W, L.W_AQD, 2, m)
-        A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, 2)
+        A_wq = fm(W, offs, L.SEG_W, L.W_AWQ, 2, nq1)
         A_wd = fm(W, offs, L.SEG_W, L.W_AWD, 2, m)
         k_ = fm(x, offs, S, L.F_K, m, m)
         f_n = fv(x, offs, S, L.F_FN)
         f_nm1 = fv(x, offs, S, L.F_FNM1)
+        # constraint accelerations at q⁽ⁿ⁺¹⁾ = (0, δ): q_1 (0) and δ (nq) here, the other
+        # driven coordinates in the loops after each sum
         qdd0 = (-2.0 * q_n[0] + q_nm1[0]) / dt2
-        qdd1 = (delta - 2.0 * q_n[1] + q_nm1[1]) / dt2
+        qdd1 = (delta - 2.0 * q_n[nq] + q_nm1[nq]) / dt2
         # H3 d_n + H4 d_nm1 = (2 d_n − d_nm1)/Δt² + C d_nm1 − k (d_n + d_nm1)/3 (Eq. 22)
         zeta = sc[L.S_ZETA]
         for k in range(m):
@@ -538,37 +825,56 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
             c_k = 0.0
             if dims[L.D_DAMPED] != 0:
                 c_k = 2.0 * zeta * math.sqrt(max(k_[k, k], 0.0)) / (2.0 * dt)
-            rhs[k] = ((f1[k] + f_n[k] + f_nm1[k]) / 3.0 + (C_q[k, 0] * qdd0 + C_q[k, 1] * qdd1)
+            rhs[k] = ((f1[k] + f_n[k] + f_nm1[k]) / 3.0 + (C_q[k, 0] * qdd0 + C_q[k, nq] * qdd1)
                       + ((2.0 * d_n[k] - d_nm1[k]) / dt2 + c_k * d_nm1[k])
                       - dot(k_[k], tmp, m) / 3.0)
+        for j in range(1, nq):
+            qddj = (-2.0 * q_n[j] + q_nm1[j]) / dt2
+            for k in range(m):
+                rhs[k] += C_q[k, j] * qddj
         matvec(fm(x, offs, S, L.F_H1INV, m, m), rhs, d10)
         # external loads averaged over the three levels, as the Eq. (21) right-hand side
         r_n = fv(x, offs, S, L.F_RN)
         r_nm1 = fv(x, offs, S, L.F_RNM1)
         rb0 = (res0 + r_n[0] + r_nm1[0]) / 3.0
         rb1 = (res1 + r_n[1] + r_nm1[1]) / 3.0
-        F00 = rb0 - (A_qq[0, 0] * qdd0 + A_qq[0, 1] * qdd1)
-        F01 = rb1 - (A_qq[1, 0] * qdd0 + A_qq[1, 1] * qdd1)
-        W00 = rb0 - (A_wq[0, 0] * qdd0 + A_wq[0, 1] * qdd1)
-        W01 = rb1 - (A_wq[1, 0] * qdd0 + A_wq[1, 1] * qdd1)
+        F00 = rb0 - (A_qq[0, 0] * qdd0 + A_qq[0, nq] * qdd1)
+        F01 = rb1 - (A_qq[1, 0] * qdd0 + A_qq[1, nq] * qdd1)
+        W00 = rb0 - (A_wq[0, 0] * qdd0 + A_wq[0, nq] * qdd1)
+        W01 = rb1 - (A_wq[1, 0] * qdd0 + A_wq[1, nq] * qdd1)
         for k in range(m):
             ddd = (d10[k] - 2.0 * d_n[k] + d_nm1[k]) / dt2
             F00 -= A_qd[0, k] * ddd
             F01 -= A_qd[1, k] * ddd
             W00 -= A_wd[0, k] * ddd
             W01 -= A_wd[1, k] * ddd
-    # --- coupling (Table 2): 0 spring fuselage (secant), 1 rigid mount, 2 prescribed z(t)
+        for j in range(1, nq):
+            qddj = (-2.0 * q_n[j] + q_nm1[j]) / dt2
+            F00 -= A_qq[0, j] * qddj
+            F01 -= A_qq[1, j] * qddj
+            W00 -= A_wq[0, j] * qddj
+            W01 -= A_wq[1, j] * qddj
+    # --- coupling (Table 2): the drive of the fuselage mode gives q⁽ⁿ⁺¹⁾ (the heave z1;
+    # the other driven coordinates, none in production, held at 0). The one place the
+    # mode is dispatched: a mode without a branch fails every step.
+    q1 = scr[6]
     mode = dims[L.D_FUS]
     z1 = 0.0
     n_upd = 0
-    if mode == 2:
-        z1 = z_pres
-    elif mode == 0:
-        z1, n_upd = secant_fuselage(F00, Fz[0], q_n[0], q_nm1[0],
-                                    x[offs[S + L.F_MF]], x[offs[S + L.F_KF]],
-                                    sc[L.S_GRAVITY], dt, sc[L.S_TOL], dims[L.D_MAXIT])
+    for j in range(1, nq):
+        q1[j] = 0.0
+    if mode == FuselageMode.PRESCRIBED:
+        z1 = drive_prescribed(z_pres)
+    elif mode == FuselageMode.SPRING:
+        z1, n_upd = drive_spring(F00, Fz[0], q_n[0], q_nm1[0], x[offs[S + L.F_MF]],
+                                 x[offs[S + L.F_KF]], sc[L.S_GRAVITY], dt, sc[L.S_TOL],
+                                 dims[L.D_MAXIT])
         if n_upd < 0:
             return L.STATUS_SECANT
+    elif mode == FuselageMode.RIGID:
+        z1 = drive_rigid()
+    else:
+        return L.STATUS_SECANT
     xi[L.I_SECANT] = n_upd
     # --- commit the new level and the outputs
     f_n = fv(x, offs, S, L.F_FN)
@@ -578,15 +884,21 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     dz = fv(x, offs, S, L.F_DZ)
     for k in range(m):
         tmp[k] = d10[k] + dz[k] * z1
+    for j in range(1, nq):
+        qj = q1[j]
+        for k in range(m):
+            tmp[k] += dz[j * m + k] * qj
     for k in range(m):
         d_nm1[k] = d_n[k]
         d_n[k] = tmp[k]
         f_nm1[k] = f_n[k]
         f_n[k] = f1[k]
-    q_nm1[0] = q_n[0]
-    q_nm1[1] = q_n[1]
+    for j in range(nq1):
+        q_nm1[j] = q_n[j]
     q_n[0] = z1
-    q_n[1] = delta
+    for j in range(1, nq):
+        q_n[j] = q1[j]
+    q_n[nq] = delta
     # the quasi-static moment: the CS-static reaction to the same (averaged) loads
     x[offs[S + L.F_MQS]] = rb1
     r_nm1[0] = r_n[0]
@@ -596,16 +908,24 @@ def substep_member(W, WI, offs, x, xi, cmd, z_pres, scr_v, scr_w, scr):
     Fwz = fv(x, offs, S, L.F_FWZ)
     F_w = fv(x, offs, S, L.F_FW)
     F_w[0] = F00 + Fz[0] * z1
-    F_w[1] = F01 + Fz[1] * z1
+    F_w[1] = F01 + Fz[nq] * z1
     F_wb = fv(x, offs, S, L.F_FWB)
     wb0 = W00 + Fwz[0] * z1
-    wb1 = W01 + Fwz[1] * z1
+    wb1 = W01 + Fwz[nq] * z1
+    for j in range(1, nq):  # Fz, Fwz are (2, nq): row c, column j at c nq + j
+        qj = q1[j]
+        F_w[0] += Fz[j] * qj
+        F_w[1] += Fz[nq + j] * qj
+        wb0 += Fwz[j] * qj
+        wb1 += Fwz[nq + j] * qj
     F_wb[0] = wb0
     F_wb[1] = wb1
     rs_ = fv(x, offs, S, L.F_RES)
     rs_[0] = res0
     rs_[1] = res1
     ok = math.isfinite(z1) and math.isfinite(wb0) and math.isfinite(wb1)
+    for j in range(1, nq):
+        ok = ok and math.isfinite(q1[j])
     for k in range(m):
         ok = ok and math.isfinite(tmp[k])
     return L.STATUS_OK if ok else L.STATUS_NONFINITE

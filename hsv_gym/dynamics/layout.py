@@ -9,7 +9,9 @@ contiguous; the immutable operators in one float64 and one int64 buffer. A
 through the integer constants of this module (``F_*``, ``W_*``, ``I_*``), which numba
 folds at compile time.
 
-Field shapes are written in the dimension symbols ``m`` (Ritz coordinates), ``r``
+Field shapes are written in the dimension symbols ``m`` (Ritz coordinates), ``nq``
+(interface coordinates driven by the fuselage: heave z today; ``nq1`` = nq + 1, the
+constraint coordinates q = (q_1 … q_nq, δ) with the deflection last), ``r``
 (thermal POD coordinates), ``P`` (skin panels: heating and friction), ``Pa`` (panels of
 the aerodynamic pressure sum: all of them, or a hyper-reduced sample), ``G`` (planar
 facets), ``nk``/``dk``/``K`` (kriging training points, inputs, outputs), ``nt``
@@ -32,15 +34,20 @@ Shape = tuple[str | int, ...]
 #: integer dimensions, first entries of the int operator buffer (index = position)
 DIM_NAMES = ("m", "r", "P", "Pa", "G", "nk", "dk", "K", "nt", "F", "Wc",
              "n_at", "n_ht", "max_iter", "fus_mode", "static", "aero_on", "thermal_on",
-             "refresh_mode", "damped", "J")
+             "refresh_mode", "damped", "J", "nq")
 (D_M, D_R, D_P, D_PA, D_G, D_NK, D_DK, D_K, D_NT, D_F, D_WC, D_NAT, D_NHT, D_MAXIT,
- D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED, D_J) = range(len(DIM_NAMES))
+ D_FUS, D_STATIC, D_AERO, D_THERMAL, D_REFRESH, D_DAMPED, D_J, D_NQ) = range(len(DIM_NAMES))
+#: fus_mode holds a :class:`hsv_gym.dynamics.modes.FuselageMode`; nq the number of
+#: interface coordinates the fuselage drives (q = (q_1 … q_nq, δ): ``q_n`` has nq + 1
+#: entries). The interface *loads* stay the two resultants (F_z, M_y) the envs observe:
+#: driven coordinate j is conjugate to load row j (z ↔ F_z, a pitch rotation ↔ M_y), so
+#: nq ≤ 2 until more resultants are added.
 
 #: float state of one member. The first block (``act`` … ``aero_res``) is what a substep
 #: changes: a member whose step fails is restored from a copy of just that block.
 STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("act", (2,)), ("cmd", ()), ("a", ("r",)),
-    ("d_n", ("m",)), ("d_nm1", ("m",)), ("q_n", (2,)), ("q_nm1", (2,)),
+    ("d_n", ("m",)), ("d_nm1", ("m",)), ("q_n", ("nq1",)), ("q_nm1", ("nq1",)),
     ("f_n", ("m",)), ("f_nm1", ("m",)), ("r_n", (2,)), ("r_nm1", (2,)),
     ("F_wb", (2,)), ("F_w", (2,)), ("M_qs", ()), ("aero_res", (2,)),
     # held between Δt_AT refreshes
@@ -50,8 +57,10 @@ STATE_FIELDS: tuple[tuple[str, Shape], ...] = (
     ("mach", ()), ("altitude", ()), ("alpha", ()), ("pulse", (3,)),
     ("fus_mass", ()), ("fus_stiffness", ()), ("fs", (3,)), ("fs_thermo", (5,)),
     # derived from k, fH at each Δt_AT refresh (see kernels.factor_member)
-    ("H1inv", ("m", "m")), ("kinv", ("m", "m")), ("dz", ("m",)), ("Fz", (2,)),
-    ("Fwz", (2,)),
+    # (responses per unit driven coordinate q_j⁽ⁿ⁺¹⁾: dz[j] = ∂d/∂q_j, Fz[:, j] and
+    # Fwz[:, j] the (F_z, M_y) rows of F^W and F^{W/B} per unit q_j)
+    ("H1inv", ("m", "m")), ("kinv", ("m", "m")), ("dz", ("nq", "m")), ("Fz", (2, "nq")),
+    ("Fwz", (2, "nq")),
     # running temperature maxima (kernels.maxima_member): anchor state
     ("max_a0", ("r",)),
 )
@@ -81,7 +90,8 @@ OPS_FIELDS: tuple[tuple[str, Shape], ...] = (
     # skin friction over all skin panels (projected once per refresh)
     ("PtauT", ("m", "P")), ("RtauT", (2, "P")),
     # structure: Eq. (17) coupling and the force-summation interface operators
-    ("C_q", ("m", 2)), ("A_qq", (2, 2)), ("A_qd", (2, "m")), ("A_wq", (2, 2)),
+    # (columns "nq1": the constraint coordinates q = (q_1 … q_nq, δ); rows 2: F_z, M_y)
+    ("C_q", ("m", "nq1")), ("A_qq", (2, "nq1")), ("A_qd", (2, "m")), ("A_wq", (2, "nq1")),
     ("A_wd", (2, "m")),
     # thermal ROM step and the heating refresh
     ("G_pow", ("J", "r", "r")), ("S_pow", ("J", "r", "r")), ("HB", ("r", "P")),

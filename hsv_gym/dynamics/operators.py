@@ -11,6 +11,15 @@ The reference and production configurations are different operator sets for the 
 kernels: :func:`build_operators` with ``panels=None`` uses every aerodynamic panel;
 with a :class:`PanelSample` (a hyper-reduced subset with weights, see
 :mod:`hsv_gym.hyperreduction`) the pressure sum runs over the sample only.
+
+Interface coordinates: the reduced operators couple the surface to the constraint
+coordinates q = (q_1 … q_nq, δ) (``C_q`` (m, nq + 1), ``A_qq``/``A_wq`` (2, nq + 1)); ``nq``
+(``dims["nq"]``, the number the fuselage drives, heave z today) is read from the bundle's
+``C_q``. The fuselage mode is a :class:`~hsv_gym.dynamics.modes.FuselageMode` in
+``dims["fus_mode"]``. Adding a mode: a member of that enum, its ``drive_<name>`` kernel
+and dispatch branch in :mod:`hsv_gym.dynamics.kernels` (``substep_member``), and here the
+operator fields it needs plus a check of what it supports (as for the spring below: the
+fuselage mass and spring are the heave's, nq = 1).
 """
 
 from __future__ import annotations
@@ -21,11 +30,11 @@ import numpy as np
 
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.actuator import Actuator
+from hsv_gym.dynamics.modes import FUSELAGE_MODES, FuselageMode
 
 __all__ = ["Operators", "PanelSample", "build_operators", "FUSELAGE_MODES",
-           "REFRESH_MODES"]
+           "FuselageMode", "REFRESH_MODES"]
 
-FUSELAGE_MODES = {"spring": 0, "rigid": 1, "prescribed": 2}
 #: 0 frozen thermal state; 1 E3 refresh in compiled code (kriging); 2 refreshed by the
 #: caller between kernel calls (E2: exact assembly at full order)
 REFRESH_MODES = {"frozen": 0, "kriging": 1, "external": 2}
@@ -103,6 +112,27 @@ def _panel_block(aero, sample: PanelSample | None) -> dict[str, np.ndarray]:
             "RigT": a.Rig[idx].T}
 
 
+def _interface_size(ops, m: int, mode: FuselageMode) -> int:
+    """nq, the interface coordinates the fuselage drives, from the reduced operators'
+    shapes (C_q is (m, nq + 1): the driven coordinates, then δ), checked against what the
+    drive of ``mode`` supports."""
+    C_q = np.asarray(ops.C_q)
+    if C_q.ndim != 2 or C_q.shape[0] != m or C_q.shape[1] < 2:
+        raise ValueError(f"C_q has shape {C_q.shape}; expected ({m}, nq + 1), nq >= 1")
+    nq = int(C_q.shape[1]) - 1
+    for name in ("A_qq", "A_wq"):
+        if np.asarray(getattr(ops, name)).shape != (2, nq + 1):
+            raise ValueError(f"{name} has shape {np.asarray(getattr(ops, name)).shape}; "
+                             f"expected (2, {nq + 1}) (C_q drives nq = {nq})")
+    if nq > 2:
+        raise ValueError(f"nq = {nq} driven interface coordinates; the interface loads are "
+                         "the two resultants (F_z, M_y), one per driven coordinate: nq <= 2")
+    if mode == FuselageMode.SPRING and nq != 1:
+        raise ValueError(f"the spring fuselage drives the heave only (fus_mass, "
+                         f"fus_stiffness are scalars); nq = {nq}")
+    return nq
+
+
 def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
                     refresh: str = "kriging", aero: bool = True, thermal: bool = True,
                     coupling_tol: float | None = None, coupling_max_iter: int | None = None,
@@ -120,6 +150,7 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
 
     if fuselage not in FUSELAGE_MODES:
         raise ValueError(f"fuselage = {fuselage!r}; allowed: {list(FUSELAGE_MODES)}")
+    mode = FUSELAGE_MODES[fuselage]
     if cs_model not in ("rom", "static"):
         raise ValueError(f"cs_model = {cs_model!r}; allowed: 'rom', 'static'")
     if refresh not in REFRESH_MODES:
@@ -154,16 +185,18 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
                          f"{len(probes)}")
     block = _panel_block(A, panels)
     Pa = int(block["pan"].shape[1])
+    ops = bundle.ops_ref if structure_ops is None else structure_ops
+    nq = _interface_size(ops, m, mode)
     dims = {"m": m, "r": r, "P": P, "Pa": Pa, "G": int(rep.size), "nk": int(gp.X.shape[0]),
             "dk": int(gp.X.shape[1]), "K": K, "nt": int(max_mean.size), "F": 3,
             "Wc": MAX_CANDIDATES, "n_at": n_at, "n_ht": n_ht,
             "max_iter": int(cfg.coupling.max_iter if coupling_max_iter is None
                             else coupling_max_iter),
-            "fus_mode": FUSELAGE_MODES[fuselage], "static": int(cs_model == "static"),
+            "fus_mode": int(mode), "static": int(cs_model == "static"),
             "aero_on": int(bool(aero)), "thermal_on": int(bool(thermal)),
             "refresh_mode": REFRESH_MODES[refresh] if thermal else 0,
             "damped": int(cfg.rom.structural_damping > 0), "J": n_at // n_ht + 1,
-            "ns": L.N_SCALARS}
+            "nq": nq, "nq1": nq + 1, "ns": L.N_SCALARS}
     act = Actuator.from_config(cfg.actuator, dt)
     G_th, H_th = th.step_operators(dt * n_ht, 1.0)
     # powers of the thermal step for the lazy march between refreshes (kernels.
@@ -191,7 +224,6 @@ def build_operators(bundle, *, fuselage: str = "spring", cs_model: str = "rom",
     scal[L.S_KR_AMP] = gp.amplitude
     scal[L.S_MAX_MARGIN] = MAXIMA_MARGIN
     scal[L.S_MAX_RHO] = min(rho, 1e300)
-    ops = bundle.ops_ref if structure_ops is None else structure_ops
     values = {
         "scalars": scal, **block,
         "PtauT": A.P_tau.T, "RtauT": A.R_tau.T,

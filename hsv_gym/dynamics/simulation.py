@@ -23,7 +23,7 @@ fuselage at its static equilibrium, then time marching.
 
 This class is a thin façade for the studies: every step runs in the compiled kernels of
 :mod:`hsv_gym.dynamics.kernels` through :func:`hsv_gym.dynamics.step.advance_batch` (the
-same code the envs call through :func:`~hsv_gym.dynamics.step.control_step`); the state
+same member routine the envs call through :func:`hsv_gym.envs.kernel.control_step`); the state
 is a :class:`~hsv_gym.dynamics.state.SimState` over preallocated arenas, the operators an
 immutable :class:`~hsv_gym.dynamics.operators.Operators`. The batch dimension is the
 first axis of every state array; N = 1 is the single simulation.
@@ -41,6 +41,7 @@ import numpy as np
 from hsv_gym.atmosphere import freestream
 from hsv_gym.dynamics import layout as L
 from hsv_gym.dynamics.actuator import Actuator
+from hsv_gym.dynamics.modes import FUSELAGE_MODES
 from hsv_gym.dynamics.operators import Operators, PanelSample, build_operators
 from hsv_gym.dynamics.state import SimState
 from hsv_gym.dynamics.step import (
@@ -138,9 +139,9 @@ class Simulation:
         if self.cs_model not in ("rom", "rom_exact", "static"):
             raise ValueError(f"cs_model = {self.cs_model!r}; allowed: 'rom', 'rom_exact', "
                              "'static'")
-        if self.fuselage not in ("spring", "rigid", "prescribed"):
-            raise ValueError(f"fuselage = {self.fuselage!r}; allowed: 'spring', 'rigid', "
-                             "'prescribed'")
+        if self.fuselage not in FUSELAGE_MODES:
+            raise ValueError(f"fuselage = {self.fuselage!r}; allowed: "
+                             f"{', '.join(map(repr, FUSELAGE_MODES))}")
         if (self.fuselage == "prescribed") != (self.base_motion is not None):
             raise ValueError("base_motion is required with (and only with) "
                              "fuselage='prescribed'")
@@ -397,7 +398,9 @@ class Simulation:
                 f"{idx[todo | ~np.all(np.isfinite(d), axis=1)].tolist()} (Newton on the "
                 "aerodynamic Jacobian did not converge)")
         f, _, res = self._aero(sub, delta, np.zeros(n), an, d, np.zeros_like(d), np.zeros(n))
-        q = np.column_stack([np.zeros(n), delta])
+        # constraint coordinates (q_1 … q_nq, δ): the driven ones at rest, δ last
+        q = np.zeros((n, self.operators.dims["nq"] + 1))
+        q[:, -1] = delta
         s.d_n[idx] = d
         s.d_nm1[idx] = d
         s.q_n[idx] = q

@@ -7,15 +7,49 @@ contiguous. Every field is a named numpy view into them (``state.d_n`` is (N, m)
 (``state.a = ...``) copies into it, so the compiled step and Python always see the same
 numbers. Derived quantities have named accessors (:attr:`SimState.moment_y`,
 :attr:`SimState.z`, ...) so callers need not know which column is which.
+
+The fields are declared one by one on the class (typed descriptors, visible to mypy and
+IDEs); the declarations must name exactly the layout's fields
+(:data:`~hsv_gym.dynamics.layout.STATE_FIELDS`, ``STATE_INT_FIELDS``), which the class
+checks when it is created.
 """
 
 from __future__ import annotations
+
+from typing import Any, overload
 
 import numpy as np
 
 from hsv_gym.dynamics import layout as L
 
 __all__ = ["SimState"]
+
+
+class _Field:
+    """One state field: reading gives the (N, *shape) view into the arena (writes go
+    through), assigning copies into it (``state.a = ...``)."""
+
+    __slots__ = ("name",)
+
+    def __init__(self) -> None:
+        self.name = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> _Field: ...
+
+    @overload
+    def __get__(self, obj: SimState, owner: type | None = None) -> np.ndarray: ...
+
+    def __get__(self, obj: SimState | None, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        return obj._views[self.name]
+
+    def __set__(self, obj: SimState, value: Any) -> None:
+        obj._views[self.name][...] = value
 
 
 class SimState:
@@ -33,8 +67,10 @@ class SimState:
     ``fH`` Φᵀ F^H, ``gH`` Gᵀ F^H_r; episode: ``mach``, ``altitude``, ``alpha``, ``pulse``
     (t_start, duration, amplitude), ``fus_mass``, ``fus_stiffness``, ``fs`` (U, p∞, a∞),
     ``fs_thermo`` (T∞, ρ∞, M∞, γ, R); derived at each refresh: ``H1inv``, ``kinv``,
-    ``dz``, ``Fz``, ``Fwz`` (responses per unit z⁽ⁿ⁺¹⁾); ints: ``step``, ``secant_updates``,
-    ``status`` (layout.STATUS_*).
+    ``dz``, ``Fz``, ``Fwz`` (responses per unit driven coordinate q_j⁽ⁿ⁺¹⁾, z today);
+    ints: ``step``, ``secant_updates``, ``status`` (layout.STATUS_*), ``max_count``,
+    ``max_cand`` (the temperature maxima candidates). The driver coordinates ``q_n`` are
+    (q_1 … q_nq, δ): nq driven by the fuselage (heave z: nq = 1), the deflection last.
     """
 
     FIELD_NAMES = tuple(n for n, _ in L.STATE_FIELDS) + tuple(
@@ -44,6 +80,52 @@ class SimState:
     XI: np.ndarray
     layout: L.Layout
     int_layout: L.Layout
+    _views: dict[str, np.ndarray]
+
+    # ------------------------------------------------------------------ the fields
+    # (float arena, layout.STATE_FIELDS, in its order)
+    act = _Field()
+    cmd = _Field()
+    a = _Field()
+    d_n = _Field()
+    d_nm1 = _Field()
+    q_n = _Field()
+    q_nm1 = _Field()
+    f_n = _Field()
+    f_nm1 = _Field()
+    r_n = _Field()
+    r_nm1 = _Field()
+    F_wb = _Field()
+    F_w = _Field()
+    M_qs = _Field()
+    aero_res = _Field()
+    g_th = _Field()
+    tau = _Field()
+    ftau = _Field()
+    rtau = _Field()
+    k = _Field()
+    fH = _Field()
+    gH = _Field()
+    mach = _Field()
+    altitude = _Field()
+    alpha = _Field()
+    pulse = _Field()
+    fus_mass = _Field()
+    fus_stiffness = _Field()
+    fs = _Field()
+    fs_thermo = _Field()
+    H1inv = _Field()
+    kinv = _Field()
+    dz = _Field()
+    Fz = _Field()
+    Fwz = _Field()
+    max_a0 = _Field()
+    # (int arena, layout.STATE_INT_FIELDS)
+    step = _Field()
+    secant_updates = _Field()
+    status = _Field()
+    max_count = _Field()
+    max_cand = _Field()
 
     def __init__(self, X: np.ndarray, XI: np.ndarray, layout: L.Layout,
                  int_layout: L.Layout) -> None:
@@ -68,21 +150,15 @@ class SimState:
     def n(self) -> int:
         return int(self.X.shape[0])
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        views = self.__dict__.get("_views")
-        if views is not None and name in views:
-            return views[name]
+    def __getattr__(self, name: str) -> Any:
+        # only reached for names that are not attributes (the fields are descriptors)
         raise AttributeError(f"SimState has no field {name!r}")
 
-    def __setattr__(self, name: str, value) -> None:
-        views = self.__dict__["_views"]
-        if name not in views:
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name not in self._views:
             raise AttributeError(f"SimState has no field {name!r} (fields: "
                                  f"{list(self.FIELD_NAMES)})")
-        views[name][...] = value
-
-    def __dir__(self):
-        return sorted(set(super().__dir__()) | set(self.FIELD_NAMES))
+        object.__setattr__(self, name, value)  # the field's descriptor copies in
 
     # ------------------------------------------------------------------ named accessors
     @property
@@ -134,3 +210,14 @@ class SimState:
     def nbytes(self) -> int:
         """Bytes of the two arenas."""
         return int(self.X.nbytes + self.XI.nbytes)
+
+
+def _check_declared_fields() -> None:
+    declared = tuple(n for n, v in vars(SimState).items() if isinstance(v, _Field))
+    if declared != SimState.FIELD_NAMES:
+        raise RuntimeError(f"SimState declares the fields {declared}; the layout has "
+                           f"{SimState.FIELD_NAMES} (declare one _Field per layout field, "
+                           "in the layout's order)")
+
+
+_check_declared_fields()
