@@ -192,12 +192,16 @@ class Termination:
 TERMINATIONS: tuple[Termination, ...] = (
     Termination("numerical_divergence", "the step failed (non-finite state, secant without "
                 "convergence, singular stiffness, failed refresh) or a non-finite load or "
-                "temperature; the member is restored to its state before the step"),
+                "temperature; the member is restored to its state before the step, the last "
+                "finite observation is returned and the reward is −P"),
     Termination("thermal_limit", "skin T > 873 K (TIMETAL 834) or heat-shield T > 1500 K "
                 "(René 41)"),
-    Termination("structural_limit", "|M_y^{W/B}| > `moment_limit_nm` or the elastic tip "
-                "displacement > `tip_displacement_limit_m`"),
-    Termination("actuator_limit", "|δ| or |δ̇| reached the actuator limits of the config"),
+    Termination("structural_limit", "|M_y^{W/B}| > `moment_limit_nm` (default 1e6 N·m, "
+                "≈ 10× the open-loop step peak) or the elastic z displacement of a tip probe "
+                "node (37, 247, 475) > `tip_displacement_limit_m` (default 0.5 m)"),
+    Termination("actuator_limit", "|δ| or |δ̇| reached the actuator limits of the config "
+                "(10°, 200°/s on the paper config: unreachable with δ_max ≤ 10°, kept as a "
+                "guard)"),
 )
 R_NONE, R_DIVERGENCE, R_THERMAL, R_STRUCTURAL, R_ACTUATOR = range(len(TERMINATIONS) + 1)
 TERMINATION_REASONS = tuple(t.name for t in TERMINATIONS)
