@@ -17,7 +17,6 @@ from hsv_gym.envs.env_state import (
     FINGERPRINT_TOL,
     fingerprint_distance,
     operators_fingerprint,
-    rom_fingerprint,
 )
 from hsv_gym.rom.structural import canonical_signs
 
@@ -35,14 +34,13 @@ _CHILD = textwrap.dedent("""
     import json, warnings
     import gymnasium as gym
     import hsv_gym  # noqa: F401
-    from hsv_gym.envs.env_state import rom_fingerprint
     from hsv_gym.rom.bundle import load_or_build
     from hsv_gym.config import load_config
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         b = load_or_build(load_config("test"), progress=False)
         env = gym.make("hsv_gym/CoupledPitch-v3", config="test", preheat_s=4.0)
-    print(json.dumps({"fp": rom_fingerprint(env.unwrapped._core),
+    print(json.dumps({"fp": env.unwrapped.rom_fingerprint(),
                       "phi": b.basis.Phi.tolist()}))
 """)
 
@@ -54,7 +52,7 @@ def test_a_single_thread_rebuild_matches_the_session_rom(test_bundle, tmp_path):
     import gymnasium as gym
 
     env = gym.make("hsv_gym/CoupledPitch-v3", config="test", preheat_s=4.0)
-    fp = rom_fingerprint(env.unwrapped._core)
+    fp = env.unwrapped.rom_fingerprint()
     env.close()
     child_env = {**os.environ, "HSV_GYM_CACHE": str(tmp_path), "NUMBA_NUM_THREADS": "1",
                  "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -77,7 +75,7 @@ def test_fingerprint_sees_one_flipped_entry_but_not_round_off(test_bundle):
     env = gym.make("hsv_gym/CoupledPitch-v3", config="test", preheat_s=4.0)
     ops = env.unwrapped._core.sim.operators
     W, WI = np.array(ops.W, copy=True), ops.WI
-    f0 = rom_fingerprint(env.unwrapped._core)
+    f0 = env.unwrapped.rom_fingerprint()
     env.close()
 
     def fp(w):
