@@ -570,7 +570,7 @@ def make_train_env(env_id: str, n_envs: int, *, seed: int = 0, config: str = "pa
     with ``vectorization`` dummy or subproc (the native vector env has no single envs).
 
     ``prime``: compute the episode-start pre-heats of the whole training grid now
-    (:meth:`~hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`, a few seconds), so
+    (:meth:`~hsv_gym.envs.core.PitchCore.prime_thermal_cache`, a few seconds), so
     that no reset during training pays a pre-heat march; with ``prime_budget`` (total
     training steps) only when that budget has at least as many episodes as the grid has
     flights (a short run would pre-heat flights it never visits)."""

@@ -8,7 +8,7 @@ geometry:
   te_sweep_deg: 18.0         # trailing edge to the y axis, swept back, Sec. III.B
   thickness_ratio: 0.04      # skin-to-skin depth 4 % chord, Sec. III.B
   # Not given by the paper -> calibrated to Table 7 (examples/calibrate_structure.py,
-  # hsv_gym.structure.calibration): a 256-layout Sobol screening of span, section, number
+  # hsv_gym.calibration): a 256-layout Sobol screening of span, section, number
   # and chordwise extent of the spars, number of ribs, attachment semi-axes and hinge line
   # (heated 400 s state, coarse mesh), then Nelder-Mead on the continuous parameters with
   # the coarse-to-fine mesh bias mapped out; the hinge then moved just aft of the centre of

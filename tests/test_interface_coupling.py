@@ -108,13 +108,13 @@ def test_nq1_is_the_scalar_secant_bitwise_in_ieee_arithmetic():
     the source writes) the vector form at nq = 1 *is* the scalar secant: the same bits."""
     code = textwrap.dedent("""
         import json, sys
-        sys.path.insert(0, %r)
+        sys.path.insert(0, {here!r})
         from test_interface_coupling import _compare_with_scalar, _scalar_cases
         rows = []
         for tol, mi in ((1e-8, 20), (1e-14, 20), (0.0, 4)):
             rows += _compare_with_scalar(_scalar_cases(60), tol, mi)
         print(json.dumps([r[0].hex() == r[2].hex() and r[1] == r[3] for r in rows]))
-    """ % os.path.dirname(__file__))
+    """).format(here=os.path.dirname(__file__))
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, timeout=300, check=True)

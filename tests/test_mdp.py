@@ -48,6 +48,29 @@ def test_bad_kwarg_values_name_the_kwarg(row):
                              **{row.name: row.hi * 2 + 1})
 
 
+def test_none_is_a_value_for_reference_and_disturbance():
+    """None means "no pulse" / "no reference", not the variant's default ("default" is);
+    kwargs whose table default is None (fuselage, the flight) take the variant's."""
+    s = resolve_settings(variant(COUPLED).defaults, config="test", disturbance=None)
+    assert s.disturbance is None and s.fuselage_mass == "paper_ratio"
+    assert resolve_settings(variant(COUPLED).defaults, config="test").disturbance \
+        == "paper_short"
+    s = resolve_settings(variant(SURFACE).defaults, config="test", reference=None,
+                         mach="default", fuselage=None)
+    assert s.reference is None and s.flight.mach == 6.5 and s.fuselage == "rigid"
+
+
+def test_variant_defaults_are_checked():
+    from hsv_gym.envs.kwargs import check_variant_defaults
+
+    good = dict(variant(SURFACE).defaults)
+    check_variant_defaults("v", good)
+    with pytest.raises(ValueError, match="control_period"):
+        check_variant_defaults("v", {**good, "control_period": 5})
+    with pytest.raises(ValueError, match="alpha_deg"):
+        check_variant_defaults("v", {k: x for k, x in good.items() if k != "alpha_deg"})
+
+
 def test_unknown_kwarg_is_refused():
     with pytest.raises(TypeError, match="unknown env kwarg"):
         resolve_settings(variant(SURFACE).defaults, config="test", moment_wieght=1.0)
@@ -59,6 +82,8 @@ def test_reward_weights_follow_the_table():
     assert [w[t.name] for t in mdp.REWARD_TERMS] == [t.default for t in mdp.REWARD_TERMS]
     assert w.moment == w["moment"]
     assert pickle.loads(pickle.dumps(w)) == w
+    assert RewardWeights(moment=2.0) == RewardWeights(moment_weight=2.0) != w
+    assert hash(RewardWeights(effort=0.3)) == hash(RewardWeights(effort_weight=0.3))
     with pytest.raises(ValueError, match="effort_weight"):
         RewardWeights(effort_weight=-1.0)
     with pytest.raises(AttributeError):

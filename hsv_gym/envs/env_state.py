@@ -2,7 +2,7 @@
 
 A :class:`PitchState` is everything that decides what one member (the single env, or
 member i of the native vector env) does next, copied out of the batched
-:class:`~hsv_gym.envs.pitch_base.PitchCore`:
+:class:`~hsv_gym.envs.core.PitchCore`:
 
 * ``sim``/``sim_int``: every field of the simulator arenas (thermal POD coordinates,
   modal and fuselage coordinates at both time levels, actuator, past loads, the held

@@ -8,9 +8,10 @@ pages (:func:`arguments_table`). :class:`~hsv_gym.envs.pitch_base.PitchEnv` keep
 explicit ``__init__`` signature for IDEs and pickling; ``tests/test_mdp.py`` checks that
 the signature's names and defaults equal this table.
 
-A kwarg whose row has ``variant=True`` defaults to the env variant's value
-(:attr:`hsv_gym.envs.variants.EnvVariant.defaults`) when left at ``None`` (or
-``"default"``).
+A kwarg whose row has ``variant=True`` (:data:`VARIANT_KWARGS`) defaults to the env
+variant's value (:attr:`hsv_gym.envs.variants.EnvVariant.defaults`) when left at
+``"default"``, or at ``None`` where the table's default is None; for ``reference`` and
+``disturbance`` None is a value (no reference step, no pulse).
 
 Recipe: a new kwarg is one :class:`Kwarg` row (with its check), its field in
 :class:`PitchSettings`, the parameter in ``PitchEnv.__init__`` and its use; the test
@@ -34,7 +35,8 @@ from hsv_gym.envs.rewards import RewardWeights
 from hsv_gym.envs.scenarios import FlightSpec, make_disturbance, make_reference, parse_flight
 
 __all__ = ["Kwarg", "KWARGS", "KWARG_BY_NAME", "PitchSettings", "resolve_settings",
-           "parse_preheat", "PREHEAT_MAX_S", "arguments_table", "kwarg_defaults"]
+           "parse_preheat", "PREHEAT_MAX_S", "arguments_table", "kwarg_defaults",
+           "VARIANT_KWARGS", "check_variant_defaults"]
 
 #: largest pre-heat duration [s] (kwarg and reset option)
 PREHEAT_MAX_S = 5000.0
@@ -60,6 +62,8 @@ class Kwarg:
     variant: bool = False
     #: the allowed values as the docs show them (special kwargs)
     allowed: str = ""
+    #: what an integer counts, for its error message ("number of aeroelastic steps ")
+    unit_text: str = ""
 
     def allowed_text(self) -> str:
         if self.kind == "choice":
@@ -84,8 +88,8 @@ class Kwarg:
         if self.kind == "int":
             if isinstance(value, bool) or not isinstance(value, int | np.integer) \
                     or not self.lo <= value <= self.hi:
-                raise ValueError(f"{self.name} = {value!r} must be an integer in "
-                                 f"[{self.lo:g}, {self.hi:g}]")
+                raise ValueError(f"{self.name} = {value!r} must be an integer "
+                                 f"{self.unit_text}in [{self.lo:g}, {self.hi:g}]")
             return int(value)
         if self.kind == "bool":
             if not isinstance(value, bool | np.bool_):
@@ -109,7 +113,8 @@ KWARGS: tuple[Kwarg, ...] = (
           allowed="`'balance'`, `'paper_ratio'`, kg > 0 and <= 1e8"),
     Kwarg("fuselage_frequency_hz", 10.0, "special", "float or None",
           "K_f = M_f (2πf)²; None → the config's K_f", allowed="None, Hz > 0 and <= 1000"),
-    Kwarg("control_period", 10, "int", "int", "Δt_AE steps per action", lo=1, hi=1000),
+    Kwarg("control_period", 10, "int", "int", "Δt_AE steps per action", lo=1, hi=1000,
+          unit_text="number of aeroelastic steps "),
     Kwarg("episode_duration_s", 2.0, _N, "float", "episode length [s]", lo=0.0, hi=3600.0,
           allowed=""),
     Kwarg("flight_sampling", "fixed", "choice", "str",
@@ -237,8 +242,28 @@ def parse_preheat(name: str, v: Any, cfg: HsvConfig) -> float:
     return preheat
 
 
-def _is_default(v: Any) -> bool:
-    return v is None or (isinstance(v, str) and v == "default")
+def _is_default(k: Kwarg, v: Any) -> bool:
+    """``v`` asks for the variant's default of ``k``: ``"default"``, or ``None`` where the
+    table's default is None (for ``reference``/``disturbance`` None is a value: none)."""
+    return (isinstance(v, str) and v == "default") or (v is None and k.default is None)
+
+
+#: the kwargs a variant may set (rows with ``variant=True``)
+VARIANT_KWARGS = frozenset(k.name for k in KWARGS if k.variant)
+#: the variant defaults every row must give (the fixed flight)
+REQUIRED_VARIANT_KWARGS = frozenset(("mach", "altitude_km", "alpha_deg"))
+
+
+def check_variant_defaults(where: str, defaults: Mapping[str, Any]) -> None:
+    """ValueError unless ``defaults`` sets only :data:`VARIANT_KWARGS` and every one of
+    :data:`REQUIRED_VARIANT_KWARGS` (``where`` names the variant in the message)."""
+    extra = set(defaults) - VARIANT_KWARGS
+    if extra:
+        raise ValueError(f"{where}: defaults {sorted(extra)} are not variant kwargs; a "
+                         f"variant may set {sorted(VARIANT_KWARGS)}")
+    missing = REQUIRED_VARIANT_KWARGS - set(defaults)
+    if missing:
+        raise ValueError(f"{where}: defaults must set {sorted(missing)}")
 
 
 def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSettings:
@@ -251,9 +276,10 @@ def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSetting
     if unknown:
         raise TypeError(f"unknown env kwarg(s) {sorted(unknown)}; allowed: "
                         f"{sorted(KWARG_BY_NAME)}")
+    check_variant_defaults("variant", defaults)
     v: dict[str, Any] = {k.name: kwargs.get(k.name, k.default) for k in KWARGS}
     for k in KWARGS:
-        if k.variant and _is_default(v[k.name]) and k.name in defaults:
+        if k.variant and _is_default(k, v[k.name]) and k.name in defaults:
             v[k.name] = defaults[k.name]
     config = v["config"]
     if not isinstance(config, HsvConfig | str | os.PathLike):
@@ -284,7 +310,7 @@ def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSetting
     default = FlightSpec(float(defaults["mach"]), 1e3 * float(defaults["altitude_km"]),
                          math.radians(float(defaults["alpha_deg"])))
     given = {k: kwargs[k] for k in ("mach", "altitude_km", "alpha_deg")
-             if kwargs.get(k) is not None}
+             if not _is_default(KWARG_BY_NAME[k], kwargs.get(k))}
     flight = parse_flight(given, default, env, where="flight (kwargs)")
     preheat = (cfg.time.preheat if v["preheat_s"] is None
                else parse_preheat("preheat_s", v["preheat_s"], cfg))

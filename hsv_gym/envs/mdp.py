@@ -272,6 +272,8 @@ ENV_PARAMS = ("moment_ref", "delta_max", "force_ref", "omega", "moment_limit", "
 (P_MREF, P_DMAX, P_FREF, P_OMEGA, P_MLIM, P_TIPLIM, P_ADLIM, P_ARLIM, P_TSKIN, P_TSHIELD,
  P_MACH_LO, P_MACH_HI, P_ALT_LO, P_ALT_HI, P_AN_LO, P_AN_HI, P_DURATION, P_CDT, P_DREF,
  P_DDREF, P_ZREF, P_ZDREF) = range(len(ENV_PARAMS))
+# the kernels pass ep[P_MREF:P_MREF + 2] as the substep statistics' (M_ref, δ_max)
+assert P_DMAX == P_MREF + 1, "moment_ref and delta_max must stay adjacent in ENV_PARAMS"
 #: reward weight j is ep[P_W0 + j]
 P_W0 = len(ENV_PARAMS)
 #: observation block j starts at ep[P_OB0 + j]; ep[P_OB0 + N_BLOCKS] is the size

@@ -40,7 +40,9 @@ __all__ = ["RewardWeights", "REWARD_KEYS", "reward_terms"]
 class RewardWeights(Mapping[str, float]):
     """The weights of :data:`~hsv_gym.envs.mdp.REWARD_TERMS` by term name (also as
     attributes: ``w.moment``), validated: finite, in [0, REWARD_WEIGHT_MAX]; errors name
-    the kwarg. Immutable."""
+    the kwarg. Given positionally (table order), by weight kwarg (``moment_weight=``) or
+    by term name (``moment=``); unnamed terms take the table's default. Immutable and
+    hashable."""
 
     __slots__ = ("_w",)
     _w: dict[str, float]
@@ -53,10 +55,17 @@ class RewardWeights(Mapping[str, float]):
                 raise TypeError(f"RewardWeights takes {len(REWARD_TERMS)} weights "
                                 f"({[t.kwarg for t in REWARD_TERMS]}), got {len(args)}")
             by_kwarg = {t.kwarg: v for t, v in zip(REWARD_TERMS, args, strict=True)}
+        alias = {t.name: t.kwarg for t in REWARD_TERMS}
+        both = {k for k in by_kwarg if k in alias and alias[k] in by_kwarg}
+        if both:
+            raise TypeError(f"reward weight(s) {sorted(both)} given twice (by term name and "
+                            "by kwarg)")
+        by_kwarg = {alias.get(k, k): v for k, v in by_kwarg.items()}
         unknown = set(by_kwarg) - {t.kwarg for t in REWARD_TERMS}
         if unknown:
             raise TypeError(f"unknown reward weight(s) {sorted(unknown)}; allowed: "
-                            f"{[t.kwarg for t in REWARD_TERMS]}")
+                            f"{[t.kwarg for t in REWARD_TERMS]} (or the term names "
+                            f"{list(alias)})")
         w: dict[str, float] = {}
         for t in REWARD_TERMS:
             v = by_kwarg.get(t.kwarg, t.default)
@@ -89,6 +98,9 @@ class RewardWeights(Mapping[str, float]):
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("RewardWeights is immutable")
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._w.items()))
 
     def __repr__(self) -> str:
         return "RewardWeights(" + ", ".join(f"{k}={v!r}" for k, v in self._w.items()) + ")"

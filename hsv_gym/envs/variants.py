@@ -17,8 +17,8 @@ Recipe: a new env variant
   row to :data:`VARIANTS` with ``base`` naming the class it specialises and a new
   ``class_name`` (``...Env``); the class ``hsv_gym.envs.variants.<class_name>`` and its
   vector env (``...VectorEnv``) are generated (:func:`env_class`), the id is registered, and
-  ``tests/test_variants.py`` checks that every row makes, steps, pickles and
-  vectorises.
+  ``tests/test_mdp.py::test_every_variant_row_makes_steps_pickles_and_vectorises`` checks
+  that every row makes, steps, pickles and vectorises.
 * **a new env class** (another drive mode or MDP): write the subclass of
   :class:`~hsv_gym.envs.pitch_base.PitchEnv` with its manual as docstring and
   ``variant = VARIANT_BY_ID[<its id>]``, and point the row's ``base`` at it.
@@ -56,8 +56,10 @@ _NAME = re.compile(r"^[A-Z][A-Za-z0-9]*$")
 class EnvVariant:
     """One registered env: its id, family, class and kwarg defaults.
 
-    ``defaults`` are the values the kwargs take when left at ``None`` / ``"default"``
-    (see :data:`hsv_gym.envs.kwargs.VARIANT_KWARGS` for which kwargs a variant may set).
+    ``defaults`` are the values the kwargs take when left at their variant sentinel
+    (:data:`hsv_gym.envs.kwargs.VARIANT_KWARGS` lists which kwargs a variant may set;
+    ``mach``, ``altitude_km`` and ``alpha_deg`` are required; the rows are checked when
+    the class is first asked for, :func:`env_class`).
     """
 
     #: the Gymnasium id, ``hsv_gym/<Name>-v<N>``
@@ -146,6 +148,9 @@ def env_class(env_id: str) -> type[PitchEnv]:
     row = variant(env_id)
     cls = _CLASSES.get(row.id)
     if cls is None:
+        from hsv_gym.envs.kwargs import check_variant_defaults
+
+        check_variant_defaults(f"variant {row.id}", row.defaults)
         base = _load(row.base)
         if row.class_name is None:
             if getattr(base, "variant", None) is not row:

@@ -37,7 +37,7 @@ Semantics are those of ``gymnasium.vector.SyncVectorEnv`` over N single envs:
   vector convention (``termination_reason`` is an object array);
 * rollouts equal N single envs seeded ``s + i`` bitwise (observations, rewards, flags
   and infos, across autoresets): a single env is a batch of one through the same
-  :class:`~hsv_gym.envs.pitch_base.PitchCore`, whose per-member arithmetic does not depend
+  :class:`~hsv_gym.envs.core.PitchCore`, whose per-member arithmetic does not depend
   on the batch size.
 
 Observation, reward, termination and truncation buffers are allocated once; returned
@@ -221,7 +221,7 @@ class PitchVectorEnv(VectorEnv):
 
     def prime_thermal_cache(self, flights, progress: bool = False,
                             preheat_s: float | None = None) -> int:
-        """See :meth:`hsv_gym.envs.pitch_base.PitchCore.prime_thermal_cache`."""
+        """See :meth:`hsv_gym.envs.core.PitchCore.prime_thermal_cache`."""
         return self._core.prime_thermal_cache(flights, progress=progress, preheat_s=preheat_s)
 
     def get_state(self, i: int) -> PitchState:

@@ -7,7 +7,7 @@ the point-mass fuselage and the full-order control surface from it with the Tabl
 secant coupling, thermal loads held, no aerodynamic loads, released at rest with the
 spring unstretched (z = 0) and the surface at its thermal deformation. The coupling
 validation (P2, :func:`hsv_gym.validation.validate_coupling`), the Sec. VI.B free
-oscillation (:func:`hsv_gym.studies.vib.free_oscillation_hz`) and
+oscillation (:func:`hsv_gym.validation.free_oscillation_hz`) and
 ``benchmarks/bench_sim_step.py`` (E1 step cost) all march through it.
 """
 
