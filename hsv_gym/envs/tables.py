@@ -34,13 +34,6 @@ def observation_table() -> str:
     return "\n".join(rows)
 
 
-def observation_size_text() -> str:
-    """The observation size as a formula in m."""
-    fixed = sum(int(b.size) for b in M.OBSERVATION if b.size != "m")
-    per_m = sum(1 for b in M.OBSERVATION if b.size == "m")
-    return f"{fixed} + {per_m}m"
-
-
 def reward_table() -> str:
     """Markdown table of :data:`hsv_gym.envs.mdp.REWARD_TERMS`."""
     formed = {"substep_mean": "mean over the control period's substeps",
