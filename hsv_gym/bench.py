@@ -48,6 +48,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from hsv_gym.envs.variants import COUPLED_PITCH_ID, SURFACE_PITCH_ID
+
 __all__ = [
     "PEER_IDS",
     "HSV_IDS",
@@ -69,7 +71,7 @@ __all__ = [
 HALFCHEETAH_ID = "HalfCheetah-v5"
 PENDULUM_ID = "Pendulum-v1"
 PEER_IDS = (HALFCHEETAH_ID, PENDULUM_ID)
-HSV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
+HSV_IDS = (COUPLED_PITCH_ID, SURFACE_PITCH_ID)
 #: the env whose native vector env, PPO rate and memory are measured
 VECTOR_ID = HSV_IDS[0]
 DEFAULT_VECTOR_SIZES = (1, 8, 64, 256, 1024)

@@ -43,6 +43,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from hsv_gym.envs.variants import ENV_IDS as _REGISTERED_IDS
+from hsv_gym.envs.variants import SURFACE_PITCH_ID
 from hsv_gym.jsonutil import to_jsonable
 
 __all__ = [
@@ -63,7 +65,12 @@ __all__ = [
     "to_jsonable",
     "print_json",
     "emit",
+    "ENV_CHOICES",
 ]
+
+#: the env ids the commands accept (``--env``): every registered id (the variant table),
+#: the commands' default ``SurfacePitch-v3`` first
+ENV_CHOICES = (SURFACE_PITCH_ID, *(i for i in _REGISTERED_IDS if i != SURFACE_PITCH_ID))
 
 #: Subcommand module names, in the order they are listed by ``hsv-gym --help``.
 COMMANDS = ["info", "modes", "thermal", "aero", "rom", "validate", "stability", "reproduce",

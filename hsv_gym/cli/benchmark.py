@@ -18,9 +18,9 @@ import shlex
 import sys
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_training_option
+from hsv_gym.cli import ENV_CHOICES, CliError, add_command, add_training_option
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
+ENV_IDS = ENV_CHOICES
 
 
 def register(subparsers: Any) -> None:

@@ -35,14 +35,14 @@ from hsv_gym.cli import (
     add_training_option,
     check_out_dir,
 )
+from hsv_gym.envs.variants import COUPLED_PITCH_ID, SURFACE_PITCH_ID
 
 #: PPO budget of the demo per env (~80 s of training on the paper config on 2 cores)
 DEFAULT_TIMESTEPS = 300_000
-ENV_IDS = ("hsv_gym/CoupledPitch-v3", "hsv_gym/SurfacePitch-v3")
+ENV_IDS = (COUPLED_PITCH_ID, SURFACE_PITCH_ID)
 #: PPO hyperparameter file per env (in agents/hyperparams/): the better of the two PPO
 #: learners of the committed benchmark (5 seeds x 300k steps) on that env
-DEMO_HYPERPARAMS = {"hsv_gym/CoupledPitch-v3": "ppo_lownoise.yml",
-                    "hsv_gym/SurfacePitch-v3": "ppo.yml"}
+DEMO_HYPERPARAMS = {COUPLED_PITCH_ID: "ppo_lownoise.yml", SURFACE_PITCH_ID: "ppo.yml"}
 
 
 #: Wall times [s] of the first ``hsv-gym demo`` (paper config, 300k PPO steps, empty

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from hsv_gym.cli import (
+    ENV_CHOICES,
     CliError,
     add_command,
     add_config_option,
@@ -25,7 +26,7 @@ from hsv_gym.cli import (
     check_out_dir,
 )
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
+ENV_IDS = ENV_CHOICES
 #: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state),
 #: the fixed ones (designed once on the training grid) and the clairvoyant headroom
 #: reference (see agents/baselines.py; a test checks this is its BASELINES, in order)

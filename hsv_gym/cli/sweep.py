@@ -17,10 +17,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from hsv_gym.cli import CliError, add_command, add_config_option, add_json_option, emit
+from hsv_gym.cli import ENV_CHOICES, CliError, add_command, add_config_option, add_json_option, emit
 from hsv_gym.cli.evaluate import add_playback_options
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
+ENV_IDS = ENV_CHOICES
 
 
 def _backend_options(p: argparse.ArgumentParser, local: bool = True) -> None:

@@ -13,6 +13,7 @@ import argparse
 from typing import Any
 
 from hsv_gym.cli import (
+    ENV_CHOICES,
     CliError,
     add_command,
     add_config_option,
@@ -21,7 +22,7 @@ from hsv_gym.cli import (
     check_out_dir,
 )
 
-ENV_IDS = ("hsv_gym/SurfacePitch-v3", "hsv_gym/CoupledPitch-v3")
+ENV_IDS = ENV_CHOICES
 
 
 def register(subparsers: Any) -> None:
