@@ -250,8 +250,10 @@ def _is_default(k: Kwarg, v: Any) -> bool:
 
 #: the kwargs a variant may set (rows with ``variant=True``)
 VARIANT_KWARGS = frozenset(k.name for k in KWARGS if k.variant)
-#: the variant defaults every row must give (the fixed flight)
-REQUIRED_VARIANT_KWARGS = frozenset(("mach", "altitude_km", "alpha_deg"))
+#: the variant defaults every row must give (the variant kwargs whose table default is a
+#: sentinel with no value of its own; ``fuselage_mass`` falls back to "balance")
+REQUIRED_VARIANT_KWARGS = frozenset(("fuselage", "mach", "altitude_km", "alpha_deg",
+                                     "reference", "disturbance"))
 
 
 def check_variant_defaults(where: str, defaults: Mapping[str, Any]) -> None:
@@ -269,8 +271,8 @@ def check_variant_defaults(where: str, defaults: Mapping[str, Any]) -> None:
 def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSettings:
     """Validate the env kwargs into :class:`PitchSettings`. ``defaults``: the variant's
     (:attr:`~hsv_gym.envs.variants.EnvVariant.defaults`), used for the kwargs of rows
-    with ``variant=True`` left at ``None``/``"default"``; kwargs not given take the
-    table's defaults. Raises TypeError for an unknown kwarg, ValueError naming the kwarg
+    with ``variant=True`` left at ``"default"`` (or at None where the table's default is
+    None); kwargs not given take the table's defaults. Raises TypeError for an unknown kwarg, ValueError naming the kwarg
     and its allowed values for a bad value."""
     unknown = set(kwargs) - set(KWARG_BY_NAME)
     if unknown:

@@ -58,8 +58,8 @@ class EnvVariant:
 
     ``defaults`` are the values the kwargs take when left at their variant sentinel
     (:data:`hsv_gym.envs.kwargs.VARIANT_KWARGS` lists which kwargs a variant may set;
-    ``mach``, ``altitude_km`` and ``alpha_deg`` are required; the rows are checked when
-    the class is first asked for, :func:`env_class`).
+    :data:`~hsv_gym.envs.kwargs.REQUIRED_VARIANT_KWARGS` are required; the rows are
+    checked when the class is first asked for, :func:`env_class`).
     """
 
     #: the Gymnasium id, ``hsv_gym/<Name>-v<N>``
