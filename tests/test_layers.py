@@ -8,8 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -18,13 +16,12 @@ def _lint_imports() -> str:
     if exe.is_file():
         return str(exe)
     found = shutil.which("lint-imports")
-    if found is None:
-        pytest.skip("import-linter is not installed (the dev extra installs it)")
+    assert found is not None, ("lint-imports not found: import-linter is part of the dev "
+                               "extra (requirements/dev.lock), which the test command installs")
     return found
 
 
 def test_layer_contract_is_kept():
-    pytest.importorskip("importlinter", reason="import-linter is not installed (dev extra)")
     proc = subprocess.run([_lint_imports(), "--no-cache"], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, f"lint-imports failed:\n{proc.stdout}\n{proc.stderr}"

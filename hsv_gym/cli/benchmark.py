@@ -20,8 +20,6 @@ from typing import Any
 
 from hsv_gym.cli import ENV_CHOICES, CliError, add_command, add_training_option
 
-ENV_IDS = ENV_CHOICES
-
 
 def register(subparsers: Any) -> None:
     p = add_command(subparsers, "benchmark", run,
@@ -43,7 +41,7 @@ def register(subparsers: Any) -> None:
                    help="physics config (default: the preset's: paper, or test for smoke)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default: benchmark_<preset>)")
-    p.add_argument("--env", action="append", choices=ENV_IDS, default=None,
+    p.add_argument("--env", action="append", choices=ENV_CHOICES, default=None,
                    help="restrict to these env ids (repeatable)")
     p.add_argument("--learner", action="append", default=None,
                    help="restrict to these learners (repeatable; see agents/benchmark.py)")

@@ -26,7 +26,6 @@ from hsv_gym.cli import (
     check_out_dir,
 )
 
-ENV_IDS = ENV_CHOICES
 #: ``--baseline all``: the oracle baselines (re-designed per episode on the exact state),
 #: the fixed ones (designed once on the training grid) and the clairvoyant headroom
 #: reference (see agents/baselines.py; a test checks this is its BASELINES, in order)
@@ -55,7 +54,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = "
                         + ", ".join(DEFAULT_BASELINES) + ")")
-    p.add_argument("--env", default=ENV_IDS[0], choices=ENV_IDS, help="env id")
+    p.add_argument("--env", default=ENV_CHOICES[0], choices=ENV_CHOICES, help="env id")
     p.add_argument("--episodes", type=int, default=None,
                    help="use the first N scenarios of the set (default: all)")
     p.add_argument("--scenario-set", default="heldout_v1", help="versioned scenario set")

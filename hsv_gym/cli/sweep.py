@@ -20,8 +20,6 @@ from typing import Any
 from hsv_gym.cli import ENV_CHOICES, CliError, add_command, add_config_option, add_json_option, emit
 from hsv_gym.cli.evaluate import add_playback_options
 
-ENV_IDS = ENV_CHOICES
-
 
 def _backend_options(p: argparse.ArgumentParser, local: bool = True) -> None:
     if local:
@@ -49,7 +47,7 @@ def register(subparsers: Any) -> None:
                    help="policy (as hsv-gym evaluate --model; repeatable)")
     e.add_argument("--baseline", action="append", default=[], metavar="NAME",
                    help="baseline controller (repeatable; 'all' = every baseline)")
-    e.add_argument("--env", default=ENV_IDS[0], choices=ENV_IDS, help="env id")
+    e.add_argument("--env", default=ENV_CHOICES[0], choices=ENV_CHOICES, help="env id")
     e.add_argument("--scenario-set", default="heldout_v1",
                    help="scenario set of the template scenario")
     e.add_argument("--scenario", default=None, metavar="NAME",
@@ -62,7 +60,7 @@ def register(subparsers: Any) -> None:
     t = add_command(sub, "train", run_train,
                     help="Ray Tune hyperparameter search of hsv-gym train (ASHA)")
     t.add_argument("--algo", choices=("ppo", "sac"), required=True, help="algorithm")
-    t.add_argument("--env", default=ENV_IDS[0], choices=ENV_IDS, help="env id")
+    t.add_argument("--env", default=ENV_CHOICES[0], choices=ENV_CHOICES, help="env id")
     t.add_argument("--space", required=True, metavar="FILE",
                    help="search space YAML (see hsv_gym_agents.tune)")
     t.add_argument("--num-samples", type=int, default=None,

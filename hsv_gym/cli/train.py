@@ -22,8 +22,6 @@ from hsv_gym.cli import (
     check_out_dir,
 )
 
-ENV_IDS = ENV_CHOICES
-
 
 def register(subparsers: Any) -> None:
     p = add_command(subparsers, "train", run,
@@ -33,7 +31,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--algo", choices=("ppo", "sac", "ppo_lstm", "tqc"), required=True,
                    help="algorithm (RL Zoo names: ppo_lstm = RecurrentPPO, tqc = TQC, both "
                         "from sb3-contrib)")
-    p.add_argument("--env", default=ENV_IDS[0], choices=ENV_IDS, help="env id")
+    p.add_argument("--env", default=ENV_CHOICES[0], choices=ENV_CHOICES, help="env id")
     p.add_argument("--timesteps", type=int, default=None,
                    help="total env steps (default: n_timesteps of the YAML entry)")
     add_config_option(p)
