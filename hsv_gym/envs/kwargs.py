@@ -272,8 +272,8 @@ def resolve_settings(defaults: Mapping[str, Any], **kwargs: Any) -> PitchSetting
     """Validate the env kwargs into :class:`PitchSettings`. ``defaults``: the variant's
     (:attr:`~hsv_gym.envs.variants.EnvVariant.defaults`), used for the kwargs of rows
     with ``variant=True`` left at ``"default"`` (or at None where the table's default is
-    None); kwargs not given take the table's defaults. Raises TypeError for an unknown kwarg, ValueError naming the kwarg
-    and its allowed values for a bad value."""
+    None); kwargs not given take the table's defaults. Raises TypeError for an unknown
+    kwarg, ValueError naming the kwarg and its allowed values for a bad value."""
     unknown = set(kwargs) - set(KWARG_BY_NAME)
     if unknown:
         raise TypeError(f"unknown env kwarg(s) {sorted(unknown)}; allowed: "
