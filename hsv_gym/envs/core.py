@@ -74,6 +74,17 @@ def operators_fingerprint(W: np.ndarray, WI: np.ndarray) -> dict[str, Any]:
     return {"layout": h.hexdigest()[:16], "chunks": chunks}
 
 
+# the single env's info dict, from the MDP table: every info field then the reward terms
+# (key order of info_arrays), the bool and int fields converted after (a step's hot path)
+_INFO_COLS = (*range(M.O_INFO, M.O_INFO + len(M.INFO_FIELDS)),
+              *range(M.O_TERM0, M.O_TERM0 + M.N_TERMS))
+_INFO_KEYS = (*(f.name for f in M.INFO_FIELDS), *M.REWARD_KEYS)
+_INFO_BOOL = tuple((f.name, j) for j, f in enumerate(M.INFO_FIELDS, start=M.O_INFO)
+                   if f.kind == "bool")
+_INFO_INT = tuple((f.name, j) for j, f in enumerate(M.INFO_FIELDS, start=M.O_INFO)
+                  if f.kind == "int")
+
+
 class PitchCore:
     """Batched env engine over one :class:`Simulation` with N members.
 
@@ -555,12 +566,11 @@ class PitchCore:
         """``info`` of member i as Python scalars (the single env's info dict); ``row``:
         ``self.out[i].tolist()`` if the caller has it already."""
         row = self.out[i].tolist() if row is None else row
-        out: dict[str, Any] = {}
-        for j, f in enumerate(M.INFO_FIELDS, start=M.O_INFO):
-            v = row[j]
-            out[f.name] = v != 0.0 if f.kind == "bool" else int(v) if f.kind == "int" else v
-        for j, k in enumerate(M.REWARD_KEYS, start=M.O_TERM0):
-            out[k] = row[j]
+        out: dict[str, Any] = dict(zip(_INFO_KEYS, [row[j] for j in _INFO_COLS]))
+        for k, j in _INFO_BOOL:
+            out[k] = row[j] != 0.0
+        for k, j in _INFO_INT:
+            out[k] = int(row[j])
         out["termination_reason"] = M.REASON_NAMES[int(row[M.O_REASON])]
         return out
 
